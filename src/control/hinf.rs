@@ -1,0 +1,364 @@
+//! Nonlinear H∞ control (chapter §8.2.4–8.2.6, §8.3.3, §8.4.4).
+//!
+//! At every control step the design model is linearized at `(x̂(t), u(t − T_s))`,
+//! the Riccati equation (8.53)
+//!
+//! ```text
+//! Aᵀ P + P A + Q − P ( 2 B R⁻¹ Bᵀ − ρ⁻² L Lᵀ ) P = 0,   R = r·diag(w)
+//! ```
+//!
+//! is solved for its stabilizing solution ([`crate::math::riccati`], warm-started from
+//! the previous step's `P`), and
+//!
+//! ```text
+//! u = u_d − R⁻¹ Bᵀ P (x̂ − x_d)        (ControlLaw::FeedForward, default)
+//! u =     − R⁻¹ Bᵀ P (x̂ − x_d)        (ControlLaw::Literal, the chapter's (8.54))
+//! ```
+//!
+//! with angle components of the error wrapped to `[-π, π)`. This is the (8.53)/(8.54)
+//! pair whose Lyapunov proof (8.55)–(8.63) is self-consistent; (8.45) with `1/r` and
+//! `1/(2ρ²)` is the same family with rescaled `r`, `ρ`. The chapter's gain `R⁻¹BᵀP` is
+//! half of the gain that is optimal for this equation (`2R⁻¹BᵀP`,
+//! [`GainConvention::Optimal`]); both make `A − B K` Hurwitz.
+//!
+//! On a solver failure the controller keeps the last good gain and counts the event;
+//! before any success it applies the feed-forward alone and says so.
+
+use std::time::Instant;
+
+use nalgebra::{DMatrix, DVector};
+
+use super::InputLimits;
+use crate::math::angle::wrap_components;
+use crate::math::linalg;
+use crate::math::riccati::{CareError, CareMethod, CareOptions, CareProblem, solve_care};
+use crate::model::DynamicModel;
+
+/// How the feed-forward enters the law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ControlLaw {
+    /// `u = u_d − K e` (tracks references that need a nonzero input).
+    #[default]
+    FeedForward,
+    /// `u = −K e`, the chapter's (8.54) as printed.
+    Literal,
+}
+
+/// Which multiple of `R⁻¹BᵀP` is the gain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum GainConvention {
+    /// `K = R⁻¹ Bᵀ P` (the chapter's (8.44)/(8.54)).
+    #[default]
+    Chapter,
+    /// `K = 2 R⁻¹ Bᵀ P`, the minimizer of the game for the equation with `2 B R⁻¹ Bᵀ`.
+    Optimal,
+}
+
+/// The disturbance input matrix `L`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DisturbanceInput {
+    /// `L = I` (the chapter's choice): disturbances on every state.
+    Identity,
+    /// `L = diag(l)`: per-state disturbance channels (0 removes a channel).
+    Diagonal(Vec<f64>),
+    /// A general `n×k` matrix.
+    Matrix(DMatrix<f64>),
+}
+
+/// Tuning of the H∞ (and LQR) controller.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HinfTuning {
+    /// Diagonal of the state weight `Q` (one per state, ≥ 0). Larger → tighter tracking
+    /// of that state.
+    pub q_diag: Vec<f64>,
+    /// The chapter's scalar input weight `r` (> 0). Larger → gentler inputs.
+    pub r: f64,
+    /// Per-input weights `w` (`R = r·diag(w)`); empty means all ones. Use them to bring
+    /// inputs of different units (N·m and rad) to comparable cost.
+    pub r_weights: Vec<f64>,
+    /// Attenuation level `ρ` (> 0; `f64::INFINITY` = LQR). Smaller → more robustness
+    /// demanded; below the feasibility limit `ρ*` there is no solution.
+    pub rho: f64,
+    /// Disturbance input matrix `L`.
+    pub disturbance_input: DisturbanceInput,
+    /// Feed-forward or the chapter's literal law.
+    pub law: ControlLaw,
+    /// Chapter's or optimal gain multiple.
+    pub gain: GainConvention,
+}
+
+impl HinfTuning {
+    /// The chapter's structure: `Q = diag(q)`, `R = r·diag(w)`, `L = I`, the given `ρ`.
+    #[must_use]
+    pub fn new(q_diag: Vec<f64>, r: f64, r_weights: Vec<f64>, rho: f64) -> Self {
+        Self {
+            q_diag,
+            r,
+            r_weights,
+            rho,
+            disturbance_input: DisturbanceInput::Identity,
+            law: ControlLaw::FeedForward,
+            gain: GainConvention::Chapter,
+        }
+    }
+
+    /// The same weights with `ρ = ∞`: the LQR baseline.
+    #[must_use]
+    pub fn lqr(mut self) -> Self {
+        self.rho = f64::INFINITY;
+        self
+    }
+}
+
+/// Errors in a tuning that make a controller impossible to build.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TuningError {
+    /// A dimension does not match the model.
+    #[error("{what}: expected {expected} entries, got {got}")]
+    Dimension {
+        /// Which quantity.
+        what: &'static str,
+        /// Entries the model needs.
+        expected: usize,
+        /// Entries given.
+        got: usize,
+    },
+    /// A weight is negative, zero where it must be positive, or not finite.
+    #[error("{what} must be {requirement}, got {value}")]
+    Value {
+        /// Which quantity.
+        what: &'static str,
+        /// What it must be.
+        requirement: &'static str,
+        /// The offending value.
+        value: f64,
+    },
+}
+
+/// Running Riccati statistics of one controller.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RiccatiStats {
+    /// Solves attempted.
+    pub solves: u64,
+    /// Solves that returned an error (the last good gain was kept).
+    pub failures: u64,
+    /// Solves that succeeded from the warm start.
+    pub warm_starts: u64,
+    /// Largest relative residual of an accepted solution.
+    pub residual_max: f64,
+    /// The most recent error, if any.
+    pub last_error: Option<CareError>,
+}
+
+/// What one control step did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControlStep {
+    /// The command after saturation.
+    pub u: DVector<f64>,
+    /// The command before saturation.
+    pub u_unsaturated: DVector<f64>,
+    /// Whether saturation clipped any input.
+    pub saturated: bool,
+    /// Tracking error `e = x̂ − x_d` (angles wrapped).
+    pub error: DVector<f64>,
+    /// `V = ½ eᵀ P e` with the `P` in use (NaN before the first success).
+    pub lyapunov_v: f64,
+    /// Wall-clock time of linearization + Riccati solve + gain, seconds (not
+    /// deterministic; keep it out of deterministic outputs).
+    pub solve_time_s: f64,
+    /// Relative residual of this step's solution (NaN on failure).
+    pub residual: f64,
+    /// How this step's `P` was obtained; `None` on failure.
+    pub method: Option<CareMethod>,
+    /// The error of this step's solve, if it failed.
+    pub care_error: Option<CareError>,
+    /// True when no gain has ever been available, so only `u_d` was applied.
+    pub feedforward_only: bool,
+}
+
+/// The nonlinear H∞ controller on design model `M`.
+#[derive(Debug, Clone)]
+pub struct HinfController<M: DynamicModel> {
+    model: M,
+    tuning: HinfTuning,
+    q: DMatrix<f64>,
+    r: DMatrix<f64>,
+    r_inv_diag: DVector<f64>,
+    l: DMatrix<f64>,
+    limits: Option<InputLimits>,
+    options: CareOptions,
+    p: Option<DMatrix<f64>>,
+    gain: Option<DMatrix<f64>>,
+    u_prev: DVector<f64>,
+    stats: RiccatiStats,
+}
+
+impl<M: DynamicModel> HinfController<M> {
+    /// Builds the controller.
+    ///
+    /// # Errors
+    /// [`TuningError`] when weights do not match the model or are not positive.
+    pub fn new(model: M, tuning: HinfTuning, limits: Option<InputLimits>) -> Result<Self, TuningError> {
+        let (n, m) = (model.nx(), model.nu());
+        if tuning.q_diag.len() != n {
+            return Err(TuningError::Dimension { what: "q_diag", expected: n, got: tuning.q_diag.len() });
+        }
+        if let Some(&bad) = tuning.q_diag.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
+            return Err(TuningError::Value { what: "q_diag", requirement: "finite and >= 0", value: bad });
+        }
+        if !(tuning.r.is_finite() && tuning.r > 0.0) {
+            return Err(TuningError::Value { what: "r", requirement: "finite and > 0", value: tuning.r });
+        }
+        let weights = if tuning.r_weights.is_empty() { vec![1.0; m] } else { tuning.r_weights.clone() };
+        if weights.len() != m {
+            return Err(TuningError::Dimension { what: "r_weights", expected: m, got: weights.len() });
+        }
+        if let Some(&bad) = weights.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+            return Err(TuningError::Value { what: "r_weights", requirement: "finite and > 0", value: bad });
+        }
+        if tuning.rho.is_nan() || tuning.rho <= 0.0 {
+            return Err(TuningError::Value { what: "rho", requirement: "> 0 (inf for LQR)", value: tuning.rho });
+        }
+        let l = match &tuning.disturbance_input {
+            DisturbanceInput::Identity => DMatrix::identity(n, n),
+            DisturbanceInput::Diagonal(d) if d.len() == n => linalg::diag(d),
+            DisturbanceInput::Diagonal(d) => {
+                return Err(TuningError::Dimension { what: "disturbance_input", expected: n, got: d.len() });
+            }
+            DisturbanceInput::Matrix(mat) if mat.nrows() == n => mat.clone(),
+            DisturbanceInput::Matrix(mat) => {
+                return Err(TuningError::Dimension { what: "disturbance_input rows", expected: n, got: mat.nrows() });
+            }
+        };
+        if let Some(lim) = &limits {
+            if lim.lower.len() != m || lim.upper.len() != m {
+                return Err(TuningError::Dimension { what: "input limits", expected: m, got: lim.lower.len() });
+            }
+        }
+        let r_diag: Vec<f64> = weights.iter().map(|w| w * tuning.r).collect();
+        let r_inv_diag = DVector::from_iterator(m, r_diag.iter().map(|v| 1.0 / v));
+        Ok(Self {
+            q: linalg::diag(&tuning.q_diag),
+            r: linalg::diag(&r_diag),
+            r_inv_diag,
+            l,
+            limits,
+            options: CareOptions::default(),
+            p: None,
+            gain: None,
+            u_prev: DVector::zeros(m),
+            stats: RiccatiStats::default(),
+            model,
+            tuning,
+        })
+    }
+
+    /// Replaces the Riccati solver options.
+    #[must_use]
+    pub fn with_care_options(mut self, options: CareOptions) -> Self {
+        self.options = options;
+        self
+    }
+
+    /// Forgets the gain and sets the input used for the first linearization.
+    pub fn reset(&mut self, u0: DVector<f64>) {
+        self.p = None;
+        self.gain = None;
+        self.u_prev = u0;
+        self.stats = RiccatiStats::default();
+    }
+
+    /// Tells the controller the input actually applied (e.g. after actuator rate
+    /// limits); the next linearization uses it.
+    pub fn set_applied_input(&mut self, u: DVector<f64>) {
+        self.u_prev = u;
+    }
+
+    /// The design model.
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+
+    /// The tuning.
+    pub fn tuning(&self) -> &HinfTuning {
+        &self.tuning
+    }
+
+    /// The Riccati solution in use, if any.
+    pub fn riccati_solution(&self) -> Option<&DMatrix<f64>> {
+        self.p.as_ref()
+    }
+
+    /// The gain `K` in use, if any.
+    pub fn gain(&self) -> Option<&DMatrix<f64>> {
+        self.gain.as_ref()
+    }
+
+    /// Running Riccati statistics.
+    pub fn stats(&self) -> &RiccatiStats {
+        &self.stats
+    }
+
+    /// The Riccati problem at `(x, u)`.
+    pub fn care_problem(&self, x: &DVector<f64>, u: &DVector<f64>) -> CareProblem {
+        let jac = self.model.jacobians(x, u);
+        CareProblem { a: jac.a, b: jac.b, q: self.q.clone(), r: self.r.clone(), l: self.l.clone(), rho: self.tuning.rho }
+    }
+
+    /// One control step: linearize at `(x̂, u_prev)`, solve, apply the law, saturate.
+    pub fn step(&mut self, x_hat: &DVector<f64>, x_d: &DVector<f64>, u_d: &DVector<f64>) -> ControlStep {
+        let started = Instant::now();
+        let problem = self.care_problem(x_hat, &self.u_prev);
+        self.stats.solves += 1;
+        let (residual, method, care_error) = match solve_care(&problem, &self.options, self.p.as_ref()) {
+            Ok(sol) => {
+                if sol.method == CareMethod::WarmNewton {
+                    self.stats.warm_starts += 1;
+                }
+                self.stats.residual_max = self.stats.residual_max.max(sol.residual);
+                let mut k = &problem.b.transpose() * &sol.p;
+                for (i, mut row) in k.row_iter_mut().enumerate() {
+                    row *= self.r_inv_diag[i];
+                }
+                if self.tuning.gain == GainConvention::Optimal {
+                    k *= 2.0;
+                }
+                self.gain = Some(k);
+                self.p = Some(sol.p);
+                (sol.residual, Some(sol.method), None)
+            }
+            Err(err) => {
+                self.stats.failures += 1;
+                self.stats.last_error = Some(err.clone());
+                (f64::NAN, None, Some(err))
+            }
+        };
+        let mut error = x_hat - x_d;
+        wrap_components(&mut error, self.model.angle_states());
+        let base = match self.tuning.law {
+            ControlLaw::FeedForward => u_d.clone(),
+            ControlLaw::Literal => DVector::zeros(u_d.len()),
+        };
+        let (u_unsaturated, lyapunov_v, feedforward_only) = match (&self.gain, &self.p) {
+            (Some(k), Some(p)) => (base - k * &error, 0.5 * error.dot(&(p * &error)), false),
+            _ => (base, f64::NAN, true),
+        };
+        let (u, saturated) = match &self.limits {
+            Some(lim) => lim.saturate(&u_unsaturated),
+            None => (u_unsaturated.clone(), false),
+        };
+        self.u_prev = u.clone();
+        ControlStep {
+            u,
+            u_unsaturated,
+            saturated,
+            error,
+            lyapunov_v,
+            solve_time_s: started.elapsed().as_secs_f64(),
+            residual,
+            method,
+            care_error,
+            feedforward_only,
+        }
+    }
+}

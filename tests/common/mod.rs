@@ -1,0 +1,75 @@
+//! Shared helpers for the integration tests: seeded random points and finite
+//! differences.
+#![allow(dead_code)]
+
+use agvlab::model::DynamicModel;
+use nalgebra::{DMatrix, DVector};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A seeded, platform-independent random stream.
+pub fn rng(seed: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(seed)
+}
+
+/// A point drawn uniformly from the box `[lo_i, hi_i]`.
+pub fn uniform_point(rng: &mut ChaCha8Rng, bounds: &[(f64, f64)]) -> DVector<f64> {
+    DVector::from_iterator(bounds.len(), bounds.iter().map(|&(lo, hi)| rng.random_range(lo..=hi)))
+}
+
+/// Standard normal sample (Box–Muller).
+pub fn normal(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
+    let u2: f64 = rng.random_range(0.0..1.0);
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
+/// Richardson-extrapolated central differences of `g` along direction `j` of `z`:
+/// `(4 D(h/2) − D(h))/3` with `D(h) = (g(z + h e_j) − g(z − h e_j))/2h`, which is
+/// accurate to O(h⁴); `h = 1e-3·max(1, |z_j|)`.
+fn richardson<G: Fn(&DVector<f64>) -> DVector<f64>>(g: G, z: &DVector<f64>, j: usize) -> DVector<f64> {
+    let h = 1e-3 * z[j].abs().max(1.0);
+    let d = |h: f64| {
+        let (mut zp, mut zm) = (z.clone(), z.clone());
+        zp[j] += h;
+        zm[j] -= h;
+        (g(&zp) - g(&zm)) / (zp[j] - zm[j])
+    };
+    (d(0.5 * h) * 4.0 - d(h)) / 3.0
+}
+
+/// Finite-difference Jacobians of `f` (see [`richardson`]).
+pub fn fd_jacobians<M: DynamicModel>(model: &M, x: &DVector<f64>, u: &DVector<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+    let mut a = DMatrix::zeros(x.len(), x.len());
+    let mut b = DMatrix::zeros(x.len(), u.len());
+    for j in 0..x.len() {
+        a.set_column(j, &richardson(|xx| model.f(xx, u), x, j));
+    }
+    for j in 0..u.len() {
+        b.set_column(j, &richardson(|uu| model.f(x, uu), u, j));
+    }
+    (a, b)
+}
+
+/// Largest entry-wise relative error of `analytic` against `fd`, where entry `(i, j)` is
+/// compared relative to `max(|analytic_ij|, 1e-7·row_scale_i)` and `row_scale_i` is the
+/// largest magnitude in row `i` of `[A B]` (so structurally tiny entries next to large
+/// ones are judged at the finite-difference noise level of their row).
+pub fn max_relative_error(analytic: &DMatrix<f64>, fd: &DMatrix<f64>, row_scale: &DVector<f64>) -> f64 {
+    let mut worst = 0.0_f64;
+    for i in 0..analytic.nrows() {
+        for j in 0..analytic.ncols() {
+            let denom = analytic[(i, j)].abs().max(1e-7 * row_scale[i]).max(1e-12);
+            worst = worst.max((analytic[(i, j)] - fd[(i, j)]).abs() / denom);
+        }
+    }
+    worst
+}
+
+/// Row scales of `[A B]`.
+pub fn row_scales(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DVector<f64> {
+    DVector::from_iterator(
+        a.nrows(),
+        (0..a.nrows()).map(|i| a.row(i).amax().max(b.row(i).amax())),
+    )
+}
