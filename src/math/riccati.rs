@@ -147,7 +147,7 @@ pub enum CareMethod {
 pub struct CareSolution {
     /// The stabilizing solution `P = Pᵀ ⪰ 0`.
     pub p: DMatrix<f64>,
-    /// Relative residual `‖AᵀP + PA + Q − PSP‖_F / (2‖AᵀP‖_F + ‖Q‖_F + ‖PSP‖_F)`.
+    /// Scaled residual (see [`relative_residual`]).
     pub residual: f64,
     /// Iterations of the sign function (0 for a warm start).
     pub sign_iterations: usize,
@@ -222,6 +222,9 @@ pub enum FailureReason {
     ResidualTooLarge,
     /// An eigenvalue computation failed.
     SpectrumFailed,
+    /// The Hamiltonian has eigenvalues on the imaginary axis (for finite ρ: the
+    /// attenuation level is not achievable).
+    ImaginaryAxisEigenvalues,
 }
 
 impl fmt::Display for FailureReason {
@@ -234,6 +237,7 @@ impl fmt::Display for FailureReason {
             Self::ClosedLoopUnstable => "A - S P is not Hurwitz",
             Self::ResidualTooLarge => "residual above tolerance",
             Self::SpectrumFailed => "eigenvalue computation failed",
+            Self::ImaginaryAxisEigenvalues => "Hamiltonian has eigenvalues on the imaginary axis",
         };
         f.write_str(s)
     }
@@ -280,7 +284,17 @@ impl Failure {
     }
 }
 
-/// Relative residual of `Aᵀ P + P A + Q − P S P`.
+/// Scaled residual of `Aᵀ P + P A + Q − P S P`:
+///
+/// ```text
+/// ‖AᵀP + PA + Q − PSP‖_F / (‖Q‖_F + 2‖A‖_F‖P‖_F + ‖S‖_F‖P‖_F²)
+/// ```
+///
+/// the normwise backward-error scaling of the equation (the measure in which a
+/// backward-stable solver reaches rounding level). A ratio of the residual to the norms
+/// of the computed terms would instead floor at `ε‖P‖²‖S‖/‖PSP‖`, which exceeds 1e-9 on
+/// ill-conditioned problems (‖P‖ ≈ 10⁸ with a non-normal closed loop) even for the
+/// correctly rounded solution.
 #[must_use]
 pub fn relative_residual(
     a: &DMatrix<f64>,
@@ -288,13 +302,27 @@ pub fn relative_residual(
     q: &DMatrix<f64>,
     p: &DMatrix<f64>,
 ) -> f64 {
-    let atp = a.transpose() * p;
-    let psp = p * s * p;
-    let res = &atp + atp.transpose() + q - &psp;
-    let scale = 2.0 * atp.norm() + q.norm() + psp.norm();
-    if scale > 0.0 { res.norm() / scale } else { res.norm() }
+    let res = riccati_residual(a, s, q, p).norm();
+    let pn = p.norm();
+    let scale = q.norm() + 2.0 * a.norm() * pn + s.norm() * pn * pn;
+    if scale > 0.0 { res / scale } else { res }
 }
 
+/// `R(P) = AᵀP + PA + Q − PSP`.
+fn riccati_residual(
+    a: &DMatrix<f64>,
+    s: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+) -> DMatrix<f64> {
+    let atp = a.transpose() * p;
+    &atp + atp.transpose() + q - p * s * p
+}
+
+/// One Newton step in correction form: `Δ` solves
+/// `(A − SP)ᵀ Δ + Δ (A − SP) + R(P) = 0`, then `P⁺ = P + Δ`. Solving for the correction
+/// (not for `P⁺` itself) keeps the Lyapunov solve's rounding error relative to `Δ`,
+/// which is what lets ill-conditioned problems refine to rounding level.
 fn newton_step(
     a: &DMatrix<f64>,
     s: &DMatrix<f64>,
@@ -302,8 +330,8 @@ fn newton_step(
     p: &DMatrix<f64>,
 ) -> Option<DMatrix<f64>> {
     let ak = a - s * p;
-    let c = q + p * s * p;
-    solve_lyapunov(&ak, &c)
+    let delta = solve_lyapunov(&ak, &riccati_residual(a, s, q, p))?;
+    Some(linalg::symmetric_part(&(p + delta)))
 }
 
 fn warm_newton(
@@ -385,6 +413,17 @@ fn sign_function(h: &DMatrix<f64>, options: &CareOptions) -> Result<(DMatrix<f64
     Err(Failure::new(FailureReason::SignNotConverged))
 }
 
+/// `H = [[A, −S], [−Q, −Aᵀ]]`.
+fn hamiltonian(a: &DMatrix<f64>, s: &DMatrix<f64>, q: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = a.nrows();
+    let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
+    h.view_mut((0, 0), (n, n)).copy_from(a);
+    h.view_mut((0, n), (n, n)).copy_from(&(-s));
+    h.view_mut((n, 0), (n, n)).copy_from(&(-q));
+    h.view_mut((n, n), (n, n)).copy_from(&(-a.transpose()));
+    h
+}
+
 fn cold_solve(
     a: &DMatrix<f64>,
     s: &DMatrix<f64>,
@@ -392,11 +431,7 @@ fn cold_solve(
     options: &CareOptions,
 ) -> Result<CareSolution, Failure> {
     let n = a.nrows();
-    let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
-    h.view_mut((0, 0), (n, n)).copy_from(a);
-    h.view_mut((0, n), (n, n)).copy_from(&(-s));
-    h.view_mut((n, 0), (n, n)).copy_from(&(-q));
-    h.view_mut((n, n), (n, n)).copy_from(&(-a.transpose()));
+    let h = hamiltonian(a, s, q);
     let (w, iterations) = sign_function(&h, options)?;
 
     // (W + I) [I; P] = 0  ⇒  [W12; W22 + I] P = −[W11 + I; W21].
@@ -432,6 +467,7 @@ fn cold_solve(
     while residual > options.target_residual && steps < options.refine_steps {
         let Some(next) = newton_step(a, s, q, &p) else { break };
         let next_res = relative_residual(a, s, q, &next);
+
         steps += 1;
         if !(next_res < residual) {
             break;
@@ -489,18 +525,23 @@ fn verify(
     }
 }
 
-/// An eigenvalue `λ` of `a` with `Re λ ≥ −margin` for which the PBH matrix
+/// An eigenvalue `λ` of `a` in the closed right half-plane (or, with
+/// `imaginary_axis_only`, on the imaginary axis) for which the PBH matrix
 /// `[A − λI, M]` (columns, `by_rows = false`) or `[A − λI; M]` (rows) loses rank.
 fn pbh_defect(
     a: &DMatrix<f64>,
     m: &DMatrix<f64>,
     by_rows: bool,
+    imaginary_axis_only: bool,
 ) -> Option<(f64, f64)> {
     let n = a.nrows();
     let eigs = linalg::eigenvalues(a).ok()?;
     let scale = a.norm().max(m.norm()).max(f64::MIN_POSITIVE);
     let margin = 1e-9 * scale;
-    for lam in eigs.into_iter().filter(|z| z.re >= -margin) {
+    let candidate = |z: &nalgebra::Complex<f64>| {
+        if imaginary_axis_only { z.re.abs() <= margin } else { z.re >= -margin }
+    };
+    for lam in eigs.into_iter().filter(candidate) {
         let (re, im) = if by_rows {
             let mut re = DMatrix::<f64>::zeros(n + m.nrows(), n);
             let mut im = DMatrix::<f64>::zeros(n + m.nrows(), n);
@@ -534,21 +575,41 @@ fn pbh_defect(
 /// PBH test: an uncontrollable eigenvalue of `(A, B)` with `Re λ ≥ 0`, if any.
 #[must_use]
 pub fn uncontrollable_unstable_mode(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Option<(f64, f64)> {
-    pbh_defect(a, b, false)
+    pbh_defect(a, b, false, false)
 }
 
-/// PBH test: an unobservable eigenvalue of `(C, A)` with `Re λ ≥ 0`, if any.
+/// PBH test: an unobservable eigenvalue of `(C, A)` on the imaginary axis, if any. Such
+/// a mode (only possible for a singular weight `C = Q`) makes a stabilizing solution
+/// impossible; unobservable modes off the axis do not.
 #[must_use]
-pub fn unobservable_unstable_mode(a: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<(f64, f64)> {
-    pbh_defect(a, c, true)
+pub fn unobservable_imaginary_axis_mode(a: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<(f64, f64)> {
+    pbh_defect(a, c, true, true)
+}
+
+/// True when the Hamiltonian of the equation has an eigenvalue within
+/// `1e-7·‖H‖_F` of the imaginary axis.
+fn hamiltonian_has_imaginary_eigenvalues(a: &DMatrix<f64>, s: &DMatrix<f64>, q: &DMatrix<f64>) -> bool {
+    let h = hamiltonian(a, s, q);
+    let scale = h.norm();
+    linalg::eigenvalues(&h).is_ok_and(|ev| ev.iter().any(|z| z.re.abs() <= 1e-7 * scale))
 }
 
 fn classify(problem: &CareProblem, fail: Failure) -> CareError {
     if let Some((re, im)) = uncontrollable_unstable_mode(&problem.a, &problem.b) {
         return CareError::NotStabilizable { re, im };
     }
-    if let Some((re, im)) = unobservable_unstable_mode(&problem.a, &problem.q) {
+    if let Some((re, im)) = unobservable_imaginary_axis_mode(&problem.a, &problem.q) {
         return CareError::NotDetectable { re, im };
+    }
+    if problem.rho.is_finite() {
+        if let Ok(s) = problem.quadratic_term() {
+            if hamiltonian_has_imaginary_eigenvalues(&problem.a, &s, &problem.q) {
+                return CareError::NoStabilizingSolution {
+                    rho: problem.rho,
+                    reason: FailureReason::ImaginaryAxisEigenvalues,
+                };
+            }
+        }
     }
     match fail.reason {
         FailureReason::ResidualTooLarge | FailureReason::SpectrumFailed => {
