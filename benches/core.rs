@@ -1,1 +1,96 @@
-fn main(){}
+//! Benchmarks of the core: Riccati solves (cold and warm-started) for the three
+//! vehicles' design models, one full H∞ controller step, one H∞ KF step.
+//!
+//! Warm starts use the `P` of the previous control step (10 ms earlier on a smooth
+//! trajectory), which is what the controller does at every step.
+#![allow(missing_docs)]
+
+use std::hint::black_box;
+
+use agvlab::control::hinf::HinfController;
+use agvlab::estimate::hinf_kf::{FilterConfig, HinfKalmanFilter};
+use agvlab::estimate::measurement::LinearMeasurement;
+use agvlab::math::linalg;
+use agvlab::math::riccati::{CareOptions, CareProblem, solve_care};
+use agvlab::model::car::{CarModel, CarParams, CarState};
+use agvlab::model::truck_trailer::{TrailerAxleModel, TruckTrailerParams};
+use agvlab::model::ws4::{Ws4Model, Ws4Params};
+use agvlab::model::{DynamicModel, ModelForm};
+use agvlab::presets;
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::{DMatrix, DVector};
+
+fn problem_at<M: DynamicModel>(model: &M, x: &DVector<f64>, u: &DVector<f64>, q: &[f64], r: &[f64], rho: f64) -> CareProblem {
+    let j = model.jacobians(x, u);
+    let n = x.len();
+    CareProblem { a: j.a, b: j.b, q: linalg::diag(q), r: linalg::diag(r), l: DMatrix::identity(n, n), rho }
+}
+
+fn bench_care<M: DynamicModel>(c: &mut Criterion, name: &str, model: &M, x0: DVector<f64>, x1: DVector<f64>, u: DVector<f64>, q: &[f64], r: &[f64]) {
+    let rho = 10.0;
+    let before = problem_at(model, &x0, &u, q, r, rho);
+    let now = problem_at(model, &x1, &u, q, r, rho);
+    let opts = CareOptions::default();
+    let p_prev = solve_care(&before, &opts, None).expect("feasible").p;
+    c.bench_function(&format!("care/{name}/cold"), |b| b.iter(|| solve_care(black_box(&now), &opts, None).expect("feasible")));
+    c.bench_function(&format!("care/{name}/warm"), |b| {
+        b.iter(|| solve_care(black_box(&now), &opts, Some(black_box(&p_prev))).expect("feasible"))
+    });
+}
+
+fn riccati(c: &mut Criterion) {
+    let car = CarModel::new(CarParams::mid_size_car(), ModelForm::Affine);
+    let t = presets::car_tuning(10.0);
+    let r: Vec<f64> = t.r_weights.iter().map(|w| w * t.r).collect();
+    let x0 = DVector::from_column_slice(&[0.0, 0.0, 10.0, 0.1, 0.0, 0.1]);
+    let x1 = DVector::from_column_slice(&[0.1, 0.0, 10.01, 0.1, 0.001, 0.1]);
+    bench_care(c, "car_6x2", &car, x0.clone(), x1.clone(), DVector::from_column_slice(&[50.0, 0.02]), &t.q_diag, &r);
+
+    let ws4 = Ws4Model::new(Ws4Params::utility_vehicle(), ModelForm::Affine);
+    let t = presets::ws4_tuning(10.0);
+    let r: Vec<f64> = t.r_weights.iter().map(|w| w * t.r).collect();
+    bench_care(c, "ws4_6x3", &ws4, x0, x1, DVector::from_column_slice(&[60.0, 0.02, -0.01]), &t.q_diag, &r);
+
+    let truck = TrailerAxleModel { params: TruckTrailerParams::light_truck() };
+    let t = presets::truck_tuning(10.0);
+    let r: Vec<f64> = t.r_weights.iter().map(|w| w * t.r).collect();
+    let y0 = DVector::from_column_slice(&[0.0, 0.0, 0.1, 0.05]);
+    let y1 = DVector::from_column_slice(&[0.05, 0.0, 0.101, 0.051]);
+    bench_care(c, "truck_4x2", &truck, y0, y1, DVector::from_column_slice(&[5.0, 0.05]), &t.q_diag, &r);
+}
+
+fn controller_and_filter(c: &mut Criterion) {
+    let car = CarModel::new(CarParams::mid_size_car(), ModelForm::Affine);
+    let mut ctrl = HinfController::new(car, presets::car_tuning(10.0), Some(presets::car_limits())).expect("tuning");
+    let xd = DVector::from_column_slice(&[0.0, 0.0, 10.0, 0.0, 0.0, 0.0]);
+    let ud = DVector::zeros(2);
+    let mut x = DVector::from_column_slice(&[0.0, 0.2, 10.0, 0.0, 0.01, 0.0]);
+    let _ = ctrl.step(&x, &xd, &ud);
+    let mut k = 0_u32;
+    c.bench_function("hinf_step/car (linearize + warm solve + gain)", |b| {
+        b.iter(|| {
+            // A slightly different point each step, as in a run (cycling, so that the
+            // state stays in the same region however many iterations criterion runs).
+            k = (k + 1) % 200;
+            x[1] = 0.2 + 1e-3 * f64::from(k);
+            x[4] = 0.01 + 1e-4 * f64::from(k);
+            black_box(ctrl.step(black_box(&x), &xd, &ud))
+        })
+    });
+
+    let cfg = FilterConfig::diagonal(&[1e-4, 1e-4, 0.05, 0.05, 1e-4, 1e-3], &[1.0, 1.0, 0.25, 0.25, 0.01, 0.01], 0.01);
+    let mut kf = HinfKalmanFilter::new(car, xd.clone(), cfg);
+    let sensors = LinearMeasurement::velocities_and_heading(CarState::NAMES);
+    let r = linalg::diag(&[4e-4, 4e-4, 4e-6]);
+    let y = DVector::from_column_slice(&[10.0, 0.0, 0.0]);
+    let u = DVector::from_column_slice(&[10.0, 0.01]);
+    c.bench_function("hinf_kf_step/car (predict + correct)", |b| {
+        b.iter(|| {
+            kf.predict(&u, 0.01);
+            black_box(kf.correct(&sensors, black_box(&y), &r).expect("update"))
+        })
+    });
+}
+
+criterion_group!(benches, riccati, controller_and_filter);
+criterion_main!(benches);

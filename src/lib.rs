@@ -12,6 +12,7 @@
 //! | [`model`] | design models (what the controllers know): car, truck–trailer, 4WS, 3-DOF velocity model with its flat outputs; `f(x,u)` and analytic Jacobians |
 //! | [`control`] | controllers: nonlinear H∞ and LQR (the same block with ρ = ∞) |
 //! | [`estimate`] | estimators: H∞ Kalman filter (θ = 0 is the EKF), the standard EKF, measurement models, observability |
+//! | [`presets`] | shipped nominal vehicles and Bryson-rule tunings |
 //! | [`math`] | design mathematics as pure functions: Riccati (CARE) solver, Lyapunov solver, discretization, RK4, angle helpers |
 //!
 //! ```text
@@ -28,3 +29,4 @@ pub mod control;
 pub mod estimate;
 pub mod math;
 pub mod model;
+pub mod presets;

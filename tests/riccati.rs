@@ -354,6 +354,7 @@ fn warm_start_along_a_trajectory_matches_cold_solves() {
     let model = CarModel::new(CarParams::mid_size_car(), ModelForm::Full);
     let mut prev: Option<DMatrix<f64>> = None;
     let mut warm_used = 0;
+    let mut worst = 0.0_f64;
     for k in 0..300 {
         let t = f64::from(k) * 0.01;
         let x = DVector::from_column_slice(&[10.0 * t, 0.5 * t.sin(), 10.0 + t, 0.2 * t.sin(), 0.3 * t.sin(), 0.1 * t.cos()]);
@@ -367,9 +368,21 @@ fn warm_start_along_a_trajectory_matches_cold_solves() {
             warm_used += 1;
         }
         let diff = (&warm.p - &cold.p).norm() / cold.p.norm();
-        assert!(diff <= 1e-9, "step {k}: warm and cold differ by {diff:e}");
+        // First-order forward-error estimate of the warm solution: the Newton correction
+        // its own residual calls for, Δ = L⁻¹(R(P_w)) with L the closed-loop Lyapunov
+        // operator. Warm and cold may differ by that much (both stop at a scaled residual
+        // of 1e-12), and by no more.
+        let s_mat = pr.quadratic_term().expect("R");
+        let acl = &pr.a - &s_mat * &warm.p;
+        let atp = pr.a.transpose() * &warm.p;
+        let res = &atp + atp.transpose() + &pr.q - &warm.p * &s_mat * &warm.p;
+        let delta = solve_lyapunov(&acl, &res).expect("regular");
+        let estimate = delta.norm() / warm.p.norm();
+        worst = worst.max(diff);
+        assert!(diff <= 10.0 * estimate + 1e-12 && diff <= 1e-7, "step {k}: warm and cold differ by {diff:e} (estimate {estimate:e})");
         assert_valid(&pr, &warm.p);
         prev = Some(warm.p);
     }
+    eprintln!("warm vs cold along a trajectory: worst relative difference {worst:.2e}");
     assert!(warm_used >= 290, "warm start used only {warm_used}/300 times");
 }

@@ -6,7 +6,7 @@
 //! Schur-based Bartels–Stewart solver would be to write and run. It is the inner step of
 //! the Newton refinement and warm start of [`crate::math::riccati`].
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
 /// Index of `X[(i, j)]`, `i ≤ j`, in the packed upper triangle.
 fn packed(i: usize, j: usize, n: usize) -> usize {
@@ -15,44 +15,78 @@ fn packed(i: usize, j: usize, n: usize) -> usize {
     a * n - a * a.saturating_sub(1) / 2 + (b - a)
 }
 
+/// The factored operator `X ↦ AᵀX + XA` on symmetric matrices, reusable for several
+/// right-hand sides (the chord steps of the Riccati warm start).
+#[derive(Debug, Clone)]
+pub struct LyapunovOperator {
+    n: usize,
+    lu: Vec<f64>,
+    perm: Vec<usize>,
+}
+
+impl LyapunovOperator {
+    /// Factors the operator for `A`; `None` when it is singular to working precision,
+    /// i.e. when `A` has eigenvalues with `λᵢ + λⱼ = 0`.
+    #[must_use]
+    pub fn new(a: &DMatrix<f64>) -> Option<Self> {
+        let n = a.nrows();
+        if a.ncols() != n {
+            return None;
+        }
+        let m = n * (n + 1) / 2;
+        let mut op = vec![0.0; m * m];
+        for i in 0..n {
+            for j in i..n {
+                let row = packed(i, j, n);
+                // (AᵀX)_ij = Σ_k A_ki X_kj ;  (XA)_ij = Σ_k X_ik A_kj   (column-major op)
+                for k in 0..n {
+                    op[packed(k, j, n) * m + row] += a[(k, i)];
+                    op[packed(i, k, n) * m + row] += a[(k, j)];
+                }
+            }
+        }
+        let mut perm = vec![0; m];
+        crate::math::small::lu_in_place(&mut op, m, &mut perm)?;
+        Some(Self { n, lu: op, perm })
+    }
+
+    /// Solves `Aᵀ X + X A + C = 0` for symmetric `X` (`C` symmetrized).
+    #[must_use]
+    pub fn solve(&self, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+        let n = self.n;
+        if c.shape() != (n, n) {
+            return None;
+        }
+        let m = n * (n + 1) / 2;
+        let mut rhs = vec![0.0; m];
+        for i in 0..n {
+            for j in i..n {
+                rhs[packed(i, j, n)] = -0.5 * (c[(i, j)] + c[(j, i)]);
+            }
+        }
+        crate::math::small::lu_solve_in_place(&self.lu, m, &self.perm, &mut rhs);
+        if rhs.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let mut x = DMatrix::<f64>::zeros(n, n);
+        for i in 0..n {
+            for j in i..n {
+                let v = rhs[packed(i, j, n)];
+                x[(i, j)] = v;
+                x[(j, i)] = v;
+            }
+        }
+        Some(x)
+    }
+}
+
 /// Solves `Aᵀ X + X A + C = 0` (with `C` symmetric) for symmetric `X`.
 ///
 /// Returns `None` when the operator `X ↦ AᵀX + XA` is singular to working precision,
 /// i.e. when `A` has eigenvalues `λᵢ + λⱼ = 0`.
 #[must_use]
 pub fn solve_lyapunov(a: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
-    let n = a.nrows();
-    if a.ncols() != n || c.nrows() != n || c.ncols() != n {
-        return None;
-    }
-    let m = n * (n + 1) / 2;
-    let mut op = DMatrix::<f64>::zeros(m, m);
-    let mut rhs = DVector::<f64>::zeros(m);
-    for i in 0..n {
-        for j in i..n {
-            let row = packed(i, j, n);
-            rhs[row] = -0.5 * (c[(i, j)] + c[(j, i)]);
-            // (AᵀX)_ij = Σ_k A_ki X_kj ;  (XA)_ij = Σ_k X_ik A_kj
-            for k in 0..n {
-                op[(row, packed(k, j, n))] += a[(k, i)];
-                op[(row, packed(i, k, n))] += a[(k, j)];
-            }
-        }
-    }
-    let lu = op.lu();
-    let sol = lu.solve(&rhs)?;
-    if sol.iter().any(|v| !v.is_finite()) {
-        return None;
-    }
-    let mut x = DMatrix::<f64>::zeros(n, n);
-    for i in 0..n {
-        for j in i..n {
-            let v = sol[packed(i, j, n)];
-            x[(i, j)] = v;
-            x[(j, i)] = v;
-        }
-    }
-    Some(x)
+    LyapunovOperator::new(a)?.solve(c)
 }
 
 #[cfg(test)]

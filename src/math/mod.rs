@@ -9,3 +9,4 @@ pub mod integrate;
 pub mod linalg;
 pub mod lyapunov;
 pub mod riccati;
+pub mod small;

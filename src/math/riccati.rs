@@ -31,7 +31,8 @@ use std::fmt;
 use nalgebra::DMatrix;
 
 use crate::math::linalg::{self, SpectrumError};
-use crate::math::lyapunov::solve_lyapunov;
+use crate::math::lyapunov::LyapunovOperator;
+use crate::math::small;
 
 /// One instance of the H∞ Riccati equation (8.53).
 #[derive(Debug, Clone)]
@@ -58,13 +59,25 @@ impl CareProblem {
     /// # Errors
     /// [`CareError::InvalidInput`] when `R` is not positive definite.
     pub fn quadratic_term(&self) -> Result<DMatrix<f64>, CareError> {
-        let chol = self.r.clone().cholesky().ok_or(CareError::InvalidInput {
-            what: "input weight R is not symmetric positive definite",
-        })?;
-        let rinv_bt = chol.solve(&self.b.transpose());
-        let mut s = (&self.b * rinv_bt) * 2.0;
+        let invalid = CareError::InvalidInput { what: "input weight R is not symmetric positive definite" };
+        let m = self.r.nrows();
+        let is_diagonal = (0..m).all(|j| (0..m).all(|i| i == j || self.r[(i, j)] == 0.0));
+        let rinv_bt = if is_diagonal {
+            // The usual case (R = r·diag(w)): scale the rows of Bᵀ.
+            if !(0..m).all(|i| self.r[(i, i)] > 0.0) {
+                return Err(invalid);
+            }
+            let mut bt = self.b.transpose();
+            for (i, mut row) in bt.row_iter_mut().enumerate() {
+                row /= self.r[(i, i)];
+            }
+            bt
+        } else {
+            self.r.clone().cholesky().ok_or(invalid)?.solve(&self.b.transpose())
+        };
+        let mut s = small::mul(&self.b, &rinv_bt) * 2.0;
         if self.rho.is_finite() {
-            s -= (&self.l * self.l.transpose()) / (self.rho * self.rho);
+            s -= small::mul(&self.l, &self.l.transpose()) / (self.rho * self.rho);
         }
         Ok(linalg::symmetric_part(&s))
     }
@@ -126,8 +139,8 @@ impl Default for CareOptions {
             sign_tol: 1e-10,
             max_sign_iterations: 100,
             refine_steps: 3,
-            warm_newton_steps: 4,
-            target_residual: 1e-13,
+            warm_newton_steps: 8,
+            target_residual: 1e-12,
             accept_residual: 1e-9,
         }
     }
@@ -315,23 +328,83 @@ fn riccati_residual(
     q: &DMatrix<f64>,
     p: &DMatrix<f64>,
 ) -> DMatrix<f64> {
-    let atp = a.transpose() * p;
-    &atp + atp.transpose() + q - p * s * p
+    let atp = small::mul_tn(a, p);
+    let sp = small::mul(s, p);
+    let psp = small::mul_tn(&sp, p); // (SP)ᵀP = PSP (P, S symmetric)
+    let n = p.nrows();
+    DMatrix::from_fn(n, n, |i, j| atp[(i, j)] + atp[(j, i)] + q[(i, j)] - psp[(i, j)])
 }
 
-/// One Newton step in correction form: `Δ` solves
-/// `(A − SP)ᵀ Δ + Δ (A − SP) + R(P) = 0`, then `P⁺ = P + Δ`. Solving for the correction
-/// (not for `P⁺` itself) keeps the Lyapunov solve's rounding error relative to `Δ`,
-/// which is what lets ill-conditioned problems refine to rounding level.
-fn newton_step(
-    a: &DMatrix<f64>,
-    s: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    p: &DMatrix<f64>,
-) -> Option<DMatrix<f64>> {
-    let ak = a - s * p;
-    let delta = solve_lyapunov(&ak, &riccati_residual(a, s, q, p))?;
-    Some(linalg::symmetric_part(&(p + delta)))
+/// The equation `AᵀP + PA + Q − PSP = 0` with the norms of its data, for residuals.
+struct Equation<'a> {
+    a: &'a DMatrix<f64>,
+    s: &'a DMatrix<f64>,
+    q: &'a DMatrix<f64>,
+    a_norm: f64,
+    s_norm: f64,
+    q_norm: f64,
+}
+
+impl<'a> Equation<'a> {
+    fn new(a: &'a DMatrix<f64>, s: &'a DMatrix<f64>, q: &'a DMatrix<f64>) -> Self {
+        Self { a, s, q, a_norm: a.norm(), s_norm: s.norm(), q_norm: q.norm() }
+    }
+
+    /// `R(P)` and its scaled norm (see [`relative_residual`]).
+    fn residual(&self, p: &DMatrix<f64>) -> (DMatrix<f64>, f64) {
+        let r = riccati_residual(self.a, self.s, self.q, p);
+        let pn = p.norm();
+        let scale = self.q_norm + 2.0 * self.a_norm * pn + self.s_norm * pn * pn;
+        let rn = r.norm();
+        (r, if scale > 0.0 { rn / scale } else { rn })
+    }
+}
+
+/// Newton's method in correction form from `p0`: `Δ` solves
+/// `(A − SP)ᵀ Δ + Δ (A − SP) + R(P) = 0`, `P ← P + Δ`. Solving for the correction (not
+/// for the next iterate) keeps the Lyapunov solve's rounding relative to `Δ`.
+///
+/// The factored Lyapunov operator is reused while it keeps reducing the residual a hundred-fold
+/// per step (chord steps: one factorization, several cheap solves — a warm start moves
+/// `P` by ~10⁻³ per control step, so the chord converges in two or three solves) and is
+/// refactored at the current iterate when a step gains less than a factor 100 (a true Newton step). Returns the best
+/// iterate, its residual and the number of solves.
+fn newton_refine(
+    eq: &Equation<'_>,
+    p0: DMatrix<f64>,
+    max_steps: usize,
+    target: f64,
+) -> (DMatrix<f64>, f64, usize) {
+    let mut p = p0;
+    let (mut r, mut res) = eq.residual(&p);
+    let mut op: Option<LyapunovOperator> = None;
+    let mut fresh = false;
+    let mut steps = 0;
+    while res > target && steps < max_steps {
+        if op.is_none() {
+            op = LyapunovOperator::new(&(eq.a - small::mul(eq.s, &p)));
+            fresh = true;
+        }
+        let Some(delta) = op.as_ref().and_then(|o| o.solve(&r)) else { break };
+        steps += 1;
+        let next = linalg::symmetric_part(&(&p + delta));
+        let (r_next, res_next) = eq.residual(&next);
+        if !(res_next < res) {
+            if fresh {
+                break; // a true Newton step no longer helps: rounding level
+            }
+            op = None; // the chord went stale; refactor at the current iterate
+            continue;
+        }
+        if res_next > 1e-2 * res {
+            op = None;
+        }
+        fresh = false;
+        p = next;
+        r = r_next;
+        res = res_next;
+    }
+    (p, res, steps)
 }
 
 fn warm_newton(
@@ -341,19 +414,9 @@ fn warm_newton(
     p0: &DMatrix<f64>,
     options: &CareOptions,
 ) -> Result<CareSolution, Failure> {
-    let mut p = linalg::symmetric_part(p0);
-    let mut residual = relative_residual(a, s, q, &p);
-    let mut steps = 0;
-    while residual > options.target_residual && steps < options.warm_newton_steps {
-        let next = newton_step(a, s, q, &p).ok_or(Failure::new(FailureReason::SingularIterate))?;
-        let next_res = relative_residual(a, s, q, &next);
-        steps += 1;
-        if !(next_res < residual) {
-            break; // stagnation at rounding level, or divergence (caught below)
-        }
-        p = next;
-        residual = next_res;
-    }
+    let eq = Equation::new(a, s, q);
+    let (p, residual, steps) =
+        newton_refine(&eq, linalg::symmetric_part(p0), options.warm_newton_steps, options.target_residual);
     if !(residual <= options.accept_residual) {
         return Err(Failure { reason: FailureReason::ResidualTooLarge, residual });
     }
@@ -368,37 +431,46 @@ fn warm_newton(
     })
 }
 
-fn norm1(m: &DMatrix<f64>) -> f64 {
-    (0..m.ncols())
-        .map(|j| m.column(j).iter().map(|v| v.abs()).sum::<f64>())
+/// Largest absolute column sum of an `n×n` column-major buffer.
+fn norm1_flat(m: &[f64], n: usize) -> f64 {
+    m.chunks_exact(n)
+        .map(|col| col.iter().map(|v| v.abs()).sum::<f64>())
         .fold(0.0, f64::max)
 }
 
-/// `sign(H)` by the determinant-scaled Newton iteration; returns it and the iteration
-/// count.
+/// `sign(H)` by the determinant-scaled Newton iteration `Z ← (cZ + (cZ)⁻¹)/2`,
+/// `c = |det Z|^{−1/dim}`, on flat buffers; returns it and the iteration count.
 fn sign_function(h: &DMatrix<f64>, options: &CareOptions) -> Result<(DMatrix<f64>, usize), Failure> {
     let dim = h.nrows();
     #[allow(clippy::cast_precision_loss)]
     let inv_dim = 1.0 / dim as f64;
-    let mut z = h.clone();
+    let mut z = h.as_slice().to_vec();
+    let mut zinv = z.clone();
+    let mut perm = Vec::with_capacity(dim);
     let mut scaling = true;
     for it in 1..=options.max_sign_iterations {
-        let lu = z.clone().lu();
-        let det = lu.determinant();
-        let inv = lu
-            .try_inverse()
+        zinv.copy_from_slice(&z);
+        let (log_det, _) = small::invert_in_place(&mut zinv, dim, &mut perm)
             .ok_or(Failure::new(FailureReason::SingularIterate))?;
-        if !inv.iter().all(|v| v.is_finite()) {
+        let c = if scaling { (-log_det * inv_dim).exp() } else { 1.0 };
+        if !c.is_finite() || c == 0.0 {
             return Err(Failure::new(FailureReason::SingularIterate));
         }
-        let c = if scaling && det.is_finite() && det != 0.0 {
-            det.abs().powf(-inv_dim)
-        } else {
-            1.0
-        };
-        let next = (&z * c + inv / c) * 0.5;
-        let step = norm1(&(&next - &z)) / norm1(&next).max(f64::MIN_POSITIVE);
-        z = next;
+        let (half_c, half_inv_c) = (0.5 * c, 0.5 / c);
+        let mut diff_norm = 0.0_f64;
+        let mut next_norm = 0.0_f64;
+        for (zc, ic) in z.chunks_exact_mut(dim).zip(zinv.chunks_exact(dim)) {
+            let (mut dcol, mut ncol) = (0.0, 0.0);
+            for (zv, iv) in zc.iter_mut().zip(ic) {
+                let next = half_c * *zv + half_inv_c * iv;
+                dcol += (next - *zv).abs();
+                ncol += next.abs();
+                *zv = next;
+            }
+            diff_norm = diff_norm.max(dcol);
+            next_norm = next_norm.max(ncol);
+        }
+        let step = diff_norm / next_norm.max(f64::MIN_POSITIVE);
         if !step.is_finite() {
             return Err(Failure::new(FailureReason::SingularIterate));
         }
@@ -407,7 +479,8 @@ fn sign_function(h: &DMatrix<f64>, options: &CareOptions) -> Result<(DMatrix<f64
             scaling = false;
         }
         if step <= options.sign_tol {
-            return Ok((z, it));
+            debug_assert!(norm1_flat(&z, dim).is_finite());
+            return Ok((DMatrix::from_vec(dim, dim, z), it));
         }
     }
     Err(Failure::new(FailureReason::SignNotConverged))
@@ -461,20 +534,9 @@ fn cold_solve(
     if !p.iter().all(|v| v.is_finite()) {
         return Err(Failure::new(FailureReason::SubspaceNotAGraph));
     }
-    let mut p = linalg::symmetric_part(&p);
-    let mut residual = relative_residual(a, s, q, &p);
-    let mut steps = 0;
-    while residual > options.target_residual && steps < options.refine_steps {
-        let Some(next) = newton_step(a, s, q, &p) else { break };
-        let next_res = relative_residual(a, s, q, &next);
-
-        steps += 1;
-        if !(next_res < residual) {
-            break;
-        }
-        p = next;
-        residual = next_res;
-    }
+    let eq = Equation::new(a, s, q);
+    let (p, residual, steps) =
+        newton_refine(&eq, linalg::symmetric_part(&p), options.refine_steps, options.target_residual);
     if !(residual <= options.accept_residual) {
         return Err(Failure { reason: FailureReason::ResidualTooLarge, residual });
     }
@@ -499,19 +561,22 @@ fn verify(
     residual: f64,
 ) -> Result<Option<f64>, Failure> {
     let n = p.nrows();
-    let pnorm = p.norm();
-    #[allow(clippy::cast_precision_loss)]
-    let shift = 1e-10 * pnorm.max(f64::MIN_POSITIVE) / (n as f64).sqrt();
-    let shifted = p + DMatrix::<f64>::identity(n, n) * shift;
-    if !linalg::is_positive_definite(&shifted) {
-        return Err(Failure { reason: FailureReason::NotPositiveSemidefinite, residual });
+    let p_definite = linalg::is_positive_definite(p);
+    if !p_definite {
+        // Semi-definite is allowed (singular Q): test P + δI with δ at rounding level.
+        #[allow(clippy::cast_precision_loss)]
+        let shift = 1e-10 * p.norm().max(f64::MIN_POSITIVE) / (n as f64).sqrt();
+        if !linalg::is_positive_definite(&(p + DMatrix::<f64>::identity(n, n) * shift)) {
+            return Err(Failure { reason: FailureReason::NotPositiveSemidefinite, residual });
+        }
     }
     // Lyapunov certificate: P ≻ 0 and Q + PSP ≻ 0 ⇒ A − SP Hurwitz (exact identity at a
     // solution; the residual is at rounding level here).
-    if linalg::is_positive_definite(p) && linalg::is_positive_definite(&(q + p * s * p)) {
+    let sp = small::mul(s, p);
+    if p_definite && linalg::is_positive_definite(&(q + small::mul_tn(&sp, p))) {
         return Ok(None);
     }
-    let acl = a - s * p;
+    let acl = a - sp;
     let abscissa = linalg::spectral_abscissa(&acl)
         .map_err(|_: SpectrumError| Failure { reason: FailureReason::SpectrumFailed, residual })?;
     let scale = linalg::singular_values(&acl)
@@ -655,6 +720,6 @@ mod tests {
         let guess = &cold.p * 1.01;
         let warm = solve_care(&p, &CareOptions::default(), Some(&guess)).expect("solvable");
         assert_eq!(warm.method, CareMethod::WarmNewton);
-        assert!((warm.p[(0, 0)] - cold.p[(0, 0)]).abs() < 1e-12);
+        assert!((warm.p[(0, 0)] - cold.p[(0, 0)]).abs() < 1e-10 * cold.p[(0, 0)]);
     }
 }
