@@ -7,7 +7,7 @@
 
 use std::hint::black_box;
 
-use agvlab::control::hinf::HinfController;
+use agvlab::control::hinf::{HinfController, HinfTuning};
 use agvlab::estimate::hinf_kf::{FilterConfig, HinfKalmanFilter};
 use agvlab::estimate::measurement::LinearMeasurement;
 use agvlab::math::linalg;
@@ -20,19 +20,42 @@ use agvlab::presets;
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{DMatrix, DVector};
 
-fn problem_at<M: DynamicModel>(model: &M, x: &DVector<f64>, u: &DVector<f64>, q: &[f64], r: &[f64], rho: f64) -> CareProblem {
+fn problem_at<M: DynamicModel>(
+    model: &M,
+    x: &DVector<f64>,
+    u: &DVector<f64>,
+    t: &HinfTuning,
+) -> CareProblem {
     let j = model.jacobians(x, u);
     let n = x.len();
-    CareProblem { a: j.a, b: j.b, q: linalg::diag(q), r: linalg::diag(r), l: DMatrix::identity(n, n), rho }
+    let r: Vec<f64> = t.r_weights.iter().map(|w| w * t.r).collect();
+    CareProblem {
+        a: j.a,
+        b: j.b,
+        q: linalg::diag(&t.q_diag),
+        r: linalg::diag(&r),
+        l: DMatrix::identity(n, n),
+        rho: t.rho,
+    }
 }
 
-fn bench_care<M: DynamicModel>(c: &mut Criterion, name: &str, model: &M, x0: DVector<f64>, x1: DVector<f64>, u: DVector<f64>, q: &[f64], r: &[f64]) {
-    let rho = 10.0;
-    let before = problem_at(model, &x0, &u, q, r, rho);
-    let now = problem_at(model, &x1, &u, q, r, rho);
+/// Cold and warm solves at `x1`, the warm start being the solution at `x0`.
+fn bench_care<M: DynamicModel>(
+    c: &mut Criterion,
+    name: &str,
+    model: &M,
+    x0: &DVector<f64>,
+    x1: &DVector<f64>,
+    u: &DVector<f64>,
+    t: &HinfTuning,
+) {
+    let before = problem_at(model, x0, u, t);
+    let now = problem_at(model, x1, u, t);
     let opts = CareOptions::default();
     let p_prev = solve_care(&before, &opts, None).expect("feasible").p;
-    c.bench_function(&format!("care/{name}/cold"), |b| b.iter(|| solve_care(black_box(&now), &opts, None).expect("feasible")));
+    c.bench_function(&format!("care/{name}/cold"), |b| {
+        b.iter(|| solve_care(black_box(&now), &opts, None).expect("feasible"))
+    });
     c.bench_function(&format!("care/{name}/warm"), |b| {
         b.iter(|| solve_care(black_box(&now), &opts, Some(black_box(&p_prev))).expect("feasible"))
     });
@@ -40,28 +63,36 @@ fn bench_care<M: DynamicModel>(c: &mut Criterion, name: &str, model: &M, x0: DVe
 
 fn riccati(c: &mut Criterion) {
     let car = CarModel::new(CarParams::mid_size_car(), ModelForm::Affine);
-    let t = presets::car_tuning(10.0);
-    let r: Vec<f64> = t.r_weights.iter().map(|w| w * t.r).collect();
     let x0 = DVector::from_column_slice(&[0.0, 0.0, 10.0, 0.1, 0.0, 0.1]);
     let x1 = DVector::from_column_slice(&[0.1, 0.0, 10.01, 0.1, 0.001, 0.1]);
-    bench_care(c, "car_6x2", &car, x0.clone(), x1.clone(), DVector::from_column_slice(&[50.0, 0.02]), &t.q_diag, &r);
+    let u = DVector::from_column_slice(&[50.0, 0.02]);
+    bench_care(c, "car_6x2", &car, &x0, &x1, &u, &presets::car_tuning(10.0));
 
     let ws4 = Ws4Model::new(Ws4Params::utility_vehicle(), ModelForm::Affine);
-    let t = presets::ws4_tuning(10.0);
-    let r: Vec<f64> = t.r_weights.iter().map(|w| w * t.r).collect();
-    bench_care(c, "ws4_6x3", &ws4, x0, x1, DVector::from_column_slice(&[60.0, 0.02, -0.01]), &t.q_diag, &r);
+    let u = DVector::from_column_slice(&[60.0, 0.02, -0.01]);
+    bench_care(c, "ws4_6x3", &ws4, &x0, &x1, &u, &presets::ws4_tuning(10.0));
 
-    let truck = TrailerAxleModel { params: TruckTrailerParams::light_truck() };
-    let t = presets::truck_tuning(10.0);
-    let r: Vec<f64> = t.r_weights.iter().map(|w| w * t.r).collect();
+    let truck = TrailerAxleModel {
+        params: TruckTrailerParams::light_truck(),
+    };
     let y0 = DVector::from_column_slice(&[0.0, 0.0, 0.1, 0.05]);
     let y1 = DVector::from_column_slice(&[0.05, 0.0, 0.101, 0.051]);
-    bench_care(c, "truck_4x2", &truck, y0, y1, DVector::from_column_slice(&[5.0, 0.05]), &t.q_diag, &r);
+    let u = DVector::from_column_slice(&[5.0, 0.05]);
+    bench_care(
+        c,
+        "truck_4x2",
+        &truck,
+        &y0,
+        &y1,
+        &u,
+        &presets::truck_tuning(10.0),
+    );
 }
 
 fn controller_and_filter(c: &mut Criterion) {
     let car = CarModel::new(CarParams::mid_size_car(), ModelForm::Affine);
-    let mut ctrl = HinfController::new(car, presets::car_tuning(10.0), Some(presets::car_limits())).expect("tuning");
+    let mut ctrl = HinfController::new(car, presets::car_tuning(10.0), Some(presets::car_limits()))
+        .expect("tuning");
     let xd = DVector::from_column_slice(&[0.0, 0.0, 10.0, 0.0, 0.0, 0.0]);
     let ud = DVector::zeros(2);
     let mut x = DVector::from_column_slice(&[0.0, 0.2, 10.0, 0.0, 0.01, 0.0]);
@@ -78,7 +109,11 @@ fn controller_and_filter(c: &mut Criterion) {
         })
     });
 
-    let cfg = FilterConfig::diagonal(&[1e-4, 1e-4, 0.05, 0.05, 1e-4, 1e-3], &[1.0, 1.0, 0.25, 0.25, 0.01, 0.01], 0.01);
+    let cfg = FilterConfig::diagonal(
+        &[1e-4, 1e-4, 0.05, 0.05, 1e-4, 1e-3],
+        &[1.0, 1.0, 0.25, 0.25, 0.01, 0.01],
+        0.01,
+    );
     let mut kf = HinfKalmanFilter::new(car, xd.clone(), cfg);
     let sensors = LinearMeasurement::velocities_and_heading(CarState::NAMES);
     let r = linalg::diag(&[4e-4, 4e-4, 4e-6]);

@@ -1,1 +1,14 @@
-fn main(){}
+//! The `agvlab` binary: parse the command line, run, map errors to exit codes.
+
+use clap::Parser;
+
+fn main() {
+    let cli = agvlab::cli::Cli::parse();
+    match agvlab::cli::run(&cli) {
+        Ok(out) => print!("{out}"),
+        Err(err) => {
+            eprintln!("agvlab: error: {err}");
+            std::process::exit(err.exit_code());
+        }
+    }
+}

@@ -13,7 +13,12 @@ use crate::control::hinf::HinfTuning;
 /// (r); inputs of 1000 N·m and 0.1 rad. Feasible for ρ above ≈ 8 at typical points.
 #[must_use]
 pub fn car_tuning(rho: f64) -> HinfTuning {
-    HinfTuning::new(vec![4.0, 100.0, 4.0, 4.0, 400.0, 25.0], 1.0, vec![1e-6, 100.0], rho)
+    HinfTuning::new(
+        vec![4.0, 100.0, 4.0, 4.0, 400.0, 25.0],
+        1.0,
+        vec![1e-6, 100.0],
+        rho,
+    )
 }
 
 /// Car actuator limits: ±3000 N·m, ±0.5 rad.
@@ -25,7 +30,12 @@ pub fn car_limits() -> InputLimits {
 /// 4WS: the car's state weights; inputs of 2000 N per axle and 0.1 rad on each axle.
 #[must_use]
 pub fn ws4_tuning(rho: f64) -> HinfTuning {
-    HinfTuning::new(vec![4.0, 100.0, 4.0, 4.0, 400.0, 25.0], 1.0, vec![2.5e-7, 100.0, 100.0], rho)
+    HinfTuning::new(
+        vec![4.0, 100.0, 4.0, 4.0, 400.0, 25.0],
+        1.0,
+        vec![2.5e-7, 100.0, 100.0],
+        rho,
+    )
 }
 
 /// 4WS actuator limits: ±4000 N per axle, ±0.5 rad front, ±0.3 rad rear.

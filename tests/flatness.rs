@@ -44,8 +44,14 @@ fn y2_dot_does_not_depend_on_the_input() {
                 let xd = model.f(&x, &u);
                 // ẏ₂ = L_f m V̇_y − I_z ṙ from the model's own derivatives.
                 let chain = p.lf_m * p.mass_kg * xd[1] - p.iz_kgm2 * xd[2];
-                let scale = (p.lf_m * p.mass_kg * xd[1]).abs().max((p.iz_kgm2 * xd[2]).abs()).max(1.0);
-                assert!((chain - closed).abs() <= 1e-10 * scale, "{form:?}: {chain} vs {closed} at {x}, u {u}");
+                let scale = (p.lf_m * p.mass_kg * xd[1])
+                    .abs()
+                    .max((p.iz_kgm2 * xd[2]).abs())
+                    .max(1.0);
+                assert!(
+                    (chain - closed).abs() <= 1e-10 * scale,
+                    "{form:?}: {chain} vs {closed} at {x}, u {u}"
+                );
             }
         }
     }
@@ -57,7 +63,12 @@ fn y2_dot_does_not_depend_on_the_input() {
 fn delta_phi_reproduce_differentiated_trajectories() {
     let model = Velocity3Model::new(CarParams::mid_size_car(), ModelForm::Affine);
     let dt = 1e-4;
-    let u_of = |t: f64| DVector::from_column_slice(&[400.0 * (0.7 * t).sin() + 150.0, 0.03 * (1.3 * t).sin() + 0.01 * (3.1 * t).cos()]);
+    let u_of = |t: f64| {
+        DVector::from_column_slice(&[
+            400.0 * (0.7 * t).sin() + 150.0,
+            0.03 * (1.3 * t).sin() + 0.01 * (3.1 * t).cos(),
+        ])
+    };
     let mut x = DVector::from_column_slice(&[12.0, 0.1, 0.05]);
     let mut ts = Vec::new();
     let mut ys = Vec::new();
@@ -87,9 +98,17 @@ fn delta_phi_reproduce_differentiated_trajectories() {
         let e2 = (pred[1] - y2_ddot).abs() / pred[1].abs().max(100.0);
         worst1 = worst1.max(e1);
         worst2 = worst2.max(e2);
-        assert!(e1 < 1e-4 && e2 < 1e-3, "t = {}: ẏ₁ {y1_dot} vs {} ; ÿ₂ {y2_ddot} vs {}", ts[k], pred[0], pred[1]);
+        assert!(
+            e1 < 1e-4 && e2 < 1e-3,
+            "t = {}: ẏ₁ {y1_dot} vs {} ; ÿ₂ {y2_ddot} vs {}",
+            ts[k],
+            pred[0],
+            pred[1]
+        );
     }
-    eprintln!("Δu+Φ vs differentiated trajectory: worst relative error ẏ₁ {worst1:.2e}, ÿ₂ {worst2:.2e}");
+    eprintln!(
+        "Δu+Φ vs differentiated trajectory: worst relative error ẏ₁ {worst1:.2e}, ÿ₂ {worst2:.2e}"
+    );
 }
 
 #[test]
@@ -102,16 +121,32 @@ fn det_delta_matches_closed_form_and_not_the_chapter() {
         let x = common::uniform_point(&mut rng, XB);
         let (delta, _) = model.delta_phi(&x).expect("speed");
         let closed = model.delta_determinant(x[0]);
-        assert!((delta.determinant() - closed).abs() <= 1e-9 * closed.abs(), "{} vs {closed}", delta.determinant());
+        assert!(
+            (delta.determinant() - closed).abs() <= 1e-9 * closed.abs(),
+            "{} vs {closed}",
+            delta.determinant()
+        );
         // (8.211) with I_r = 0: (−C_f R)(L_f² y₁² m² − C_r l L_r L_f m + C_r I_z L_r)/(I_z R² y₁ m²)
-        let (m, iz, lf, lr, cr, cf, r) = (p.mass_kg, p.iz_kgm2, p.lf_m, p.lr_m, p.cr_n_per_rad, p.cf_n_per_rad, p.wheel_radius_m);
+        let (m, iz, lf, lr, cr, cf, r) = (
+            p.mass_kg,
+            p.iz_kgm2,
+            p.lf_m,
+            p.lr_m,
+            p.cr_n_per_rad,
+            p.cf_n_per_rad,
+            p.wheel_radius_m,
+        );
         let l = lf + lr;
         let y1 = x[0];
-        let chapter = (-cf * r) * (lf * lf * y1 * y1 * m * m - cr * l * lr * lf * m + cr * iz * lr) / (iz * r * r * y1 * m * m);
+        let chapter = (-cf * r) * (lf * lf * y1 * y1 * m * m - cr * l * lr * lf * m + cr * iz * lr)
+            / (iz * r * r * y1 * m * m);
         chapter_worst = chapter_worst.max((chapter - closed).abs() / closed.abs());
     }
     eprintln!("chapter (8.211) vs derived det Δ: worst relative disagreement {chapter_worst:.2}");
-    assert!(chapter_worst > 0.1, "the printed determinant should disagree");
+    assert!(
+        chapter_worst > 0.1,
+        "the printed determinant should disagree"
+    );
 }
 
 #[test]
@@ -119,13 +154,25 @@ fn low_speed_and_singular_points_are_errors_not_panics() {
     let mut p = CarParams::mid_size_car();
     let model = Velocity3Model::new(p, ModelForm::Affine);
     let x = DVector::from_column_slice(&[0.2, 0.0, 0.0]);
-    assert!(matches!(model.delta_phi(&x), Err(FlatnessError::SpeedTooLow { .. })));
+    assert!(matches!(
+        model.delta_phi(&x),
+        Err(FlatnessError::SpeedTooLow { .. })
+    ));
     // A dynamic index below one makes Δ singular at a real speed.
     p.iz_kgm2 = 0.8 * p.mass_kg * p.lf_m * p.lr_m;
     let model = Velocity3Model::new(p, ModelForm::Affine);
     let l = p.wheelbase_m();
-    let vx_sing = (p.cr_n_per_rad * l * (p.mass_kg * p.lf_m * p.lr_m - p.iz_kgm2)).sqrt() / (p.lf_m * p.mass_kg);
-    assert!(model.delta_determinant(vx_sing).abs() < 1e-9 * model.delta_determinant(2.0 * vx_sing).abs());
-    let y = model.flat_outputs(&DVector::from_column_slice(&[vx_sing, 0.2, 0.1])).expect("speed");
-    assert!(matches!(model.state_from_flat(&y), Err(FlatnessError::Singular { .. })));
+    let vx_sing = (p.cr_n_per_rad * l * (p.mass_kg * p.lf_m * p.lr_m - p.iz_kgm2)).sqrt()
+        / (p.lf_m * p.mass_kg);
+    assert!(
+        model.delta_determinant(vx_sing).abs()
+            < 1e-9 * model.delta_determinant(2.0 * vx_sing).abs()
+    );
+    let y = model
+        .flat_outputs(&DVector::from_column_slice(&[vx_sing, 0.2, 0.1]))
+        .expect("speed");
+    assert!(matches!(
+        model.state_from_flat(&y),
+        Err(FlatnessError::Singular { .. })
+    ));
 }

@@ -23,7 +23,12 @@ use nalgebra::DVector;
 /// Bryson-rule tuning for the car: errors of 0.5 m (X), 0.1 m (Y), 0.5 m/s, 0.05 rad,
 /// 0.2 rad/s; inputs of 1000 N·m and 0.1 rad.
 fn car_tuning(rho: f64) -> HinfTuning {
-    HinfTuning::new(vec![4.0, 100.0, 4.0, 4.0, 400.0, 25.0], 1.0, vec![1e-6, 100.0], rho)
+    HinfTuning::new(
+        vec![4.0, 100.0, 4.0, 4.0, 400.0, 25.0],
+        1.0,
+        vec![1e-6, 100.0],
+        rho,
+    )
 }
 
 fn mismatched_car() -> CarParams {
@@ -46,7 +51,8 @@ struct Tracking {
 fn track_circle(tuning: HinfTuning) -> Tracking {
     let design = CarModel::new(CarParams::mid_size_car(), ModelForm::Affine);
     let plant = CarModel::new(mismatched_car(), ModelForm::Full);
-    let mut c = HinfController::new(design, tuning, Some(InputLimits::symmetric(&[3000.0, 0.5]))).expect("tuning");
+    let mut c = HinfController::new(design, tuning, Some(InputLimits::symmetric(&[3000.0, 0.5])))
+        .expect("tuning");
     let ud = DVector::from_column_slice(&[0.0, 0.03]);
     let mut xd = DVector::from_column_slice(&[0.0, 0.0, 10.0, 0.0, 0.0, 0.0]);
     for _ in 0..20 {
@@ -77,17 +83,34 @@ fn track_circle(tuning: HinfTuning) -> Tracking {
             n += 1.0;
         }
     }
-    Tracking { rmse: se.map(|s| (s / n).sqrt()), failures: c.stats().failures, v0, v_end }
+    Tracking {
+        rmse: se.map(|s| (s / n).sqrt()),
+        failures: c.stats().failures,
+        v0,
+        v_end,
+    }
 }
 
 #[test]
 fn car_tracks_a_circle_on_a_mismatched_full_model() {
     for (name, rho) in [("H-inf rho=10", 10.0), ("LQR", f64::INFINITY)] {
         let t = track_circle(car_tuning(rho));
-        eprintln!("{name}: RMSE X {:.4} m, Y {:.4} m, psi {:.5} rad; V {:.3e} -> {:.3e}", t.rmse[0], t.rmse[1], t.rmse[2], t.v0, t.v_end);
+        eprintln!(
+            "{name}: RMSE X {:.4} m, Y {:.4} m, psi {:.5} rad; V {:.3e} -> {:.3e}",
+            t.rmse[0], t.rmse[1], t.rmse[2], t.v0, t.v_end
+        );
         assert_eq!(t.failures, 0);
-        assert!(t.rmse[0] <= 0.02 && t.rmse[1] <= 0.01 && t.rmse[2] <= 0.002, "{name}: {:?}", t.rmse);
-        assert!(t.v_end < 1e-2 * t.v0, "{name}: V did not decay: {} -> {}", t.v0, t.v_end);
+        assert!(
+            t.rmse[0] <= 0.02 && t.rmse[1] <= 0.01 && t.rmse[2] <= 0.002,
+            "{name}: {:?}",
+            t.rmse
+        );
+        assert!(
+            t.v_end < 1e-2 * t.v0,
+            "{name}: V did not decay: {} -> {}",
+            t.v0,
+            t.v_end
+        );
     }
     // The chapter's literal law (no feed-forward) leaves a steady-state error on a
     // reference that needs a nonzero steering angle.
@@ -95,7 +118,10 @@ fn car_tracks_a_circle_on_a_mismatched_full_model() {
     lit.law = ControlLaw::Literal;
     let lit = track_circle(lit);
     let ff = track_circle(car_tuning(10.0));
-    eprintln!("literal law: RMSE X {:.4} Y {:.4}", lit.rmse[0], lit.rmse[1]);
+    eprintln!(
+        "literal law: RMSE X {:.4} Y {:.4}",
+        lit.rmse[0], lit.rmse[1]
+    );
     assert!(lit.rmse[0] + lit.rmse[1] > 5.0 * (ff.rmse[0] + ff.rmse[1]));
 }
 
@@ -110,7 +136,17 @@ fn gain_stabilizes_every_linearization() {
         tuning.gain = gain;
         for _ in 0..300 {
             let mut c = HinfController::new(model, tuning.clone(), None).expect("tuning");
-            let x = common::uniform_point(&mut rng, &[(-50.0, 50.0), (-50.0, 50.0), (3.0, 35.0), (-1.0, 1.0), (-pi, pi), (-0.5, 0.5)]);
+            let x = common::uniform_point(
+                &mut rng,
+                &[
+                    (-50.0, 50.0),
+                    (-50.0, 50.0),
+                    (3.0, 35.0),
+                    (-1.0, 1.0),
+                    (-pi, pi),
+                    (-0.5, 0.5),
+                ],
+            );
             let u = common::uniform_point(&mut rng, &[(-1500.0, 1500.0), (-0.2, 0.2)]);
             c.set_applied_input(u.clone());
             let step = c.step(&x, &x, &u);
@@ -127,7 +163,10 @@ fn gain_stabilizes_every_linearization() {
             let jac = model.jacobians(&x, &u);
             let k = c.gain().expect("gain");
             let abscissa = linalg::spectral_abscissa(&(&jac.a - &jac.b * k)).expect("finite");
-            assert!(abscissa < 0.0, "{gain:?}: closed loop abscissa {abscissa} at {x}");
+            assert!(
+                abscissa < 0.0,
+                "{gain:?}: closed loop abscissa {abscissa} at {x}"
+            );
         }
         eprintln!("{gain:?}: rho = 20 infeasible at {infeasible}/300 random points");
         assert!(infeasible < 30);
@@ -148,7 +187,10 @@ fn riccati_solution_grows_as_rho_shrinks() {
         let p = c.riccati_solution().expect("P").clone();
         if let Some(prev) = &last {
             let min_eig = (&p - prev).symmetric_eigenvalues().min();
-            assert!(min_eig >= -1e-9 * p.norm(), "rho {rho}: P_rho - P_prev has eigenvalue {min_eig}");
+            assert!(
+                min_eig >= -1e-9 * p.norm(),
+                "rho {rho}: P_rho - P_prev has eigenvalue {min_eig}"
+            );
         }
         last = Some(p);
     }
@@ -165,11 +207,22 @@ fn keeps_last_good_gain_and_counts_failures() {
     assert!(first.care_error.is_none());
     let k_good = c.gain().expect("gain").clone();
     // Make every further solve fail its acceptance test.
-    let strict = CareOptions { accept_residual: 0.0, target_residual: 0.0, ..CareOptions::default() };
+    let strict = CareOptions {
+        accept_residual: 0.0,
+        target_residual: 0.0,
+        ..CareOptions::default()
+    };
     let mut c = c.with_care_options(strict);
     let x2 = DVector::from_column_slice(&[1.0, 0.3, 12.0, 0.1, 0.02, 0.01]);
     let step = c.step(&x2, &xd, &ud);
-    assert!(matches!(step.care_error, Some(CareError::NumericallyUnreliable { .. })), "{:?}", step.care_error);
+    assert!(
+        matches!(
+            step.care_error,
+            Some(CareError::NumericallyUnreliable { .. })
+        ),
+        "{:?}",
+        step.care_error
+    );
     assert_eq!(c.gain(), Some(&k_good));
     assert_eq!(c.stats().failures, 1);
     assert_eq!(c.stats().solves, 2);
@@ -190,7 +243,10 @@ fn raw_truck_model_never_gets_a_gain() {
     c.set_applied_input(ud.clone());
     for _ in 0..10 {
         let st = c.step(&x, &xd, &ud);
-        assert!(matches!(st.care_error, Some(CareError::NotStabilizable { .. })));
+        assert!(matches!(
+            st.care_error,
+            Some(CareError::NotStabilizable { .. })
+        ));
         assert!(st.feedforward_only);
         assert_eq!(st.u, ud);
     }
@@ -219,8 +275,18 @@ fn ws4_regulates_a_lateral_offset_on_a_mismatched_full_model() {
     truth.cr_per_rad *= 0.9;
     let design = Ws4Model::new(nominal, ModelForm::Affine);
     let plant = Ws4Model::new(truth, ModelForm::Full);
-    let tuning = HinfTuning::new(vec![4.0, 100.0, 4.0, 4.0, 400.0, 25.0], 1.0, vec![2.5e-7, 100.0, 100.0], 10.0);
-    let mut c = HinfController::new(design, tuning, Some(InputLimits::symmetric(&[4000.0, 0.5, 0.3]))).expect("tuning");
+    let tuning = HinfTuning::new(
+        vec![4.0, 100.0, 4.0, 4.0, 400.0, 25.0],
+        1.0,
+        vec![2.5e-7, 100.0, 100.0],
+        10.0,
+    );
+    let mut c = HinfController::new(
+        design,
+        tuning,
+        Some(InputLimits::symmetric(&[4000.0, 0.5, 0.3])),
+    )
+    .expect("tuning");
     // Straight line at 12 m/s: feed-forward traction balances drag.
     let v = 12.0;
     let ud = DVector::from_column_slice(&[0.5 * nominal.drag_kg_per_m * v * v, 0.0, 0.0]);
@@ -234,7 +300,9 @@ fn ws4_regulates_a_lateral_offset_on_a_mismatched_full_model() {
         x = rk4(&plant, &x, &st.u, 0.01, 10);
         xd = rk4(&design, &xd, &ud, 0.01, 10);
         if k >= 1000 {
-            worst_late = worst_late.max((x[1] - xd[1]).abs()).max((x[0] - xd[0]).abs());
+            worst_late = worst_late
+                .max((x[1] - xd[1]).abs())
+                .max((x[0] - xd[0]).abs());
         }
     }
     eprintln!("4WS: worst |X|,|Y| error over t in [10, 15] s: {worst_late:.4} m");
@@ -248,7 +316,8 @@ fn truck_trailer_regulates_the_trailer_onto_a_line() {
     let design = TrailerAxleModel { params };
     let plant = TruckTrailerModel { params };
     let tuning = HinfTuning::new(vec![1.0, 10.0, 1.0, 1.0], 1.0, vec![1.0, 1.0], 10.0);
-    let mut c = HinfController::new(design, tuning, Some(InputLimits::symmetric(&[8.0, 0.6]))).expect("tuning");
+    let mut c = HinfController::new(design, tuning, Some(InputLimits::symmetric(&[8.0, 0.6])))
+        .expect("tuning");
     let v = 4.0;
     let ud = DVector::from_column_slice(&[v, 0.0]);
     // Trailer axle reference on y = 0 heading +x; truck starts 0.8 m to the side.

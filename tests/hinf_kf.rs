@@ -9,10 +9,14 @@
 
 mod common;
 
-use agvlab::estimate::hinf_kf::{ExtendedKalmanFilter, FilterConfig, FilterError, HinfKalmanFilter};
-use agvlab::estimate::measurement::{LinearMeasurement, TrailerAxleSensors};
-use agvlab::estimate::observability::{observability_rank, output_sensitivity_rank, unobservable_directions};
 use agvlab::estimate::MeasurementModel;
+use agvlab::estimate::hinf_kf::{
+    ExtendedKalmanFilter, FilterConfig, FilterError, HinfKalmanFilter,
+};
+use agvlab::estimate::measurement::{LinearMeasurement, TrailerAxleSensors};
+use agvlab::estimate::observability::{
+    observability_rank, output_sensitivity_rank, unobservable_directions,
+};
 use agvlab::math::integrate::rk4;
 use agvlab::math::linalg;
 use agvlab::model::car::{CarModel, CarParams, CarState};
@@ -21,7 +25,11 @@ use agvlab::model::{DynamicModel, ModelForm};
 use nalgebra::{DMatrix, DVector};
 
 fn car_filter_config(theta: f64) -> FilterConfig {
-    FilterConfig::diagonal(&[1e-4, 1e-4, 0.05, 0.05, 1e-4, 1e-3], &[1.0, 1.0, 0.25, 0.25, 0.01, 0.01], theta)
+    FilterConfig::diagonal(
+        &[1e-4, 1e-4, 0.05, 0.05, 1e-4, 1e-3],
+        &[1.0, 1.0, 0.25, 0.25, 0.01, 0.01],
+        theta,
+    )
 }
 
 struct Sensors {
@@ -42,7 +50,12 @@ fn car_sensors() -> Sensors {
 }
 
 fn noisy(rng: &mut rand_chacha::ChaCha8Rng, y: DVector<f64>, r: &DMatrix<f64>) -> DVector<f64> {
-    DVector::from_iterator(y.len(), y.iter().enumerate().map(|(i, v)| v + r[(i, i)].sqrt() * common::normal(rng)))
+    DVector::from_iterator(
+        y.len(),
+        y.iter()
+            .enumerate()
+            .map(|(i, v)| v + r[(i, i)].sqrt() * common::normal(rng)),
+    )
 }
 
 #[test]
@@ -67,23 +80,35 @@ fn theta_zero_equals_the_extended_kalman_filter() {
         hkf.predict(&u, 0.01);
         ekf.predict(&u, 0.01);
         let y = noisy(&mut rng, sensors.vel_heading.h(&x), &sensors.r_vel);
-        hkf.correct(&sensors.vel_heading, &y, &sensors.r_vel).expect("update");
-        ekf.correct(&sensors.vel_heading, &y, &sensors.r_vel).expect("update");
+        hkf.correct(&sensors.vel_heading, &y, &sensors.r_vel)
+            .expect("update");
+        ekf.correct(&sensors.vel_heading, &y, &sensors.r_vel)
+            .expect("update");
         if k % 10 == 0 {
             let g = noisy(&mut rng, sensors.gnss.h(&x), &sensors.r_gnss);
-            hkf.correct(&sensors.gnss, &g, &sensors.r_gnss).expect("update");
-            ekf.correct(&sensors.gnss, &g, &sensors.r_gnss).expect("update");
+            hkf.correct(&sensors.gnss, &g, &sensors.r_gnss)
+                .expect("update");
+            ekf.correct(&sensors.gnss, &g, &sensors.r_gnss)
+                .expect("update");
         }
         let dx = (hkf.estimate() - ekf.estimate()).amax() / hkf.estimate().amax().max(1.0);
         let dp = (hkf.covariance() - ekf.covariance()).amax() / hkf.covariance().amax();
         worst_x = worst_x.max(dx);
         worst_p = worst_p.max(dp);
     }
-    eprintln!("theta = 0 vs EKF over 1000 steps: worst relative difference x {worst_x:.2e}, P {worst_p:.2e}");
-    assert!(worst_x <= 1e-12 && worst_p <= 1e-12, "x {worst_x:e}, P {worst_p:e}");
+    eprintln!(
+        "theta = 0 vs EKF over 1000 steps: worst relative difference x {worst_x:.2e}, P {worst_p:.2e}"
+    );
+    assert!(
+        worst_x <= 1e-12 && worst_p <= 1e-12,
+        "x {worst_x:e}, P {worst_p:e}"
+    );
     // And the estimate is good (the filter works, not just agrees).
     let err = hkf.estimate() - &x;
-    assert!(err[0].abs() < 0.1 && err[1].abs() < 0.1 && err[4].abs() < 0.01, "{err}");
+    assert!(
+        err[0].abs() < 0.1 && err[1].abs() < 0.1 && err[4].abs() < 0.01,
+        "{err}"
+    );
 }
 
 #[test]
@@ -96,15 +121,25 @@ fn theta_bound_failure_is_reported_not_fatal() {
     let mut kf = HinfKalmanFilter::new(design, x0.clone(), car_filter_config(1e6));
     kf.predict(&DVector::zeros(2), 0.01);
     let y = sensors.vel_heading.h(&x0);
-    let rep = kf.correct(&sensors.vel_heading, &y, &sensors.r_vel).expect("update");
+    let rep = kf
+        .correct(&sensors.vel_heading, &y, &sensors.r_vel)
+        .expect("update");
     assert!(!rep.theta_bound_holds);
     assert_eq!(rep.theta_used, 0.0);
     assert_eq!(kf.stats().theta_bound_violations, 1);
     // A feasible θ keeps the bound, is more cautious (larger posterior covariance) and
     // still converges on the simulated car.
     let truth_model = CarModel::new(params, ModelForm::Full);
-    let mut h = HinfKalmanFilter::new(design, DVector::from_column_slice(&[0.5, -0.5, 9.5, 0.1, 0.05, 0.0]), car_filter_config(0.02));
-    let mut e = HinfKalmanFilter::new(design, DVector::from_column_slice(&[0.5, -0.5, 9.5, 0.1, 0.05, 0.0]), car_filter_config(0.0));
+    let mut h = HinfKalmanFilter::new(
+        design,
+        DVector::from_column_slice(&[0.5, -0.5, 9.5, 0.1, 0.05, 0.0]),
+        car_filter_config(0.02),
+    );
+    let mut e = HinfKalmanFilter::new(
+        design,
+        DVector::from_column_slice(&[0.5, -0.5, 9.5, 0.1, 0.05, 0.0]),
+        car_filter_config(0.0),
+    );
     let mut rng = common::rng(42);
     let mut x = x0;
     for k in 0..1000 {
@@ -115,19 +150,27 @@ fn theta_bound_failure_is_reported_not_fatal() {
         h.predict(&u, 0.01);
         e.predict(&u, 0.01);
         let y = noisy(&mut rng, sensors.vel_heading.h(&x), &sensors.r_vel);
-        let rep = h.correct(&sensors.vel_heading, &y, &sensors.r_vel).expect("update");
+        let rep = h
+            .correct(&sensors.vel_heading, &y, &sensors.r_vel)
+            .expect("update");
         assert!(rep.theta_bound_holds, "step {k}");
-        e.correct(&sensors.vel_heading, &y, &sensors.r_vel).expect("update");
+        e.correct(&sensors.vel_heading, &y, &sensors.r_vel)
+            .expect("update");
         if k % 10 == 0 {
             let g = noisy(&mut rng, sensors.gnss.h(&x), &sensors.r_gnss);
-            h.correct(&sensors.gnss, &g, &sensors.r_gnss).expect("update");
-            e.correct(&sensors.gnss, &g, &sensors.r_gnss).expect("update");
+            h.correct(&sensors.gnss, &g, &sensors.r_gnss)
+                .expect("update");
+            e.correct(&sensors.gnss, &g, &sensors.r_gnss)
+                .expect("update");
         }
     }
     assert_eq!(h.stats().theta_bound_violations, 0);
     assert!(h.covariance().trace() > e.covariance().trace());
     let err = h.estimate() - &x;
-    assert!(err[0].abs() < 0.1 && err[1].abs() < 0.1 && err[4].abs() < 0.01, "{err}");
+    assert!(
+        err[0].abs() < 0.1 && err[1].abs() < 0.1 && err[4].abs() < 0.01,
+        "{err}"
+    );
 }
 
 #[test]
@@ -137,12 +180,21 @@ fn bad_measurements_are_errors_and_leave_the_estimate() {
     let x0 = DVector::from_column_slice(&[0.0, 0.0, 10.0, 0.0, 0.0, 0.0]);
     let mut kf = HinfKalmanFilter::new(design, x0.clone(), car_filter_config(0.0));
     let nan = DVector::from_column_slice(&[f64::NAN, 0.0, 0.0]);
-    assert_eq!(kf.correct(&sensors.vel_heading, &nan, &sensors.r_vel), Err(FilterError::NonFiniteMeasurement));
+    assert_eq!(
+        kf.correct(&sensors.vel_heading, &nan, &sensors.r_vel),
+        Err(FilterError::NonFiniteMeasurement)
+    );
     let short = DVector::from_column_slice(&[1.0]);
-    assert!(matches!(kf.correct(&sensors.vel_heading, &short, &sensors.r_vel), Err(FilterError::Dimension { .. })));
+    assert!(matches!(
+        kf.correct(&sensors.vel_heading, &short, &sensors.r_vel),
+        Err(FilterError::Dimension { .. })
+    ));
     let bad_r = -DMatrix::<f64>::identity(3, 3);
     let y = sensors.vel_heading.h(&x0);
-    assert_eq!(kf.correct(&sensors.vel_heading, &y, &bad_r), Err(FilterError::MeasurementCovariance));
+    assert_eq!(
+        kf.correct(&sensors.vel_heading, &y, &bad_r),
+        Err(FilterError::MeasurementCovariance)
+    );
     assert_eq!(kf.estimate(), &x0);
 }
 
@@ -155,21 +207,39 @@ fn heading_innovation_is_wrapped() {
     let mut kf = HinfKalmanFilter::new(design, x0, car_filter_config(0.0));
     // A heading reading of −π + 0.01 is 0.02 rad away, not 2π − 0.02.
     let y = DVector::from_column_slice(&[10.0, 0.0, -pi + 0.01]);
-    let rep = kf.correct(&sensors.vel_heading, &y, &sensors.r_vel).expect("update");
-    assert!((rep.innovation[2] - 0.02).abs() < 1e-12, "{}", rep.innovation[2]);
+    let rep = kf
+        .correct(&sensors.vel_heading, &y, &sensors.r_vel)
+        .expect("update");
+    assert!(
+        (rep.innovation[2] - 0.02).abs() < 1e-12,
+        "{}",
+        rep.innovation[2]
+    );
 }
 
 #[test]
 fn car_position_is_unobservable_from_velocities_and_heading() {
     let model = CarModel::new(CarParams::mid_size_car(), ModelForm::Full);
-    let c = LinearMeasurement::velocities_and_heading(CarState::NAMES).matrix().clone();
+    let c = LinearMeasurement::velocities_and_heading(CarState::NAMES)
+        .matrix()
+        .clone();
     let mut with_gnss = c.clone().resize_vertically(5, 0.0);
     with_gnss[(3, 0)] = 1.0;
     with_gnss[(4, 1)] = 1.0;
     let mut rng = common::rng(43);
     let pi = std::f64::consts::PI;
     for _ in 0..200 {
-        let x = common::uniform_point(&mut rng, &[(-100.0, 100.0), (-100.0, 100.0), (3.0, 30.0), (-1.0, 1.0), (-pi, pi), (-0.5, 0.5)]);
+        let x = common::uniform_point(
+            &mut rng,
+            &[
+                (-100.0, 100.0),
+                (-100.0, 100.0),
+                (3.0, 30.0),
+                (-1.0, 1.0),
+                (-pi, pi),
+                (-0.5, 0.5),
+            ],
+        );
         let u = common::uniform_point(&mut rng, &[(-1000.0, 1000.0), (-0.2, 0.2)]);
         let a = model.jacobians(&x, &u).a;
         assert_eq!(observability_rank(&a, &c).expect("finite"), 4);
@@ -182,7 +252,10 @@ fn car_position_is_unobservable_from_velocities_and_heading() {
         }
         assert_eq!(observability_rank(&a, &with_gnss).expect("finite"), 6);
         let chapter = LinearMeasurement::velocities_and_heading(CarState::NAMES);
-        assert_eq!(output_sensitivity_rank(&model, &chapter, &x, &u, 0.05, 60).expect("finite"), 4);
+        assert_eq!(
+            output_sensitivity_rank(&model, &chapter, &x, &u, 0.05, 60).expect("finite"),
+            4
+        );
     }
     // Structural fact behind it: f does not depend on X, Y at all.
     let x = DVector::from_column_slice(&[3.0, 4.0, 10.0, 0.2, 0.3, 0.1]);
@@ -205,31 +278,52 @@ fn trailer_is_unobservable_from_truck_position_alone() {
     let mut rng = common::rng(44);
     let pi = std::f64::consts::PI;
     for _ in 0..200 {
-        let x4 = common::uniform_point(&mut rng, &[(-50.0, 50.0), (-50.0, 50.0), (-pi, pi), (-1.0, 1.0)]);
+        let x4 = common::uniform_point(
+            &mut rng,
+            &[(-50.0, 50.0), (-50.0, 50.0), (-pi, pi), (-1.0, 1.0)],
+        );
         let mut x4 = x4;
         x4[3] += x4[2];
         let x6 = minimal.to_full(&x4);
         let u = DVector::from_column_slice(&[rng_speed(&mut rng), 0.1]);
         let a6 = raw.jacobians(&x6, &u).a;
         // Truck position observes the truck (x_t, y_t, θ) only.
-        assert_eq!(observability_rank(&a6, truck_pos.matrix()).expect("finite"), 3);
+        assert_eq!(
+            observability_rank(&a6, truck_pos.matrix()).expect("finite"),
+            3
+        );
         // Adding the hitch angle gives ψ, but x_i, y_i stay unobservable on the raw model
         // (the two conserved offsets).
         assert_eq!(observability_rank(&a6, &with_hitch_c).expect("finite"), 4);
         // The same facts for the nonlinear raw model, from output-trajectory
         // sensitivities over 3 s.
         let hitch6 = LinearMeasurement::new(with_hitch_c.clone(), vec![2], vec![]);
-        assert_eq!(output_sensitivity_rank(&raw, &truck_pos, &x6, &u, 0.05, 60).expect("finite"), 3);
-        assert_eq!(output_sensitivity_rank(&raw, &hitch6, &x6, &u, 0.05, 60).expect("finite"), 4);
+        assert_eq!(
+            output_sensitivity_rank(&raw, &truck_pos, &x6, &u, 0.05, 60).expect("finite"),
+            3
+        );
+        assert_eq!(
+            output_sensitivity_rank(&raw, &hitch6, &x6, &u, 0.05, 60).expect("finite"),
+            4
+        );
         // On the minimal model: truck position alone leaves the trailer angle
         // unobservable (the frozen (A, C) test would wrongly say 4, since h is
         // nonlinear); the chapter's sensors plus the hitch angle observe all four.
         let pos_only = TrailerAxleSensors::new(&params, false);
         let with_hitch = TrailerAxleSensors::new(&params, true);
-        assert_eq!(output_sensitivity_rank(&minimal, &pos_only, &x4, &u, 0.05, 60).expect("finite"), 3);
-        assert_eq!(output_sensitivity_rank(&minimal, &with_hitch, &x4, &u, 0.05, 60).expect("finite"), 4);
+        assert_eq!(
+            output_sensitivity_rank(&minimal, &pos_only, &x4, &u, 0.05, 60).expect("finite"),
+            3
+        );
+        assert_eq!(
+            output_sensitivity_rank(&minimal, &with_hitch, &x4, &u, 0.05, 60).expect("finite"),
+            4
+        );
         let a4 = minimal.jacobians(&x4, &u).a;
-        assert_eq!(observability_rank(&a4, &with_hitch.jacobian(&x4)).expect("finite"), 4);
+        assert_eq!(
+            observability_rank(&a4, &with_hitch.jacobian(&x4)).expect("finite"),
+            4
+        );
     }
 }
 
@@ -249,7 +343,11 @@ fn truck_filter_recovers_the_trailer_from_truck_position_and_hitch_angle() {
     let mut x6 = model.to_full(&truth4);
     // The filter starts 1 m and 0.2 rad off on the trailer.
     let cfg = FilterConfig::diagonal(&[1e-3, 1e-3, 1e-3, 1e-3], &[1.0, 1.0, 0.05, 0.05], 0.0);
-    let mut kf = HinfKalmanFilter::new(model, DVector::from_column_slice(&[-1.0, 1.0, 0.0, 0.2]), cfg);
+    let mut kf = HinfKalmanFilter::new(
+        model,
+        DVector::from_column_slice(&[-1.0, 1.0, 0.0, 0.2]),
+        cfg,
+    );
     let mut rng = common::rng(45);
     for k in 0..2000 {
         #[allow(clippy::cast_precision_loss)]
@@ -262,5 +360,8 @@ fn truck_filter_recovers_the_trailer_from_truck_position_and_hitch_angle() {
     }
     let err = kf.estimate() - TrailerAxleModel::from_full(&x6);
     eprintln!("truck filter final error: {err}");
-    assert!(err[0].abs() < 0.05 && err[1].abs() < 0.05 && err[3].abs() < 0.01, "{err}");
+    assert!(
+        err[0].abs() < 0.05 && err[1].abs() < 0.05 && err[3].abs() < 0.01,
+        "{err}"
+    );
 }

@@ -44,40 +44,96 @@ fn check<M: DynamicModel>(name: &str, model: &M, seed: u64, xb: &[(f64, f64)], u
     eprintln!("{name}: worst relative Jacobian error over {POINTS} points: {worst:.2e}");
 }
 
-const CAR_X: &[(f64, f64)] = &[(-200.0, 200.0), (-200.0, 200.0), (2.0, 40.0), (-3.0, 3.0), (-PI, PI), (-1.0, 1.0)];
+const CAR_X: &[(f64, f64)] = &[
+    (-200.0, 200.0),
+    (-200.0, 200.0),
+    (2.0, 40.0),
+    (-3.0, 3.0),
+    (-PI, PI),
+    (-1.0, 1.0),
+];
 const CAR_U: &[(f64, f64)] = &[(-3000.0, 3000.0), (-0.5, 0.5)];
 
 #[test]
 fn car_full_and_affine() {
     let p = CarParams::mid_size_car();
-    check("car/full", &CarModel::new(p, ModelForm::Full), 1, CAR_X, CAR_U);
-    check("car/affine", &CarModel::new(p, ModelForm::Affine), 2, CAR_X, CAR_U);
+    check(
+        "car/full",
+        &CarModel::new(p, ModelForm::Full),
+        1,
+        CAR_X,
+        CAR_U,
+    );
+    check(
+        "car/affine",
+        &CarModel::new(p, ModelForm::Affine),
+        2,
+        CAR_X,
+        CAR_U,
+    );
 }
 
 #[test]
 fn truck_trailer_raw_and_minimal() {
     let p = TruckTrailerParams::light_truck();
-    let xb = [(-200.0, 200.0), (-200.0, 200.0), (-PI, PI), (-200.0, 200.0), (-200.0, 200.0), (-PI, PI)];
+    let xb = [
+        (-200.0, 200.0),
+        (-200.0, 200.0),
+        (-PI, PI),
+        (-200.0, 200.0),
+        (-200.0, 200.0),
+        (-PI, PI),
+    ];
     let ub = [(-10.0, 10.0), (-1.0, 1.0)];
     check("truck/raw", &TruckTrailerModel { params: p }, 3, &xb, &ub);
     let xb4 = [(-200.0, 200.0), (-200.0, 200.0), (-PI, PI), (-PI, PI)];
-    check("truck/trailer-axle", &TrailerAxleModel { params: p }, 4, &xb4, &ub);
+    check(
+        "truck/trailer-axle",
+        &TrailerAxleModel { params: p },
+        4,
+        &xb4,
+        &ub,
+    );
 }
 
 #[test]
 fn ws4_full_and_affine() {
     let p = Ws4Params::utility_vehicle();
     let ub = [(-4000.0, 4000.0), (-0.4, 0.4), (-0.4, 0.4)];
-    check("ws4/full", &Ws4Model::new(p, ModelForm::Full), 5, CAR_X, &ub);
-    check("ws4/affine", &Ws4Model::new(p, ModelForm::Affine), 6, CAR_X, &ub);
+    check(
+        "ws4/full",
+        &Ws4Model::new(p, ModelForm::Full),
+        5,
+        CAR_X,
+        &ub,
+    );
+    check(
+        "ws4/affine",
+        &Ws4Model::new(p, ModelForm::Affine),
+        6,
+        CAR_X,
+        &ub,
+    );
 }
 
 #[test]
 fn velocity3_full_and_affine() {
     let p = CarParams::mid_size_car();
     let xb = [(2.0, 40.0), (-3.0, 3.0), (-1.0, 1.0)];
-    check("velocity3/full", &Velocity3Model::new(p, ModelForm::Full), 7, &xb, CAR_U);
-    check("velocity3/affine", &Velocity3Model::new(p, ModelForm::Affine), 8, &xb, CAR_U);
+    check(
+        "velocity3/full",
+        &Velocity3Model::new(p, ModelForm::Full),
+        7,
+        &xb,
+        CAR_U,
+    );
+    check(
+        "velocity3/affine",
+        &Velocity3Model::new(p, ModelForm::Affine),
+        8,
+        &xb,
+        CAR_U,
+    );
 }
 
 #[test]
@@ -88,5 +144,10 @@ fn speed_guard_keeps_everything_finite_at_standstill() {
     let u = nalgebra::DVector::from_column_slice(&[100.0, 0.1]);
     let f = m.f(&x, &u);
     let j = m.jacobians(&x, &u);
-    assert!(f.iter().chain(j.a.iter()).chain(j.b.iter()).all(|v| v.is_finite()));
+    assert!(
+        f.iter()
+            .chain(j.a.iter())
+            .chain(j.b.iter())
+            .all(|v| v.is_finite())
+    );
 }

@@ -198,42 +198,90 @@ impl<M: DynamicModel> HinfController<M> {
     ///
     /// # Errors
     /// [`TuningError`] when weights do not match the model or are not positive.
-    pub fn new(model: M, tuning: HinfTuning, limits: Option<InputLimits>) -> Result<Self, TuningError> {
+    pub fn new(
+        model: M,
+        tuning: HinfTuning,
+        limits: Option<InputLimits>,
+    ) -> Result<Self, TuningError> {
         let (n, m) = (model.nx(), model.nu());
         if tuning.q_diag.len() != n {
-            return Err(TuningError::Dimension { what: "q_diag", expected: n, got: tuning.q_diag.len() });
+            return Err(TuningError::Dimension {
+                what: "q_diag",
+                expected: n,
+                got: tuning.q_diag.len(),
+            });
         }
-        if let Some(&bad) = tuning.q_diag.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
-            return Err(TuningError::Value { what: "q_diag", requirement: "finite and >= 0", value: bad });
+        if let Some(&bad) = tuning
+            .q_diag
+            .iter()
+            .find(|v| !(v.is_finite() && **v >= 0.0))
+        {
+            return Err(TuningError::Value {
+                what: "q_diag",
+                requirement: "finite and >= 0",
+                value: bad,
+            });
         }
         if !(tuning.r.is_finite() && tuning.r > 0.0) {
-            return Err(TuningError::Value { what: "r", requirement: "finite and > 0", value: tuning.r });
+            return Err(TuningError::Value {
+                what: "r",
+                requirement: "finite and > 0",
+                value: tuning.r,
+            });
         }
-        let weights = if tuning.r_weights.is_empty() { vec![1.0; m] } else { tuning.r_weights.clone() };
+        let weights = if tuning.r_weights.is_empty() {
+            vec![1.0; m]
+        } else {
+            tuning.r_weights.clone()
+        };
         if weights.len() != m {
-            return Err(TuningError::Dimension { what: "r_weights", expected: m, got: weights.len() });
+            return Err(TuningError::Dimension {
+                what: "r_weights",
+                expected: m,
+                got: weights.len(),
+            });
         }
         if let Some(&bad) = weights.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
-            return Err(TuningError::Value { what: "r_weights", requirement: "finite and > 0", value: bad });
+            return Err(TuningError::Value {
+                what: "r_weights",
+                requirement: "finite and > 0",
+                value: bad,
+            });
         }
         if tuning.rho.is_nan() || tuning.rho <= 0.0 {
-            return Err(TuningError::Value { what: "rho", requirement: "> 0 (inf for LQR)", value: tuning.rho });
+            return Err(TuningError::Value {
+                what: "rho",
+                requirement: "> 0 (inf for LQR)",
+                value: tuning.rho,
+            });
         }
         let l = match &tuning.disturbance_input {
             DisturbanceInput::Identity => DMatrix::identity(n, n),
             DisturbanceInput::Diagonal(d) if d.len() == n => linalg::diag(d),
             DisturbanceInput::Diagonal(d) => {
-                return Err(TuningError::Dimension { what: "disturbance_input", expected: n, got: d.len() });
+                return Err(TuningError::Dimension {
+                    what: "disturbance_input",
+                    expected: n,
+                    got: d.len(),
+                });
             }
             DisturbanceInput::Matrix(mat) if mat.nrows() == n => mat.clone(),
             DisturbanceInput::Matrix(mat) => {
-                return Err(TuningError::Dimension { what: "disturbance_input rows", expected: n, got: mat.nrows() });
+                return Err(TuningError::Dimension {
+                    what: "disturbance_input rows",
+                    expected: n,
+                    got: mat.nrows(),
+                });
             }
         };
-        if let Some(lim) = &limits {
-            if lim.lower.len() != m || lim.upper.len() != m {
-                return Err(TuningError::Dimension { what: "input limits", expected: m, got: lim.lower.len() });
-            }
+        if let Some(lim) = &limits
+            && (lim.lower.len() != m || lim.upper.len() != m)
+        {
+            return Err(TuningError::Dimension {
+                what: "input limits",
+                expected: m,
+                got: lim.lower.len(),
+            });
         }
         let r_diag: Vec<f64> = weights.iter().map(|w| w * tuning.r).collect();
         let r_inv_diag = DVector::from_iterator(m, r_diag.iter().map(|v| 1.0 / v));
@@ -302,37 +350,50 @@ impl<M: DynamicModel> HinfController<M> {
     /// The Riccati problem at `(x, u)`.
     pub fn care_problem(&self, x: &DVector<f64>, u: &DVector<f64>) -> CareProblem {
         let jac = self.model.jacobians(x, u);
-        CareProblem { a: jac.a, b: jac.b, q: self.q.clone(), r: self.r.clone(), l: self.l.clone(), rho: self.tuning.rho }
+        CareProblem {
+            a: jac.a,
+            b: jac.b,
+            q: self.q.clone(),
+            r: self.r.clone(),
+            l: self.l.clone(),
+            rho: self.tuning.rho,
+        }
     }
 
     /// One control step: linearize at `(x̂, u_prev)`, solve, apply the law, saturate.
-    pub fn step(&mut self, x_hat: &DVector<f64>, x_d: &DVector<f64>, u_d: &DVector<f64>) -> ControlStep {
+    pub fn step(
+        &mut self,
+        x_hat: &DVector<f64>,
+        x_d: &DVector<f64>,
+        u_d: &DVector<f64>,
+    ) -> ControlStep {
         let started = Instant::now();
         let problem = self.care_problem(x_hat, &self.u_prev);
         self.stats.solves += 1;
-        let (residual, method, care_error) = match solve_care(&problem, &self.options, self.p.as_ref()) {
-            Ok(sol) => {
-                if sol.method == CareMethod::WarmNewton {
-                    self.stats.warm_starts += 1;
+        let (residual, method, care_error) =
+            match solve_care(&problem, &self.options, self.p.as_ref()) {
+                Ok(sol) => {
+                    if sol.method == CareMethod::WarmNewton {
+                        self.stats.warm_starts += 1;
+                    }
+                    self.stats.residual_max = self.stats.residual_max.max(sol.residual);
+                    let mut k = &problem.b.transpose() * &sol.p;
+                    for (i, mut row) in k.row_iter_mut().enumerate() {
+                        row *= self.r_inv_diag[i];
+                    }
+                    if self.tuning.gain == GainConvention::Optimal {
+                        k *= 2.0;
+                    }
+                    self.gain = Some(k);
+                    self.p = Some(sol.p);
+                    (sol.residual, Some(sol.method), None)
                 }
-                self.stats.residual_max = self.stats.residual_max.max(sol.residual);
-                let mut k = &problem.b.transpose() * &sol.p;
-                for (i, mut row) in k.row_iter_mut().enumerate() {
-                    row *= self.r_inv_diag[i];
+                Err(err) => {
+                    self.stats.failures += 1;
+                    self.stats.last_error = Some(err.clone());
+                    (f64::NAN, None, Some(err))
                 }
-                if self.tuning.gain == GainConvention::Optimal {
-                    k *= 2.0;
-                }
-                self.gain = Some(k);
-                self.p = Some(sol.p);
-                (sol.residual, Some(sol.method), None)
-            }
-            Err(err) => {
-                self.stats.failures += 1;
-                self.stats.last_error = Some(err.clone());
-                (f64::NAN, None, Some(err))
-            }
-        };
+            };
         let mut error = x_hat - x_d;
         wrap_components(&mut error, self.model.angle_states());
         let base = match self.tuning.law {

@@ -23,7 +23,10 @@ impl InputLimits {
     #[must_use]
     pub fn symmetric(max: &[f64]) -> Self {
         let upper = DVector::from_column_slice(max);
-        Self { lower: -&upper, upper }
+        Self {
+            lower: -&upper,
+            upper,
+        }
     }
 
     /// Clamps `u` into the box; returns whether any component was clipped. NaN inputs
@@ -35,7 +38,11 @@ impl InputLimits {
             u.len(),
             u.iter().enumerate().map(|(i, &v)| {
                 let (lo, hi) = (self.lower[i], self.upper[i]);
-                let c = if v.is_nan() { 0.0_f64.clamp(lo, hi) } else { v.clamp(lo, hi) };
+                let c = if v.is_nan() {
+                    0.0_f64.clamp(lo, hi)
+                } else {
+                    v.clamp(lo, hi)
+                };
                 if c != v {
                     clipped = true;
                 }

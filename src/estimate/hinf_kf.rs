@@ -128,10 +128,14 @@ fn check_measurement(
 ) -> Result<(), FilterError> {
     let ny = h.ny();
     if y.len() != ny {
-        return Err(FilterError::Dimension { what: "y length differs from the sensor set's outputs" });
+        return Err(FilterError::Dimension {
+            what: "y length differs from the sensor set's outputs",
+        });
     }
     if r.shape() != (ny, ny) {
-        return Err(FilterError::Dimension { what: "R must be ny×ny" });
+        return Err(FilterError::Dimension {
+            what: "R must be ny×ny",
+        });
     }
     let _ = nx;
     if !y.iter().all(|v| v.is_finite()) {
@@ -161,7 +165,13 @@ impl<M: DynamicModel> HinfKalmanFilter<M> {
     #[must_use]
     pub fn new(model: M, x0: DVector<f64>, config: FilterConfig) -> Self {
         let p = config.initial_covariance.clone();
-        Self { model, x: x0, p, config, stats: FilterStats::default() }
+        Self {
+            model,
+            x: x0,
+            p,
+            config,
+            stats: FilterStats::default(),
+        }
     }
 
     /// The current estimate (a posteriori after [`correct`](Self::correct), a priori
@@ -213,10 +223,16 @@ impl<M: DynamicModel> HinfKalmanFilter<M> {
     ) -> Result<CorrectionReport, FilterError> {
         let n = self.x.len();
         check_measurement(n, h, y, r)?;
-        let r_inv = r.clone().cholesky().ok_or(FilterError::MeasurementCovariance)?.inverse();
+        let r_inv = r
+            .clone()
+            .cholesky()
+            .ok_or(FilterError::MeasurementCovariance)?
+            .inverse();
         let c = h.jacobian(&self.x);
         if c.shape() != (h.ny(), n) {
-            return Err(FilterError::Dimension { what: "C must be ny×nx" });
+            return Err(FilterError::Dimension {
+                what: "C must be ny×nx",
+            });
         }
         let ct_rinv = c.transpose() * &r_inv;
         let info = &ct_rinv * &c; // CᵀR⁻¹C
@@ -230,7 +246,8 @@ impl<M: DynamicModel> HinfKalmanFilter<M> {
                 .clone()
                 .cholesky()
                 .map(|ch| ch.inverse() - &self.config.w * theta + &info);
-            bound_holds = bound.is_some_and(|b| linalg::is_positive_definite(&linalg::symmetric_part(&b)));
+            bound_holds =
+                bound.is_some_and(|b| linalg::is_positive_definite(&linalg::symmetric_part(&b)));
             if !bound_holds {
                 theta_used = 0.0;
                 self.stats.theta_bound_violations += 1;
@@ -252,7 +269,11 @@ impl<M: DynamicModel> HinfKalmanFilter<M> {
         self.x = x_new;
         self.p = linalg::symmetric_part(&p_d);
         self.stats.corrections += 1;
-        Ok(CorrectionReport { innovation: nu, theta_used, theta_bound_holds: bound_holds })
+        Ok(CorrectionReport {
+            innovation: nu,
+            theta_used,
+            theta_bound_holds: bound_holds,
+        })
     }
 }
 
@@ -271,7 +292,12 @@ impl<M: DynamicModel> ExtendedKalmanFilter<M> {
     #[must_use]
     pub fn new(model: M, x0: DVector<f64>, config: FilterConfig) -> Self {
         let p = config.initial_covariance.clone();
-        Self { model, x: x0, p, config }
+        Self {
+            model,
+            x: x0,
+            p,
+            config,
+        }
     }
 
     /// The current estimate.
@@ -318,7 +344,8 @@ impl<M: DynamicModel> ExtendedKalmanFilter<M> {
         let nu = innovation(h, &self.x, y);
         let ikc = DMatrix::<f64>::identity(n, n) - &k * &c;
         self.x = &self.x + &k * &nu;
-        self.p = linalg::symmetric_part(&(&ikc * &self.p * ikc.transpose() + &k * r * k.transpose()));
+        self.p =
+            linalg::symmetric_part(&(&ikc * &self.p * ikc.transpose() + &k * r * k.transpose()));
         Ok(nu)
     }
 }

@@ -31,13 +31,22 @@ impl LinearMeasurement {
     /// `y = C x` with the given angle outputs and names.
     #[must_use]
     pub fn new(c: DMatrix<f64>, angle_outputs: Vec<usize>, names: Vec<String>) -> Self {
-        Self { c, angles: angle_outputs, names }
+        Self {
+            c,
+            angles: angle_outputs,
+            names,
+        }
     }
 
     /// Measures the states `indices` of an `nx`-state model directly; `state_names`
     /// and `angle_states` are the model's.
     #[must_use]
-    pub fn select(nx: usize, indices: &[usize], state_names: &[&str], angle_states: &[usize]) -> Self {
+    pub fn select(
+        nx: usize,
+        indices: &[usize],
+        state_names: &[&str],
+        angle_states: &[usize],
+    ) -> Self {
         let mut c = DMatrix::<f64>::zeros(indices.len(), nx);
         for (row, &i) in indices.iter().enumerate() {
             c[(row, i)] = 1.0;
@@ -48,7 +57,14 @@ impl LinearMeasurement {
             .filter(|(_, i)| angle_states.contains(i))
             .map(|(row, _)| row)
             .collect();
-        let names = indices.iter().map(|&i| state_names.get(i).map_or_else(|| format!("x{i}"), |s| (*s).to_owned())).collect();
+        let names = indices
+            .iter()
+            .map(|&i| {
+                state_names
+                    .get(i)
+                    .map_or_else(|| format!("x{i}"), |s| (*s).to_owned())
+            })
+            .collect();
         Self { c, angles, names }
     }
 
@@ -107,7 +123,11 @@ impl TrailerAxleSensors {
         Self {
             hitch_to_axle_m: params.hitch_to_axle_m,
             with_hitch_angle,
-            angles: if with_hitch_angle { vec![2] } else { Vec::new() },
+            angles: if with_hitch_angle {
+                vec![2]
+            } else {
+                Vec::new()
+            },
         }
     }
 }

@@ -34,7 +34,9 @@ pub fn unobservable_directions(a: &DMatrix<f64>, c: &DMatrix<f64>) -> DMatrix<f6
     let n = a.nrows();
     let svd = o.svd(false, true);
     let smax = svd.singular_values.iter().copied().fold(0.0, f64::max);
-    let Some(vt) = svd.v_t else { return DMatrix::zeros(n, 0) };
+    let Some(vt) = svd.v_t else {
+        return DMatrix::zeros(n, 0);
+    };
     let mut cols = Vec::new();
     for i in 0..n {
         let s = svd.singular_values.get(i).copied().unwrap_or(0.0);
@@ -44,7 +46,11 @@ pub fn unobservable_directions(a: &DMatrix<f64>, c: &DMatrix<f64>) -> DMatrix<f6
     }
     // nalgebra's thin SVD of a tall matrix gives n singular values; wide cases cannot
     // occur here (p·n ≥ n).
-    if cols.is_empty() { DMatrix::zeros(n, 0) } else { DMatrix::from_columns(&cols) }
+    if cols.is_empty() {
+        DMatrix::zeros(n, 0)
+    } else {
+        DMatrix::from_columns(&cols)
+    }
 }
 
 /// Rank of the output-trajectory sensitivity `S = ∂(y(t₀), y(t₁), …, y(t_N))/∂x(0)` of

@@ -13,7 +13,11 @@ pub fn wrap_pi(angle_rad: f64) -> f64 {
     }
     let wrapped = (angle_rad + PI).rem_euclid(2.0 * PI) - PI;
     // rem_euclid can return exactly 2π for tiny negative inputs after rounding.
-    if wrapped >= PI { wrapped - 2.0 * PI } else { wrapped }
+    if wrapped >= PI {
+        wrapped - 2.0 * PI
+    } else {
+        wrapped
+    }
 }
 
 /// Wraps the listed components of `v` to `[-π, π)` in place.
@@ -33,12 +37,20 @@ mod tests {
         assert!((wrap_pi(-3.0 * PI) - (-PI)).abs() < 1e-12);
         assert!((wrap_pi(2.0 * PI + 0.1) - 0.1).abs() < 1e-12);
         assert!((wrap_pi(-0.1) + 0.1).abs() < 1e-15);
-        assert!((wrap_pi(359f64.to_radians() - 1f64.to_radians()) + 2f64.to_radians()).abs() < 1e-12);
+        assert!(
+            (wrap_pi(359f64.to_radians() - 1f64.to_radians()) + 2f64.to_radians()).abs() < 1e-12
+        );
         for k in -50..50 {
             let a = f64::from(k) * 0.37;
             let w = wrap_pi(a);
             assert!((-PI..PI).contains(&w));
-            assert!(((a - w) / (2.0 * PI)).round().mul_add(-2.0 * PI, a - w).abs() < 1e-9);
+            assert!(
+                ((a - w) / (2.0 * PI))
+                    .round()
+                    .mul_add(-2.0 * PI, a - w)
+                    .abs()
+                    < 1e-9
+            );
         }
     }
 }

@@ -47,7 +47,8 @@ pub fn discretize_with_noise(
     let mut big = DMatrix::<f64>::zeros(2 * n, 2 * n);
     big.view_mut((0, 0), (n, n)).copy_from(&(-a * dt_secs));
     big.view_mut((0, n), (n, n)).copy_from(&(q_c * dt_secs));
-    big.view_mut((n, n), (n, n)).copy_from(&(a.transpose() * dt_secs));
+    big.view_mut((n, n), (n, n))
+        .copy_from(&(a.transpose() * dt_secs));
     let e = expm(&big);
     let ad = e.view((n, n), (n, n)).transpose();
     let f12 = e.view((0, n), (n, n)).into_owned();
@@ -92,7 +93,12 @@ mod tests {
         let want_qd = DMatrix::from_row_slice(
             2,
             2,
-            &[q * dt.powi(3) / 3.0, q * dt * dt / 2.0, q * dt * dt / 2.0, q * dt],
+            &[
+                q * dt.powi(3) / 3.0,
+                q * dt * dt / 2.0,
+                q * dt * dt / 2.0,
+                q * dt,
+            ],
         );
         assert!((ad - want_ad).norm() < 1e-15);
         assert!((qd - want_qd).norm() < 1e-15);

@@ -68,7 +68,8 @@ pub fn complex_singular_values(
     let m = faer::Mat::<c64>::from_fn(re.nrows(), re.ncols(), |i, j| {
         c64::new(re[(i, j)], im[(i, j)])
     });
-    m.singular_values().map_err(|_| SpectrumError::NoConvergence)
+    m.singular_values()
+        .map_err(|_| SpectrumError::NoConvergence)
 }
 
 /// Singular values (descending) of a real matrix.
@@ -100,7 +101,21 @@ pub fn rank(m: &DMatrix<f64>, rel_tol: f64) -> Result<usize, SpectrumError> {
 /// `(m + mᵀ)/2`.
 #[must_use]
 pub fn symmetric_part(m: &DMatrix<f64>) -> DMatrix<f64> {
-    (m + m.transpose()) * 0.5
+    let mut out = m.clone();
+    symmetrize(&mut out);
+    out
+}
+
+/// Replaces the square matrix `m` by `(m + mᵀ)/2` in place.
+pub fn symmetrize(m: &mut DMatrix<f64>) {
+    let n = m.nrows();
+    for j in 0..n {
+        for i in 0..j {
+            let v = 0.5 * (m[(i, j)] + m[(j, i)]);
+            m[(i, j)] = v;
+            m[(j, i)] = v;
+        }
+    }
 }
 
 /// True when the symmetric matrix `m` is positive definite (Cholesky succeeds).

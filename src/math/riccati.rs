@@ -59,7 +59,9 @@ impl CareProblem {
     /// # Errors
     /// [`CareError::InvalidInput`] when `R` is not positive definite.
     pub fn quadratic_term(&self) -> Result<DMatrix<f64>, CareError> {
-        let invalid = CareError::InvalidInput { what: "input weight R is not symmetric positive definite" };
+        let invalid = CareError::InvalidInput {
+            what: "input weight R is not symmetric positive definite",
+        };
         let m = self.r.nrows();
         let is_diagonal = (0..m).all(|j| (0..m).all(|i| i == j || self.r[(i, j)] == 0.0));
         let rinv_bt = if is_diagonal {
@@ -73,13 +75,18 @@ impl CareProblem {
             }
             bt
         } else {
-            self.r.clone().cholesky().ok_or(invalid)?.solve(&self.b.transpose())
+            self.r
+                .clone()
+                .cholesky()
+                .ok_or(invalid)?
+                .solve(&self.b.transpose())
         };
         let mut s = small::mul(&self.b, &rinv_bt) * 2.0;
         if self.rho.is_finite() {
             s -= small::mul(&self.l, &self.l.transpose()) / (self.rho * self.rho);
         }
-        Ok(linalg::symmetric_part(&s))
+        linalg::symmetrize(&mut s);
+        Ok(s)
     }
 
     fn validate(&self) -> Result<(), CareError> {
@@ -105,11 +112,16 @@ impl CareProblem {
             return bad("rho must be positive (use infinity for LQR)");
         }
         let finite = |m: &DMatrix<f64>| m.iter().all(|v| v.is_finite());
-        if !(finite(&self.a) && finite(&self.b) && finite(&self.q) && finite(&self.r) && finite(&self.l))
+        if !(finite(&self.a)
+            && finite(&self.b)
+            && finite(&self.q)
+            && finite(&self.r)
+            && finite(&self.l))
         {
             return bad("A, B, Q, R and L must be finite");
         }
-        if (&self.q - self.q.transpose()).amax() > 1e-12 * self.q.amax().max(1.0) {
+        let tol = 1e-12 * self.q.amax().max(1.0);
+        if (0..n).any(|j| (0..j).any(|i| (self.q[(i, j)] - self.q[(j, i)]).abs() > tol)) {
             return bad("Q must be symmetric");
         }
         Ok(())
@@ -201,7 +213,9 @@ pub enum CareError {
     },
     /// The problem is stabilizable and detectable but the attenuation level is not
     /// achievable: `ρ` is below the feasibility limit `ρ*`.
-    #[error("no stabilizing solution for rho = {rho}: {reason} (rho is below the feasibility limit)")]
+    #[error(
+        "no stabilizing solution for rho = {rho}: {reason} (rho is below the feasibility limit)"
+    )]
     NoStabilizingSolution {
         /// The attenuation level asked for.
         rho: f64,
@@ -273,15 +287,49 @@ pub fn solve_care(
     let s = problem.quadratic_term()?;
     let n = problem.a.nrows();
 
-    if let Some(p0) = warm.filter(|p| p.shape() == (n, n) && p.iter().all(|v| v.is_finite())) {
-        if let Ok(sol) = warm_newton(&problem.a, &s, &problem.q, p0, options) {
-            return Ok(sol);
-        }
+    if let Some(p0) = warm.filter(|p| p.shape() == (n, n) && p.iter().all(|v| v.is_finite()))
+        && let Ok(sol) = warm_newton(&problem.a, &s, &problem.q, p0, options)
+    {
+        return Ok(sol);
     }
     match cold_solve(&problem.a, &s, &problem.q, options) {
         Ok(sol) => Ok(sol),
         Err(fail) => Err(classify(problem, fail)),
     }
+}
+
+/// The feasibility limit `ρ*` of `problem` (its own `rho` is ignored): the smallest
+/// attenuation level with a verified stabilizing solution, by bisection between `lo`
+/// (expanded downwards while it still succeeds) and `hi`, to a relative bracket of
+/// `rel_tol`. `None` if `hi` itself has no solution; `Some(0.0)` if even `ρ → 0⁺` down
+/// to 1e-12 succeeds.
+#[must_use]
+pub fn feasibility_limit(
+    problem: &CareProblem,
+    mut lo: f64,
+    mut hi: f64,
+    rel_tol: f64,
+    options: &CareOptions,
+) -> Option<f64> {
+    let works = |rho: f64| {
+        let mut p = problem.clone();
+        p.rho = rho;
+        solve_care(&p, options, None).is_ok()
+    };
+    if !works(hi) {
+        return None;
+    }
+    while works(lo) {
+        lo *= 0.5;
+        if lo < 1e-12 {
+            return Some(0.0);
+        }
+    }
+    while hi - lo > rel_tol * hi {
+        let mid = 0.5 * (lo + hi);
+        if works(mid) { hi = mid } else { lo = mid }
+    }
+    Some(hi)
 }
 
 /// Internal failure before classification.
@@ -293,7 +341,10 @@ struct Failure {
 
 impl Failure {
     fn new(reason: FailureReason) -> Self {
-        Self { reason, residual: f64::NAN }
+        Self {
+            reason,
+            residual: f64::NAN,
+        }
     }
 }
 
@@ -332,7 +383,9 @@ fn riccati_residual(
     let sp = small::mul(s, p);
     let psp = small::mul_tn(&sp, p); // (SP)ᵀP = PSP (P, S symmetric)
     let n = p.nrows();
-    DMatrix::from_fn(n, n, |i, j| atp[(i, j)] + atp[(j, i)] + q[(i, j)] - psp[(i, j)])
+    DMatrix::from_fn(n, n, |i, j| {
+        atp[(i, j)] + atp[(j, i)] + q[(i, j)] - psp[(i, j)]
+    })
 }
 
 /// The equation `AᵀP + PA + Q − PSP = 0` with the norms of its data, for residuals.
@@ -347,7 +400,14 @@ struct Equation<'a> {
 
 impl<'a> Equation<'a> {
     fn new(a: &'a DMatrix<f64>, s: &'a DMatrix<f64>, q: &'a DMatrix<f64>) -> Self {
-        Self { a, s, q, a_norm: a.norm(), s_norm: s.norm(), q_norm: q.norm() }
+        Self {
+            a,
+            s,
+            q,
+            a_norm: a.norm(),
+            s_norm: s.norm(),
+            q_norm: q.norm(),
+        }
     }
 
     /// `R(P)` and its scaled norm (see [`relative_residual`]).
@@ -385,9 +445,12 @@ fn newton_refine(
             op = LyapunovOperator::new(&(eq.a - small::mul(eq.s, &p)));
             fresh = true;
         }
-        let Some(delta) = op.as_ref().and_then(|o| o.solve(&r)) else { break };
+        let Some(delta) = op.as_ref().and_then(|o| o.solve(&r)) else {
+            break;
+        };
         steps += 1;
-        let next = linalg::symmetric_part(&(&p + delta));
+        // Both terms are exactly symmetric, so their sum is too.
+        let next = &p + delta;
         let (r_next, res_next) = eq.residual(&next);
         if !(res_next < res) {
             if fresh {
@@ -415,10 +478,17 @@ fn warm_newton(
     options: &CareOptions,
 ) -> Result<CareSolution, Failure> {
     let eq = Equation::new(a, s, q);
-    let (p, residual, steps) =
-        newton_refine(&eq, linalg::symmetric_part(p0), options.warm_newton_steps, options.target_residual);
+    let (p, residual, steps) = newton_refine(
+        &eq,
+        linalg::symmetric_part(p0),
+        options.warm_newton_steps,
+        options.target_residual,
+    );
     if !(residual <= options.accept_residual) {
-        return Err(Failure { reason: FailureReason::ResidualTooLarge, residual });
+        return Err(Failure {
+            reason: FailureReason::ResidualTooLarge,
+            residual,
+        });
     }
     let abscissa = verify(a, s, q, &p, residual)?;
     Ok(CareSolution {
@@ -440,7 +510,10 @@ fn norm1_flat(m: &[f64], n: usize) -> f64 {
 
 /// `sign(H)` by the determinant-scaled Newton iteration `Z ← (cZ + (cZ)⁻¹)/2`,
 /// `c = |det Z|^{−1/dim}`, on flat buffers; returns it and the iteration count.
-fn sign_function(h: &DMatrix<f64>, options: &CareOptions) -> Result<(DMatrix<f64>, usize), Failure> {
+fn sign_function(
+    h: &DMatrix<f64>,
+    options: &CareOptions,
+) -> Result<(DMatrix<f64>, usize), Failure> {
     let dim = h.nrows();
     #[allow(clippy::cast_precision_loss)]
     let inv_dim = 1.0 / dim as f64;
@@ -452,7 +525,11 @@ fn sign_function(h: &DMatrix<f64>, options: &CareOptions) -> Result<(DMatrix<f64
         zinv.copy_from_slice(&z);
         let (log_det, _) = small::invert_in_place(&mut zinv, dim, &mut perm)
             .ok_or(Failure::new(FailureReason::SingularIterate))?;
-        let c = if scaling { (-log_det * inv_dim).exp() } else { 1.0 };
+        let c = if scaling {
+            (-log_det * inv_dim).exp()
+        } else {
+            1.0
+        };
         if !c.is_finite() || c == 0.0 {
             return Err(Failure::new(FailureReason::SingularIterate));
         }
@@ -510,10 +587,14 @@ fn cold_solve(
     // (W + I) [I; P] = 0  ⇒  [W12; W22 + I] P = −[W11 + I; W21].
     let mut lhs = DMatrix::<f64>::zeros(2 * n, n);
     let mut rhs = DMatrix::<f64>::zeros(2 * n, n);
-    lhs.view_mut((0, 0), (n, n)).copy_from(&w.view((0, n), (n, n)));
-    lhs.view_mut((n, 0), (n, n)).copy_from(&w.view((n, n), (n, n)));
-    rhs.view_mut((0, 0), (n, n)).copy_from(&w.view((0, 0), (n, n)));
-    rhs.view_mut((n, 0), (n, n)).copy_from(&w.view((n, 0), (n, n)));
+    lhs.view_mut((0, 0), (n, n))
+        .copy_from(&w.view((0, n), (n, n)));
+    lhs.view_mut((n, 0), (n, n))
+        .copy_from(&w.view((n, n), (n, n)));
+    rhs.view_mut((0, 0), (n, n))
+        .copy_from(&w.view((0, 0), (n, n)));
+    rhs.view_mut((n, 0), (n, n))
+        .copy_from(&w.view((n, 0), (n, n)));
     for i in 0..n {
         lhs[(n + i, i)] += 1.0;
         rhs[(i, i)] += 1.0;
@@ -523,7 +604,10 @@ fn cold_solve(
     let r = qr.r();
     // A rank-deficient R means the stable subspace has no graph form [I; P].
     let rdiag_max = r.diagonal().amax();
-    let rdiag_min = r.diagonal().iter().fold(f64::INFINITY, |m, v| m.min(v.abs()));
+    let rdiag_min = r
+        .diagonal()
+        .iter()
+        .fold(f64::INFINITY, |m, v| m.min(v.abs()));
     if !(rdiag_max > 0.0) || rdiag_min <= 1e-13 * rdiag_max {
         return Err(Failure::new(FailureReason::SubspaceNotAGraph));
     }
@@ -535,10 +619,17 @@ fn cold_solve(
         return Err(Failure::new(FailureReason::SubspaceNotAGraph));
     }
     let eq = Equation::new(a, s, q);
-    let (p, residual, steps) =
-        newton_refine(&eq, linalg::symmetric_part(&p), options.refine_steps, options.target_residual);
+    let (p, residual, steps) = newton_refine(
+        &eq,
+        linalg::symmetric_part(&p),
+        options.refine_steps,
+        options.target_residual,
+    );
     if !(residual <= options.accept_residual) {
-        return Err(Failure { reason: FailureReason::ResidualTooLarge, residual });
+        return Err(Failure {
+            reason: FailureReason::ResidualTooLarge,
+            residual,
+        });
     }
     let abscissa = verify(a, s, q, &p, residual)?;
     Ok(CareSolution {
@@ -567,7 +658,10 @@ fn verify(
         #[allow(clippy::cast_precision_loss)]
         let shift = 1e-10 * p.norm().max(f64::MIN_POSITIVE) / (n as f64).sqrt();
         if !linalg::is_positive_definite(&(p + DMatrix::<f64>::identity(n, n) * shift)) {
-            return Err(Failure { reason: FailureReason::NotPositiveSemidefinite, residual });
+            return Err(Failure {
+                reason: FailureReason::NotPositiveSemidefinite,
+                residual,
+            });
         }
     }
     // Lyapunov certificate: P ≻ 0 and Q + PSP ≻ 0 ⇒ A − SP Hurwitz (exact identity at a
@@ -577,8 +671,10 @@ fn verify(
         return Ok(None);
     }
     let acl = a - sp;
-    let abscissa = linalg::spectral_abscissa(&acl)
-        .map_err(|_: SpectrumError| Failure { reason: FailureReason::SpectrumFailed, residual })?;
+    let abscissa = linalg::spectral_abscissa(&acl).map_err(|_: SpectrumError| Failure {
+        reason: FailureReason::SpectrumFailed,
+        residual,
+    })?;
     let scale = linalg::singular_values(&acl)
         .ok()
         .and_then(|v| v.first().copied())
@@ -586,7 +682,10 @@ fn verify(
     if abscissa < -1e-10 * scale.max(1e-300) {
         Ok(Some(abscissa))
     } else {
-        Err(Failure { reason: FailureReason::ClosedLoopUnstable, residual })
+        Err(Failure {
+            reason: FailureReason::ClosedLoopUnstable,
+            residual,
+        })
     }
 }
 
@@ -604,7 +703,11 @@ fn pbh_defect(
     let scale = a.norm().max(m.norm()).max(f64::MIN_POSITIVE);
     let margin = 1e-9 * scale;
     let candidate = |z: &nalgebra::Complex<f64>| {
-        if imaginary_axis_only { z.re.abs() <= margin } else { z.re >= -margin }
+        if imaginary_axis_only {
+            z.re.abs() <= margin
+        } else {
+            z.re >= -margin
+        }
     };
     for lam in eigs.into_iter().filter(candidate) {
         let (re, im) = if by_rows {
@@ -653,7 +756,11 @@ pub fn unobservable_imaginary_axis_mode(a: &DMatrix<f64>, c: &DMatrix<f64>) -> O
 
 /// True when the Hamiltonian of the equation has an eigenvalue within
 /// `1e-7·‖H‖_F` of the imaginary axis.
-fn hamiltonian_has_imaginary_eigenvalues(a: &DMatrix<f64>, s: &DMatrix<f64>, q: &DMatrix<f64>) -> bool {
+fn hamiltonian_has_imaginary_eigenvalues(
+    a: &DMatrix<f64>,
+    s: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+) -> bool {
     let h = hamiltonian(a, s, q);
     let scale = h.norm();
     linalg::eigenvalues(&h).is_ok_and(|ev| ev.iter().any(|z| z.re.abs() <= 1e-7 * scale))
@@ -666,24 +773,30 @@ fn classify(problem: &CareProblem, fail: Failure) -> CareError {
     if let Some((re, im)) = unobservable_imaginary_axis_mode(&problem.a, &problem.q) {
         return CareError::NotDetectable { re, im };
     }
-    if problem.rho.is_finite() {
-        if let Ok(s) = problem.quadratic_term() {
-            if hamiltonian_has_imaginary_eigenvalues(&problem.a, &s, &problem.q) {
-                return CareError::NoStabilizingSolution {
-                    rho: problem.rho,
-                    reason: FailureReason::ImaginaryAxisEigenvalues,
-                };
-            }
-        }
+    if problem.rho.is_finite()
+        && let Ok(s) = problem.quadratic_term()
+        && hamiltonian_has_imaginary_eigenvalues(&problem.a, &s, &problem.q)
+    {
+        return CareError::NoStabilizingSolution {
+            rho: problem.rho,
+            reason: FailureReason::ImaginaryAxisEigenvalues,
+        };
     }
     match fail.reason {
         FailureReason::ResidualTooLarge | FailureReason::SpectrumFailed => {
-            CareError::NumericallyUnreliable { residual: fail.residual, reason: fail.reason }
+            CareError::NumericallyUnreliable {
+                residual: fail.residual,
+                reason: fail.reason,
+            }
         }
-        reason if problem.rho.is_finite() => {
-            CareError::NoStabilizingSolution { rho: problem.rho, reason }
-        }
-        reason => CareError::NumericallyUnreliable { residual: fail.residual, reason },
+        reason if problem.rho.is_finite() => CareError::NoStabilizingSolution {
+            rho: problem.rho,
+            reason,
+        },
+        reason => CareError::NumericallyUnreliable {
+            residual: fail.residual,
+            reason,
+        },
     }
 }
 
@@ -705,11 +818,25 @@ mod tests {
     #[test]
     fn scalar_closed_form() {
         // s p² − 2 a p − q = 0, s = 2b²/r − 1/ρ², stabilizing root p = (a + √(a² + s q))/s.
-        for &(a, b, q, r, rho) in &[(1.0, 1.0, 1.0, 1.0, 10.0), (-2.0, 0.5, 3.0, 0.1, 2.0), (0.3, 2.0, 0.5, 4.0, f64::INFINITY)] {
-            let s = 2.0 * b * b / r - if rho.is_finite() { 1.0 / (rho * rho) } else { 0.0 };
+        for &(a, b, q, r, rho) in &[
+            (1.0, 1.0, 1.0, 1.0, 10.0),
+            (-2.0, 0.5, 3.0, 0.1, 2.0),
+            (0.3, 2.0, 0.5, 4.0, f64::INFINITY),
+        ] {
+            let s = 2.0 * b * b / r
+                - if rho.is_finite() {
+                    1.0 / (rho * rho)
+                } else {
+                    0.0
+                };
             let want = (a + (a * a + s * q).sqrt()) / s;
-            let sol = solve_care(&scalar(a, b, q, r, rho), &CareOptions::default(), None).expect("solvable");
-            assert!((sol.p[(0, 0)] - want).abs() <= 1e-12 * want.abs(), "{} vs {want}", sol.p[(0, 0)]);
+            let sol = solve_care(&scalar(a, b, q, r, rho), &CareOptions::default(), None)
+                .expect("solvable");
+            assert!(
+                (sol.p[(0, 0)] - want).abs() <= 1e-12 * want.abs(),
+                "{} vs {want}",
+                sol.p[(0, 0)]
+            );
         }
     }
 

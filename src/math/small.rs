@@ -56,8 +56,8 @@ pub fn lu_in_place(a: &mut [f64], n: usize, perm: &mut [usize]) -> Option<(f64, 
 
 /// Solves `A x = b` in place with the factors from [`lu_in_place`].
 pub fn lu_solve_in_place(lu: &[f64], n: usize, perm: &[usize], b: &mut [f64]) {
-    for k in 0..n {
-        b.swap(k, perm[k]);
+    for (k, &p) in perm.iter().enumerate().take(n) {
+        b.swap(k, p);
     }
     // L y = b (unit lower), column-oriented.
     for k in 0..n {
@@ -154,7 +154,11 @@ pub fn invert_in_place(a: &mut [f64], n: usize, perm: &mut Vec<usize>) -> Option
             }
         }
     }
-    if a[..n * n].iter().all(|v| v.is_finite()) { Some((log_det, sign)) } else { None }
+    if a[..n * n].iter().all(|v| v.is_finite()) {
+        Some((log_det, sign))
+    } else {
+        None
+    }
 }
 
 /// Padded column stride of the fast path of [`mul`] and [`mul_tn`].
@@ -163,7 +167,12 @@ const PAD: usize = 8;
 /// `C = A B` with all dimensions ≤ 8, in 8-row padded column-major buffers: the inner
 /// loop has a fixed length of 8, which the compiler turns into two full-width SIMD
 /// multiply-adds.
-fn mul_padded(a: &[f64; PAD * PAD], b: &nalgebra::DMatrix<f64>, k: usize, n: usize) -> [f64; PAD * PAD] {
+fn mul_padded(
+    a: &[f64; PAD * PAD],
+    b: &nalgebra::DMatrix<f64>,
+    k: usize,
+    n: usize,
+) -> [f64; PAD * PAD] {
     let mut out = [0.0; PAD * PAD];
     let bv = b.as_slice();
     for j in 0..n {
@@ -237,7 +246,9 @@ mod tests {
 
     #[test]
     fn inverse_and_determinant_match_nalgebra() {
-        let m = DMatrix::from_fn(7, 7, |i, j| ((i * 5 + j * 3) % 7) as f64 - 2.5 + if i == j { 4.0 } else { 0.0 });
+        let m = DMatrix::from_fn(7, 7, |i, j| {
+            ((i * 5 + j * 3) % 7) as f64 - 2.5 + if i == j { 4.0 } else { 0.0 }
+        });
         let mut flat = m.as_slice().to_vec();
         let mut perm = Vec::new();
         let (log_det, sign) = invert_in_place(&mut flat, 7, &mut perm).expect("regular");
@@ -249,12 +260,23 @@ mod tests {
 
     #[test]
     fn products_match_nalgebra_at_every_size() {
-        for (m, k, n) in [(1, 1, 1), (3, 5, 2), (6, 6, 6), (8, 8, 8), (8, 3, 7), (9, 4, 6), (12, 12, 12)] {
+        for (m, k, n) in [
+            (1, 1, 1),
+            (3, 5, 2),
+            (6, 6, 6),
+            (8, 8, 8),
+            (8, 3, 7),
+            (9, 4, 6),
+            (12, 12, 12),
+        ] {
             let a = DMatrix::from_fn(m, k, |i, j| (i as f64 + 1.0) * 0.3 - (j as f64) * 0.7);
             let b = DMatrix::from_fn(k, n, |i, j| (i * j) as f64 * 0.1 + 1.0);
             assert!((mul(&a, &b) - &a * &b).amax() < 1e-12, "mul {m}x{k}x{n}");
             let at = a.transpose();
-            assert!((mul_tn(&at, &b) - &a * &b).amax() < 1e-12, "mul_tn {m}x{k}x{n}");
+            assert!(
+                (mul_tn(&at, &b) - &a * &b).amax() < 1e-12,
+                "mul_tn {m}x{k}x{n}"
+            );
         }
     }
 

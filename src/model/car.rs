@@ -139,7 +139,11 @@ pub(crate) fn car_velocity_dynamics(
     let fyr = -cr * br;
     let dfyr: [f64; 3] = [-cr * dbr[0], -cr * dbr[1], -cr * dbr[2]];
     let coriolis_dx = [[0.0, r, vy], [-r, 0.0, -vx], [0.0, 0.0, 0.0]];
-    let mut out = CarVelocityDynamics { f: [0.0; 3], dx: coriolis_dx, du: [[0.0; 2]; 3] };
+    let mut out = CarVelocityDynamics {
+        f: [0.0; 3],
+        dx: coriolis_dx,
+        du: [[0.0; 2]; 3],
+    };
     match form {
         ModelForm::Full => {
             let (sn, c) = steer.sin_cos();

@@ -20,7 +20,6 @@ pub mod truck_trailer;
 pub mod velocity3;
 pub mod ws4;
 
-
 /// Which form of a vehicle model to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ModelForm {

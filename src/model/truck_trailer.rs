@@ -36,7 +36,10 @@ impl TruckTrailerParams {
     /// A light truck (3.5 m wheelbase) with a single-axle trailer (4.0 m drawbar).
     #[must_use]
     pub fn light_truck() -> Self {
-        Self { truck_wheelbase_m: 3.5, hitch_to_axle_m: 4.0 }
+        Self {
+            truck_wheelbase_m: 3.5,
+            hitch_to_axle_m: 4.0,
+        }
     }
 }
 

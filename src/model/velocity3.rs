@@ -123,7 +123,10 @@ impl Velocity3Model {
 
     fn check_speed(&self, vx: f64) -> Result<(), FlatnessError> {
         if vx.abs() < self.params.min_speed_mps || !vx.is_finite() {
-            Err(FlatnessError::SpeedTooLow { vx_mps: vx, min_mps: self.params.min_speed_mps })
+            Err(FlatnessError::SpeedTooLow {
+                vx_mps: vx,
+                min_mps: self.params.min_speed_mps,
+            })
         } else {
             Ok(())
         }
@@ -175,7 +178,10 @@ impl Velocity3Model {
     ///
     /// # Errors
     /// [`FlatnessError::SpeedTooLow`] below the minimum speed.
-    pub fn delta_phi(&self, x: &DVector<f64>) -> Result<(Matrix2<f64>, Vector2<f64>), FlatnessError> {
+    pub fn delta_phi(
+        &self,
+        x: &DVector<f64>,
+    ) -> Result<(Matrix2<f64>, Vector2<f64>), FlatnessError> {
         let p = &self.params;
         let (vx, vy, r) = (x[0], x[1], x[2]);
         self.check_speed(vx)?;
@@ -200,9 +206,16 @@ impl Velocity3Model {
     #[must_use]
     pub fn delta_determinant(&self, vx: f64) -> f64 {
         let p = &self.params;
-        let (m, iz, lf, lr, cr, cf) =
-            (p.mass_kg, p.iz_kgm2, p.lf_m, p.lr_m, p.cr_n_per_rad, p.cf_n_per_rad);
+        let (m, iz, lf, lr, cr, cf) = (
+            p.mass_kg,
+            p.iz_kgm2,
+            p.lf_m,
+            p.lr_m,
+            p.cr_n_per_rad,
+            p.cf_n_per_rad,
+        );
         let l = p.wheelbase_m();
-        -cf / (m * m * p.wheel_radius_m * iz * vx) * ((lf * m * vx).powi(2) + cr * l * (iz - m * lf * lr))
+        -cf / (m * m * p.wheel_radius_m * iz * vx)
+            * ((lf * m * vx).powi(2) + cr * l * (iz - m * lf * lr))
     }
 }

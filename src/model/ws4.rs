@@ -171,7 +171,11 @@ fn velocity_dynamics(
             du = [
                 [2.0 / m, (-fsf - df * kf) / m, (-fsr - dr * kr) / m],
                 [(df + dr) / m, (fl + kf) / m, (fl + kr) / m],
-                [(lf * df - lr * dr) / iz, lf * (fl + kf) / iz, -lr * (fl + kr) / iz],
+                [
+                    (lf * df - lr * dr) / iz,
+                    lf * (fl + kf) / iz,
+                    -lr * (fl + kr) / iz,
+                ],
             ];
         }
         ModelForm::Affine => {
@@ -215,7 +219,8 @@ impl DynamicModel for Ws4Model {
 
     fn jacobians(&self, x: &DVector<f64>, u: &DVector<f64>) -> Jacobians {
         let (vx, vy, th, r) = (x[2], x[3], x[4], x[5]);
-        let (_, dxv, duv) = velocity_dynamics(&self.params, self.form, vx, vy, r, [u[0], u[1], u[2]]);
+        let (_, dxv, duv) =
+            velocity_dynamics(&self.params, self.form, vx, vy, r, [u[0], u[1], u[2]]);
         let (s, c) = th.sin_cos();
         let mut a = DMatrix::<f64>::zeros(6, 6);
         a[(0, 2)] = c;

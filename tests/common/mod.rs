@@ -14,7 +14,10 @@ pub fn rng(seed: u64) -> ChaCha8Rng {
 
 /// A point drawn uniformly from the box `[lo_i, hi_i]`.
 pub fn uniform_point(rng: &mut ChaCha8Rng, bounds: &[(f64, f64)]) -> DVector<f64> {
-    DVector::from_iterator(bounds.len(), bounds.iter().map(|&(lo, hi)| rng.random_range(lo..=hi)))
+    DVector::from_iterator(
+        bounds.len(),
+        bounds.iter().map(|&(lo, hi)| rng.random_range(lo..=hi)),
+    )
 }
 
 /// Standard normal sample (Box–Muller).
@@ -27,7 +30,11 @@ pub fn normal(rng: &mut ChaCha8Rng) -> f64 {
 /// Richardson-extrapolated central differences of `g` along direction `j` of `z`:
 /// `(4 D(h/2) − D(h))/3` with `D(h) = (g(z + h e_j) − g(z − h e_j))/2h`, which is
 /// accurate to O(h⁴); `h = 1e-3·max(1, |z_j|)`.
-fn richardson<G: Fn(&DVector<f64>) -> DVector<f64>>(g: G, z: &DVector<f64>, j: usize) -> DVector<f64> {
+fn richardson<G: Fn(&DVector<f64>) -> DVector<f64>>(
+    g: G,
+    z: &DVector<f64>,
+    j: usize,
+) -> DVector<f64> {
     let h = 1e-3 * z[j].abs().max(1.0);
     let d = |h: f64| {
         let (mut zp, mut zm) = (z.clone(), z.clone());
@@ -39,7 +46,11 @@ fn richardson<G: Fn(&DVector<f64>) -> DVector<f64>>(g: G, z: &DVector<f64>, j: u
 }
 
 /// Finite-difference Jacobians of `f` (see [`richardson`]).
-pub fn fd_jacobians<M: DynamicModel>(model: &M, x: &DVector<f64>, u: &DVector<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+pub fn fd_jacobians<M: DynamicModel>(
+    model: &M,
+    x: &DVector<f64>,
+    u: &DVector<f64>,
+) -> (DMatrix<f64>, DMatrix<f64>) {
     let mut a = DMatrix::zeros(x.len(), x.len());
     let mut b = DMatrix::zeros(x.len(), u.len());
     for j in 0..x.len() {
@@ -55,7 +66,11 @@ pub fn fd_jacobians<M: DynamicModel>(model: &M, x: &DVector<f64>, u: &DVector<f6
 /// compared relative to `max(|analytic_ij|, 1e-7·row_scale_i)` and `row_scale_i` is the
 /// largest magnitude in row `i` of `[A B]` (so structurally tiny entries next to large
 /// ones are judged at the finite-difference noise level of their row).
-pub fn max_relative_error(analytic: &DMatrix<f64>, fd: &DMatrix<f64>, row_scale: &DVector<f64>) -> f64 {
+pub fn max_relative_error(
+    analytic: &DMatrix<f64>,
+    fd: &DMatrix<f64>,
+    row_scale: &DVector<f64>,
+) -> f64 {
     let mut worst = 0.0_f64;
     for i in 0..analytic.nrows() {
         for j in 0..analytic.ncols() {
