@@ -305,7 +305,7 @@ fn ws4_regulates_a_lateral_offset_on_a_mismatched_full_model() {
                 .max((x[0] - xd[0]).abs());
         }
     }
-    eprintln!("4WS: worst |X|,|Y| error over t in [10, 15] s: {worst_late:.4} m");
+    eprintln!("4WS: worst |X|,|Y| error over t in [10, 15] s: {worst_late:.2e} m");
     assert_eq!(c.stats().failures, 0);
     assert!(worst_late < 0.01, "{worst_late}");
 }
@@ -335,7 +335,7 @@ fn truck_trailer_regulates_the_trailer_onto_a_line() {
             worst_late = worst_late.max(e[0].abs()).max(e[1].abs());
         }
     }
-    eprintln!("truck-trailer: worst trailer-axle error over t in [20, 30] s: {worst_late:.4} m");
+    eprintln!("truck-trailer: worst trailer-axle error over t in [20, 30] s: {worst_late:.2e} m");
     assert_eq!(c.stats().failures, 0);
     assert!(worst_late < 0.01, "{worst_late}");
 }
