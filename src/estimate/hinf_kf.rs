@@ -121,7 +121,6 @@ fn propagate<M: DynamicModel>(
 }
 
 fn check_measurement(
-    nx: usize,
     h: &dyn MeasurementModel,
     y: &DVector<f64>,
     r: &DMatrix<f64>,
@@ -137,7 +136,6 @@ fn check_measurement(
             what: "R must be ny×ny",
         });
     }
-    let _ = nx;
     if !y.iter().all(|v| v.is_finite()) {
         return Err(FilterError::NonFiniteMeasurement);
     }
@@ -222,7 +220,7 @@ impl<M: DynamicModel> HinfKalmanFilter<M> {
         r: &DMatrix<f64>,
     ) -> Result<CorrectionReport, FilterError> {
         let n = self.x.len();
-        check_measurement(n, h, y, r)?;
+        check_measurement(h, y, r)?;
         let r_inv = r
             .clone()
             .cholesky()
@@ -336,7 +334,7 @@ impl<M: DynamicModel> ExtendedKalmanFilter<M> {
         r: &DMatrix<f64>,
     ) -> Result<DVector<f64>, FilterError> {
         let n = self.x.len();
-        check_measurement(n, h, y, r)?;
+        check_measurement(h, y, r)?;
         let c = h.jacobian(&self.x);
         let s = &c * &self.p * c.transpose() + r;
         let s_chol = s.cholesky().ok_or(FilterError::Singular)?;
