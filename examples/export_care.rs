@@ -91,9 +91,9 @@ fn main() {
             })
             .collect();
         times.sort_by(f64::total_cmp);
-        let _ = write!(
+        let _ = writeln!(
             out,
-            "  {{\"name\": \"{name}\", \"rho\": {}, \"a\": {}, \"b\": {}, \"q\": {}, \"r\": {}, \"l\": {}, \"p\": {}, \"agvlab_cold_median_s\": {:e}}}{}\n",
+            "  {{\"name\": \"{name}\", \"rho\": {}, \"a\": {}, \"b\": {}, \"q\": {}, \"r\": {}, \"l\": {}, \"p\": {}, \"agvlab_cold_median_s\": {:e}}}{}",
             pr.rho,
             json_matrix(&pr.a),
             json_matrix(&pr.b),
