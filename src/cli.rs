@@ -14,6 +14,12 @@ use crate::model::truck_trailer::{TrailerAxleModel, TruckTrailerParams};
 use crate::model::ws4::{Ws4Model, Ws4Params};
 use crate::model::{DynamicModel, ModelForm};
 use crate::presets;
+use crate::sim::scenario::{
+    ControllerChoice, EstimatorChoice, PlantChoice, Scenario, ScenarioError,
+};
+use crate::sim::{self, Outcome, output, output::OutputError};
+use crate::spec::{self, vehicle::VehicleSpec, world::WorldSpec};
+use std::path::{Path, PathBuf};
 
 /// agvlab: model-based control of autonomous ground vehicles (nonlinear H∞ control,
 /// H∞ Kalman filtering) on design models of a car, a truck with trailer and a 4WS
@@ -29,6 +35,88 @@ pub struct Cli {
 /// Subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Run one closed-loop scenario and write summary.json, series.csv,
+    /// scenario.resolved.toml and timing.json into the output directory.
+    ///
+    /// Exit codes: 0 completed, 2 bad input (file, key, value and line named), 3 the run
+    /// ended early (diverged, non-finite state; its files are still written), 1 outputs
+    /// could not be written.
+    Run {
+        /// World file (worlds/*.toml). Omit when giving --resolved.
+        #[arg(required_unless_present = "resolved")]
+        world: Option<PathBuf>,
+        /// Vehicle file (default: vehicles/<world's vehicle>.toml).
+        #[arg(long)]
+        vehicle: Option<PathBuf>,
+        /// Controller.
+        #[arg(long, value_enum, default_value_t = ControllerChoice::Hinf)]
+        controller: ControllerChoice,
+        /// Estimator.
+        #[arg(long, value_enum, default_value_t = EstimatorChoice::HinfKf)]
+        estimator: EstimatorChoice,
+        /// Truth plant.
+        #[arg(long, value_enum, default_value_t = PlantChoice::Model)]
+        plant: PlantChoice,
+        /// Seed (default: the world's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Output directory (default: out/<world name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Rerun a scenario.resolved.toml written by an earlier run (world, vehicle and
+        /// choices all come from it; --seed and --out still apply).
+        #[arg(long, conflicts_with_all = ["world", "vehicle"])]
+        resolved: Option<PathBuf>,
+    },
+    /// Regenerate the chapter's Tables 8.1–8.4 (H∞ control, H∞ KF, the chapter's
+    /// sensor sets) and print them beside the chapter's values. One run directory per
+    /// case under --out.
+    Reproduce {
+        /// Which table.
+        #[arg(value_enum, default_value_t = TableChoice::All)]
+        table: TableChoice,
+        /// Truth plant.
+        #[arg(long, value_enum, default_value_t = PlantChoice::Model)]
+        plant: PlantChoice,
+        /// Directory holding the shipped worlds.
+        #[arg(long, default_value = "worlds")]
+        worlds: PathBuf,
+        /// Output root.
+        #[arg(long, default_value = "out/reproduce")]
+        out: PathBuf,
+    },
+    /// Linearize a vehicle's design model at a point, solve the H∞ Riccati equation and
+    /// print one JSON object: A, B, Q, L, r, rho, P, K (row-major nested arrays) and the
+    /// closed-loop eigenvalues of A − BK; or {"error": …} with exit code 1 when there is
+    /// no stabilizing solution.
+    Linearize {
+        /// Vehicle file.
+        vehicle: PathBuf,
+        /// Comma-separated state (design-model order, see the vehicle's model).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        state: Vec<f64>,
+        /// Comma-separated input.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        input: Vec<f64>,
+        /// Attenuation level (default: the vehicle file's; `inf` for LQR).
+        #[arg(long)]
+        rho: Option<f64>,
+        /// Scalar input weight r (default: the vehicle file's; per-input weights stay).
+        #[arg(long)]
+        r: Option<f64>,
+        /// Model form (default: the vehicle file's).
+        #[arg(long, value_enum)]
+        model: Option<FormChoice>,
+    },
+    /// List the shipped vehicles and worlds.
+    List {
+        /// Directory holding vehicle files.
+        #[arg(long, default_value = "vehicles")]
+        vehicles: PathBuf,
+        /// Directory holding world files.
+        #[arg(long, default_value = "worlds")]
+        worlds: PathBuf,
+    },
     /// Feasibility limit ρ* of the H∞ Riccati equation (smallest attenuation level with
     /// a stabilizing solution), by bisection, for each vehicle's design model
     /// linearized in straight driving at the given speeds.
@@ -44,6 +132,34 @@ pub enum Command {
         #[arg(long, value_enum, default_value_t = WeightChoice::Both)]
         weights: WeightChoice,
     },
+}
+
+/// The chapter's tables.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TableChoice {
+    /// Table 8.1: car, paths 1–5.
+    #[value(name = "8.1")]
+    T81,
+    /// Table 8.2: car path 5 under an I_z error Δa = 0…60 %.
+    #[value(name = "8.2")]
+    T82,
+    /// Table 8.3: 4WS, paths 1–6.
+    #[value(name = "8.3")]
+    T83,
+    /// Table 8.4: 4WS path 3 under an I_z error Δa = 0…60 %.
+    #[value(name = "8.4")]
+    T84,
+    /// All four.
+    All,
+}
+
+/// Design-model form for `linearize`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FormChoice {
+    /// Trigonometric.
+    Full,
+    /// The chapter's affine form.
+    Affine,
 }
 
 /// Vehicle selection.
@@ -73,6 +189,26 @@ pub enum WeightChoice {
 /// An error of a command, with the exit code it maps to.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
+    /// A vehicle or world file is bad (exit code 2).
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// Outputs could not be written (exit code 1).
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// No stabilizing solution (`linearize`, exit code 1); the JSON goes to stdout.
+    #[error("{json}")]
+    NoSolution {
+        /// `{"error": …}`.
+        json: String,
+    },
+    /// The run ended before its duration (exit code 3); its files were written.
+    #[error("run ended early: {outcome} (outputs in {dir})")]
+    Incomplete {
+        /// The classified outcome.
+        outcome: String,
+        /// The run directory.
+        dir: String,
+    },
     /// Bad user input (exit code 2).
     #[error("invalid {what}: {value} ({why})")]
     Input {
@@ -90,7 +226,9 @@ impl CliError {
     #[must_use]
     pub fn exit_code(&self) -> i32 {
         match self {
-            Self::Input { .. } => 2,
+            Self::Input { .. } | Self::Scenario(_) => 2,
+            Self::Output(_) | Self::NoSolution { .. } => 1,
+            Self::Incomplete { .. } => 3,
         }
     }
 }
@@ -106,7 +244,472 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
             speeds,
             weights,
         } => feasibility(*vehicle, speeds, *weights),
+        Command::Run {
+            world,
+            vehicle,
+            controller,
+            estimator,
+            plant,
+            seed,
+            out,
+            resolved,
+        } => {
+            let scenario = match resolved {
+                Some(path) => load_resolved(path, *seed)?,
+                None => {
+                    let world = world.as_deref().unwrap_or_else(|| Path::new(""));
+                    Scenario::load(
+                        world,
+                        vehicle.as_deref(),
+                        *controller,
+                        *estimator,
+                        *plant,
+                        *seed,
+                    )?
+                }
+            };
+            let dir = out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("out").join(&scenario.world.world.name));
+            run_one(&scenario, &dir)
+        }
+        Command::Reproduce {
+            table,
+            plant,
+            worlds,
+            out,
+        } => reproduce(*table, *plant, worlds, out),
+        Command::Linearize {
+            vehicle,
+            state,
+            input,
+            rho,
+            r,
+            model,
+        } => linearize(vehicle, state, input, *rho, *r, *model),
+        Command::List { vehicles, worlds } => list(vehicles, worlds),
     }
+}
+
+/// The chapter's printed values (×10⁻³ m, m, rad) for each table row.
+const TABLE_8_1: [(&str, [f64; 3]); 5] = [
+    ("1", [4.5, 4.5, 0.1]),
+    ("2", [15.1, 5.7, 17.3]),
+    ("3", [13.3, 13.7, 18.6]),
+    ("4", [15.3, 9.3, 17.0]),
+    ("5", [8.7, 15.5, 17.8]),
+];
+const TABLE_8_2: [(&str, [f64; 3]); 7] = [
+    ("0", [8.7, 15.5, 17.8]),
+    ("10", [9.0, 16.2, 16.3]),
+    ("20", [9.5, 17.2, 14.8]),
+    ("30", [10.1, 18.3, 13.4]),
+    ("40", [10.8, 19.3, 12.0]),
+    ("50", [11.6, 20.3, 10.7]),
+    ("60", [12.7, 20.9, 9.5]),
+];
+const TABLE_8_3: [(&str, [f64; 3]); 6] = [
+    ("1", [3.3, 3.3, 0.1]),
+    ("2", [6.0, 13.0, 0.7]),
+    ("3", [8.2, 6.0, 1.1]),
+    ("4", [13.3, 11.6, 2.4]),
+    ("5", [5.0, 4.2, 1.0]),
+    ("6", [12.2, 12.6, 1.2]),
+];
+const TABLE_8_4: [(&str, [f64; 3]); 7] = [
+    ("0", [8.2, 6.0, 1.1]),
+    ("10", [8.2, 6.2, 0.6]),
+    ("20", [8.2, 6.3, 0.8]),
+    ("30", [8.0, 6.4, 1.3]),
+    ("40", [7.9, 6.5, 1.8]),
+    ("50", [7.9, 6.6, 2.3]),
+    ("60", [7.8, 6.6, 2.8]),
+];
+
+/// One reproduced table: rows of (label, ours ×10⁻³, chapter ×10⁻³).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReproducedTable {
+    /// Table number, e.g. "8.2".
+    pub name: &'static str,
+    /// Row label column name ("path" or "Δa (%)").
+    pub label: &'static str,
+    /// Rows: label, our RMSE (X, Y, heading) and the chapter's, both ×10⁻³.
+    pub rows: Vec<(String, [f64; 3], [f64; 3])>,
+}
+
+/// Runs the cases of `table` and returns the tables (each case's outputs under `out`).
+///
+/// # Errors
+/// [`CliError`] for bad files or outputs; an incomplete case is an error too.
+pub fn reproduce_tables(
+    table: TableChoice,
+    plant: PlantChoice,
+    worlds: &Path,
+    out: &Path,
+) -> Result<Vec<ReproducedTable>, CliError> {
+    let mut tables = Vec::new();
+    let want = |t: TableChoice| table == t || table == TableChoice::All;
+    let case = |world: &str, iz_scale: f64, dir: PathBuf| -> Result<[f64; 3], CliError> {
+        let mut s = Scenario::load(
+            &worlds.join(format!("{world}.toml")),
+            None,
+            ControllerChoice::Hinf,
+            EstimatorChoice::HinfKf,
+            plant,
+            None,
+        )?;
+        s.world.mismatch.iz_scale = iz_scale;
+        let result = sim::run(&s)?;
+        output::write_run(&dir, &s, &result)?;
+        if result.summary.outcome != Outcome::Completed {
+            return Err(CliError::Incomplete {
+                outcome: format!("{:?}", result.summary.outcome),
+                dir: dir.display().to_string(),
+            });
+        }
+        let r = &result.summary.rmse;
+        Ok([r.x_m * 1e3, r.y_m * 1e3, r.heading_rad * 1e3])
+    };
+    let paths = |name: &'static str,
+                 prefix: &str,
+                 chapter: &[(&str, [f64; 3])]|
+     -> Result<ReproducedTable, CliError> {
+        let mut rows = Vec::new();
+        for (label, ch) in chapter {
+            let world = format!("{prefix}_{label}");
+            rows.push((
+                (*label).to_owned(),
+                case(&world, 1.0, out.join(format!("table_{name}")).join(&world))?,
+                *ch,
+            ));
+        }
+        Ok(ReproducedTable {
+            name,
+            label: "path",
+            rows,
+        })
+    };
+    let sweep = |name: &'static str,
+                 world: &str,
+                 chapter: &[(&str, [f64; 3])]|
+     -> Result<ReproducedTable, CliError> {
+        let mut rows = Vec::new();
+        for (label, ch) in chapter {
+            let da: f64 = label.parse().unwrap_or(0.0);
+            let dir = out
+                .join(format!("table_{name}"))
+                .join(format!("{world}_da{label}"));
+            rows.push((
+                (*label).to_owned(),
+                case(world, 1.0 + da / 100.0, dir)?,
+                *ch,
+            ));
+        }
+        Ok(ReproducedTable {
+            name,
+            label: "Δa (%)",
+            rows,
+        })
+    };
+    if want(TableChoice::T81) {
+        tables.push(paths("8.1", "car_path", &TABLE_8_1)?);
+    }
+    if want(TableChoice::T82) {
+        tables.push(sweep("8.2", "car_path_5", &TABLE_8_2)?);
+    }
+    if want(TableChoice::T83) {
+        tables.push(paths("8.3", "ws4_path", &TABLE_8_3)?);
+    }
+    if want(TableChoice::T84) {
+        tables.push(sweep("8.4", "ws4_path_3", &TABLE_8_4)?);
+    }
+    Ok(tables)
+}
+
+fn reproduce(
+    table: TableChoice,
+    plant: PlantChoice,
+    worlds: &Path,
+    out: &Path,
+) -> Result<String, CliError> {
+    let tables = reproduce_tables(table, plant, worlds, out)?;
+    let mut s = String::new();
+    for t in &tables {
+        let _ = writeln!(
+            s,
+            "Table {} (RMSE, x10^-3; ours on plant '{}' / chapter)\n",
+            t.name,
+            plant.as_str()
+        );
+        let _ = writeln!(
+            s,
+            "| {} | X (m) ours | X chapter | Y (m) ours | Y chapter | heading (rad) ours | heading chapter |",
+            t.label
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+        for (label, ours, ch) in &t.rows {
+            let _ = writeln!(
+                s,
+                "| {label} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} | {:.1} |",
+                ours[0], ch[0], ours[1], ch[1], ours[2], ch[2]
+            );
+        }
+        s.push('\n');
+    }
+    let _ = writeln!(s, "run directories under {}", out.display());
+    Ok(s)
+}
+
+fn json_matrix(m: &DMatrix<f64>) -> serde_json::Value {
+    serde_json::Value::Array(
+        (0..m.nrows())
+            .map(|i| {
+                serde_json::Value::Array(
+                    (0..m.ncols())
+                        .map(|j| serde_json::json!(m[(i, j)]))
+                        .collect(),
+                )
+            })
+            .collect(),
+    )
+}
+
+fn linearize(
+    vehicle: &Path,
+    state: &[f64],
+    input: &[f64],
+    rho: Option<f64>,
+    r: Option<f64>,
+    form: Option<FormChoice>,
+) -> Result<String, CliError> {
+    let spec = VehicleSpec::load(vehicle).map_err(ScenarioError::from)?;
+    let mut spec = spec;
+    if let Some(f) = form {
+        spec.model.form = match f {
+            FormChoice::Full => crate::spec::vehicle::FormName::Full,
+            FormChoice::Affine => crate::spec::vehicle::FormName::Affine,
+        };
+    }
+    let model = match spec.vehicle.kind {
+        crate::spec::vehicle::VehicleKind::Car => {
+            crate::model::any::AnyModel::Car(CarModel::new(spec.car_params(), spec.form()))
+        }
+        crate::spec::vehicle::VehicleKind::Ws4 => {
+            crate::model::any::AnyModel::Ws4(Ws4Model::new(spec.ws4_params(), spec.form()))
+        }
+        crate::spec::vehicle::VehicleKind::TruckTrailer => {
+            crate::model::any::AnyModel::TrailerAxle(TrailerAxleModel {
+                params: spec.truck_params(),
+            })
+        }
+    };
+    let (n, m) = (model.nx(), model.nu());
+    if state.len() != n || state.iter().any(|v| !v.is_finite()) {
+        return Err(CliError::Input {
+            what: "--state",
+            value: format!("{state:?}"),
+            why: "needs one finite number per design state (see the vehicle's model)",
+        });
+    }
+    if input.len() != m || input.iter().any(|v| !v.is_finite()) {
+        return Err(CliError::Input {
+            what: "--input",
+            value: format!("{input:?}"),
+            why: "needs one finite number per input",
+        });
+    }
+    let mut tuning = spec.tuning();
+    if let Some(rho) = rho {
+        if !(rho > 0.0) {
+            return Err(CliError::Input {
+                what: "--rho",
+                value: rho.to_string(),
+                why: "must be > 0 (inf for LQR)",
+            });
+        }
+        tuning.rho = rho;
+    }
+    if let Some(r) = r {
+        if !(r.is_finite() && r > 0.0) {
+            return Err(CliError::Input {
+                what: "--r",
+                value: r.to_string(),
+                why: "must be a finite number > 0",
+            });
+        }
+        tuning.r = r;
+    }
+    let x = DVector::from_column_slice(state);
+    let u = DVector::from_column_slice(input);
+    let j = model.jacobians(&x, &u);
+    let rdiag: Vec<f64> = tuning.r_weights.iter().map(|w| w * tuning.r).collect();
+    let problem = CareProblem {
+        a: j.a.clone(),
+        b: j.b.clone(),
+        q: linalg::diag(&tuning.q_diag),
+        r: linalg::diag(&rdiag),
+        l: DMatrix::identity(n, n),
+        rho: tuning.rho,
+    };
+    let rho_json = if tuning.rho.is_finite() {
+        serde_json::json!(tuning.rho)
+    } else {
+        serde_json::json!("inf")
+    };
+    match crate::math::riccati::solve_care(&problem, &CareOptions::default(), None) {
+        Ok(sol) => {
+            let mut k = j.b.transpose() * &sol.p;
+            for (i, mut row) in k.row_iter_mut().enumerate() {
+                row /= rdiag[i];
+            }
+            let eig = linalg::eigenvalues(&(&j.a - &j.b * &k)).unwrap_or_default();
+            let v = serde_json::json!({
+                "states": model.state_names(),
+                "inputs": model.input_names(),
+                "A": json_matrix(&j.a),
+                "B": json_matrix(&j.b),
+                "Q": json_matrix(&problem.q),
+                "L": json_matrix(&problem.l),
+                "r": tuning.r,
+                "r_weights": tuning.r_weights,
+                "rho": rho_json,
+                "P": json_matrix(&sol.p),
+                "K": json_matrix(&k),
+                "residual": sol.residual,
+                "closed_loop_eigenvalues": eig.iter().map(|z| serde_json::json!([z.re, z.im])).collect::<Vec<_>>(),
+            });
+            Ok(format!(
+                "{}\n",
+                serde_json::to_string_pretty(&v).unwrap_or_default()
+            ))
+        }
+        Err(e) => Err(CliError::NoSolution {
+            json: serde_json::json!({ "error": e.to_string(), "rho": rho_json }).to_string(),
+        }),
+    }
+}
+
+fn list(vehicles: &Path, worlds: &Path) -> Result<String, CliError> {
+    let mut out = String::new();
+    let entries = |dir: &Path| -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+            .map(|rd| {
+                rd.filter_map(Result::ok)
+                    .map(|e| e.path())
+                    .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+                    .collect()
+            })
+            .unwrap_or_default();
+        v.sort();
+        v
+    };
+    let _ = writeln!(out, "vehicles ({}):", vehicles.display());
+    for p in entries(vehicles) {
+        match VehicleSpec::load(&p) {
+            Ok(v) => {
+                let _ = writeln!(
+                    out,
+                    "  {:<28} {:<14} {}",
+                    p.display(),
+                    v.vehicle.kind.as_str(),
+                    v.vehicle.name
+                );
+            }
+            Err(e) => {
+                let _ = writeln!(out, "  {:<28} INVALID: {e}", p.display());
+            }
+        }
+    }
+    let _ = writeln!(out, "worlds ({}):", worlds.display());
+    for p in entries(worlds) {
+        match WorldSpec::load(&p) {
+            Ok(w) => {
+                let _ = writeln!(
+                    out,
+                    "  {:<34} {:<14} {}",
+                    p.display(),
+                    w.world.vehicle,
+                    w.world.description
+                );
+            }
+            Err(e) => {
+                let _ = writeln!(out, "  {:<34} INVALID: {e}", p.display());
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Runs a scenario, writes its outputs, returns the printed report.
+///
+/// # Errors
+/// [`CliError`].
+pub fn run_one(scenario: &Scenario, dir: &Path) -> Result<String, CliError> {
+    let result = sim::run(scenario)?;
+    output::write_run(dir, scenario, &result)?;
+    let s = &result.summary;
+    if s.outcome != Outcome::Completed {
+        return Err(CliError::Incomplete {
+            outcome: format!("{:?}", s.outcome),
+            dir: dir.display().to_string(),
+        });
+    }
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{} / {} / {} / {} / plant {} / seed {}",
+        s.world, s.vehicle, s.controller, s.estimator, s.plant, s.seed
+    );
+    let _ = writeln!(
+        out,
+        "RMSE  X {:.4} m  Y {:.4} m  heading {:.5} rad{}",
+        s.rmse.x_m,
+        s.rmse.y_m,
+        s.rmse.heading_rad,
+        s.rmse
+            .hitch_rad
+            .map_or_else(String::new, |h| format!("  hitch {h:.5} rad"))
+    );
+    let _ = writeln!(
+        out,
+        "max   X {:.4} m  Y {:.4} m  heading {:.5} rad",
+        s.max_abs_error.x_m, s.max_abs_error.y_m, s.max_abs_error.heading_rad
+    );
+    let _ = writeln!(
+        out,
+        "Riccati: {} solves, {} failures, max residual {:.1e}",
+        s.riccati.solves, s.riccati.failures, s.riccati.residual_max
+    );
+    if let Some(b) = &s.hinf_bound {
+        let _ = writeln!(
+            out,
+            "H-inf inequality (8.63): {:.4e} <= {:.4e}: {}",
+            b.lhs,
+            b.rhs,
+            if b.holds { "holds" } else { "VIOLATED" }
+        );
+    }
+    let _ = writeln!(
+        out,
+        "outputs in {} ({:.2} s wall)",
+        dir.display(),
+        result.timing.wall_s
+    );
+    Ok(out)
+}
+
+/// Loads a `scenario.resolved.toml`, revalidating its vehicle and world.
+fn load_resolved(path: &Path, seed: Option<u64>) -> Result<Scenario, CliError> {
+    let text = spec::read(path).map_err(ScenarioError::from)?;
+    let mut scenario: Scenario = spec::parse(path, &text).map_err(ScenarioError::from)?;
+    let vtext = toml::to_string(&scenario.vehicle).unwrap_or_default();
+    VehicleSpec::from_text(path, &vtext).map_err(ScenarioError::from)?;
+    let wtext = toml::to_string(&scenario.world).unwrap_or_default();
+    WorldSpec::from_text(path, &wtext).map_err(ScenarioError::from)?;
+    if let Some(seed) = seed {
+        scenario.run.seed = seed;
+    }
+    Ok(scenario)
 }
 
 fn chapter_problem<M: DynamicModel>(model: &M, x: &DVector<f64>, u: &DVector<f64>) -> CareProblem {

@@ -15,6 +15,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
+pub mod any;
 pub mod car;
 pub mod truck_trailer;
 pub mod velocity3;

@@ -1,0 +1,64 @@
+//! [`AnyModel`]: one sized type over every design model, so that the blocks (controller,
+//! estimator, plant) can be built from a vehicle file chosen at run time.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::car::CarModel;
+use super::truck_trailer::{TrailerAxleModel, TruckTrailerModel};
+use super::velocity3::Velocity3Model;
+use super::ws4::Ws4Model;
+use super::{DynamicModel, Jacobians};
+
+/// Any of the crate's models.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AnyModel {
+    /// 6-state car.
+    Car(CarModel),
+    /// 6-state 4WS vehicle.
+    Ws4(Ws4Model),
+    /// Raw 6-state truck–trailer (8.70).
+    TruckTrailer(TruckTrailerModel),
+    /// Minimal 4-state trailer-axle model.
+    TrailerAxle(TrailerAxleModel),
+    /// 3-DOF velocity model.
+    Velocity3(Velocity3Model),
+}
+
+macro_rules! delegate {
+    ($self:ident, $m:ident => $e:expr) => {
+        match $self {
+            AnyModel::Car($m) => $e,
+            AnyModel::Ws4($m) => $e,
+            AnyModel::TruckTrailer($m) => $e,
+            AnyModel::TrailerAxle($m) => $e,
+            AnyModel::Velocity3($m) => $e,
+        }
+    };
+}
+
+impl DynamicModel for AnyModel {
+    fn state_names(&self) -> &'static [&'static str] {
+        delegate!(self, m => m.state_names())
+    }
+    fn input_names(&self) -> &'static [&'static str] {
+        delegate!(self, m => m.input_names())
+    }
+    fn angle_states(&self) -> &'static [usize] {
+        delegate!(self, m => m.angle_states())
+    }
+    fn f(&self, x: &DVector<f64>, u: &DVector<f64>) -> DVector<f64> {
+        delegate!(self, m => m.f(x, u))
+    }
+    fn jacobians(&self, x: &DVector<f64>, u: &DVector<f64>) -> Jacobians {
+        delegate!(self, m => m.jacobians(x, u))
+    }
+}
+
+impl AnyModel {
+    /// `A`, `B` as a pair (convenience for callers that destructure).
+    #[must_use]
+    pub fn ab(&self, x: &DVector<f64>, u: &DVector<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+        let j = self.jacobians(x, u);
+        (j.a, j.b)
+    }
+}

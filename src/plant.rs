@@ -1,0 +1,73 @@
+//! The plant: the truth the controllers and estimators never see directly.
+//!
+//! [`Plant`] is the interface both truth plants implement: the design model integrated
+//! with RK4 at the physics rate ([`ModelPlant`], `--plant model`, which reproduces the
+//! chapter's own simulations) and the Rapier multibody plant (its own issue).
+
+use nalgebra::DVector;
+
+use crate::math::integrate::rk4_step;
+use crate::model::DynamicModel;
+use crate::model::any::AnyModel;
+
+/// Why a plant stopped.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum PlantFault {
+    /// A state became NaN or infinite.
+    #[error("non-finite plant state")]
+    NonFinite,
+}
+
+/// A truth plant.
+pub trait Plant {
+    /// The truth state in the plant's own coordinates.
+    fn truth(&self) -> &DVector<f64>;
+    /// Advances by `dt_secs` with the applied input held.
+    ///
+    /// # Errors
+    /// [`PlantFault`] when the state stops being finite (the state is left as it was).
+    fn step(&mut self, u: &DVector<f64>, dt_secs: f64) -> Result<(), PlantFault>;
+    /// `ẋ` of the truth at the current state and `u` (for the model–plant gap metric).
+    fn derivative(&self, u: &DVector<f64>) -> DVector<f64>;
+    /// A short name for outputs (`"model"`, `"rapier"`).
+    fn name(&self) -> &'static str;
+}
+
+/// The design model (full form, the vehicle file's true parameters) integrated by RK4.
+#[derive(Debug, Clone)]
+pub struct ModelPlant {
+    model: AnyModel,
+    x: DVector<f64>,
+}
+
+impl ModelPlant {
+    /// A plant with truth model `model` starting at `x0`.
+    #[must_use]
+    pub fn new(model: AnyModel, x0: DVector<f64>) -> Self {
+        Self { model, x: x0 }
+    }
+}
+
+impl Plant for ModelPlant {
+    fn truth(&self) -> &DVector<f64> {
+        &self.x
+    }
+
+    fn step(&mut self, u: &DVector<f64>, dt_secs: f64) -> Result<(), PlantFault> {
+        let next = rk4_step(&self.model, &self.x, u, dt_secs);
+        if next.iter().all(|v| v.is_finite()) {
+            self.x = next;
+            Ok(())
+        } else {
+            Err(PlantFault::NonFinite)
+        }
+    }
+
+    fn derivative(&self, u: &DVector<f64>) -> DVector<f64> {
+        self.model.f(&self.x, u)
+    }
+
+    fn name(&self) -> &'static str {
+        "model"
+    }
+}

@@ -1,0 +1,301 @@
+//! Run metrics: RMSE and maximum errors as in Tables 8.1–8.4, control effort, Riccati
+//! statistics, the H∞ performance inequality (8.63) from logged data, estimation RMSE.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+use super::Outcome;
+use super::scenario::Scenario;
+use crate::control::hinf::RiccatiStats;
+use crate::spec::vehicle::VehicleKind;
+
+/// Errors of the table metrics: position, heading (and the truck's hitch angle).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PoseErrors {
+    /// X (car, 4WS: CoG; truck: trailer axle), m.
+    pub x_m: f64,
+    /// Y, m.
+    pub y_m: f64,
+    /// Heading (car, 4WS: ψ/θ; truck: truck heading θ), rad.
+    pub heading_rad: f64,
+    /// Hitch angle θ − ψ (truck only), rad.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hitch_rad: Option<f64>,
+}
+
+/// Riccati statistics of the run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RiccatiSummary {
+    /// Solves attempted.
+    pub solves: u64,
+    /// Failed solves (the last good gain was kept).
+    pub failures: u64,
+    /// Solves served by the warm start.
+    pub warm_starts: u64,
+    /// Largest scaled residual of an accepted solution.
+    pub residual_max: f64,
+}
+
+/// The H∞ performance inequality (8.63): `2V(T) + ∫eᵀQe ≤ 2V(0) + ρ²∫‖d̃‖²`, with
+/// `d̃ = ė − (A e + B ũ)` measured from the truth.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct HinfBound {
+    /// Left-hand side.
+    pub lhs: f64,
+    /// Right-hand side.
+    pub rhs: f64,
+    /// Whether the inequality held.
+    pub holds: bool,
+}
+
+/// `summary.json` (deterministic: no wall-clock figures).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Vehicle name (`[vehicle] name`).
+    pub vehicle: String,
+    /// Vehicle kind.
+    pub vehicle_kind: String,
+    /// World name.
+    pub world: String,
+    /// Controller.
+    pub controller: String,
+    /// Estimator.
+    pub estimator: String,
+    /// Plant.
+    pub plant: String,
+    /// Seed.
+    pub seed: u64,
+    /// How the run ended.
+    pub outcome: Outcome,
+    /// Simulated time, s.
+    pub sim_s: f64,
+    /// RMSE of truth vs reference.
+    pub rmse: PoseErrors,
+    /// Maximum absolute error of truth vs reference.
+    pub max_abs_error: PoseErrors,
+    /// RMS of each applied input (units of the input).
+    pub control_effort: BTreeMap<String, f64>,
+    /// Riccati statistics.
+    pub riccati: RiccatiSummary,
+    /// The H∞ inequality (null for LQR, whose ρ is infinite).
+    pub hinf_bound: Option<HinfBound>,
+    /// RMSE of the estimate vs the truth, per design state.
+    pub estimation_rmse: BTreeMap<String, f64>,
+    /// Filter updates where the θ bound failed (θ = 0 was used).
+    pub theta_bound_violations: u64,
+}
+
+/// `timing.json`: wall-clock figures, kept apart so that `summary.json` is deterministic.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Timing {
+    /// Wall time of the whole run, s.
+    pub wall_s: f64,
+    /// Median controller step (linearize + Riccati + gain), s.
+    pub riccati_solve_median_s: f64,
+    /// Slowest controller step, s.
+    pub riccati_solve_max_s: f64,
+    /// Sum of controller steps, s.
+    pub riccati_solve_total_s: f64,
+}
+
+impl Timing {
+    /// From the run's wall time and per-step solve times.
+    #[must_use]
+    pub fn new(wall_s: f64, solve_times: &[f64]) -> Self {
+        let mut t = solve_times.to_vec();
+        t.sort_by(f64::total_cmp);
+        let median = if t.is_empty() { 0.0 } else { t[t.len() / 2] };
+        Self {
+            wall_s,
+            riccati_solve_median_s: median,
+            riccati_solve_max_s: t.last().copied().unwrap_or(0.0),
+            riccati_solve_total_s: t.iter().sum(),
+        }
+    }
+}
+
+/// Accumulators over a run.
+#[derive(Debug, Clone)]
+pub struct Metrics {
+    n: usize,
+    sq: DVector<f64>,
+    max: DVector<f64>,
+    est_sq: DVector<f64>,
+    effort_sq: DVector<f64>,
+    count: f64,
+    q: DVector<f64>,
+    rho: f64,
+    // H∞ inequality terms.
+    v0: Option<f64>,
+    v_last: f64,
+    int_eqe: f64,
+    int_d2: f64,
+    prev: Option<(DVector<f64>, DVector<f64>)>, // (A e + B ũ, e) of the previous step
+    // Truck: hitch-angle error e_θ − e_ψ (design coordinates [x_i, y_i, θ, ψ]).
+    hitch: bool,
+    hitch_sq: f64,
+    hitch_max: f64,
+}
+
+impl Metrics {
+    /// Accumulators for an `n`-state, `m`-input design model.
+    #[must_use]
+    pub fn new(n: usize, m: usize, q_diag: &[f64], rho: f64, hitch: bool) -> Self {
+        Self {
+            n,
+            sq: DVector::zeros(n),
+            max: DVector::zeros(n),
+            est_sq: DVector::zeros(n),
+            effort_sq: DVector::zeros(m),
+            count: 0.0,
+            q: DVector::from_column_slice(q_diag),
+            rho,
+            v0: None,
+            v_last: 0.0,
+            int_eqe: 0.0,
+            int_d2: 0.0,
+            prev: None,
+            hitch,
+            hitch_sq: 0.0,
+            hitch_max: 0.0,
+        }
+    }
+
+    /// Records control step: tracking error `e` (truth − reference, angles wrapped),
+    /// estimation error, applied input and feed-forward, the `P` in use and the
+    /// linearization `(A, B)` of this step, over period `dt`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn record(
+        &mut self,
+        e: &DVector<f64>,
+        est_err: &DVector<f64>,
+        u: &DVector<f64>,
+        u_d: &DVector<f64>,
+        p: Option<&DMatrix<f64>>,
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        dt: f64,
+    ) {
+        self.count += 1.0;
+        for i in 0..self.n {
+            self.sq[i] += e[i] * e[i];
+            self.max[i] = self.max[i].max(e[i].abs());
+            self.est_sq[i] += est_err[i] * est_err[i];
+        }
+        if self.hitch {
+            let eh = crate::math::angle::wrap_pi(e[2] - e[3]);
+            self.hitch_sq += eh * eh;
+            self.hitch_max = self.hitch_max.max(eh.abs());
+        }
+        for (s, v) in self.effort_sq.iter_mut().zip(u.iter()) {
+            *s += v * v;
+        }
+        if let Some(p) = p {
+            let v = 0.5 * e.dot(&(p * e));
+            if self.v0.is_none() {
+                self.v0 = Some(v);
+            }
+            self.v_last = v;
+        }
+        // ∫eᵀQe and ∫‖d̃‖² with d̃ = ė − (A e + B ũ), ė by the forward difference of
+        // the truth's error over the control period.
+        self.int_eqe += e
+            .iter()
+            .zip(self.q.iter())
+            .map(|(x, q)| q * x * x)
+            .sum::<f64>()
+            * dt;
+        if let Some((pred, e_prev)) = self.prev.take() {
+            let e_dot = (e - &e_prev) / dt;
+            let d = e_dot - pred;
+            self.int_d2 += d.norm_squared() * dt;
+        }
+        let u_tilde = u - u_d;
+        self.prev = Some((a * e + b * u_tilde, e.clone()));
+    }
+
+    fn rms(sum: f64, count: f64) -> f64 {
+        if count > 0.0 {
+            (sum / count).sqrt()
+        } else {
+            f64::NAN
+        }
+    }
+
+    /// The summary.
+    #[must_use]
+    #[allow(clippy::too_many_arguments)]
+    pub fn summary(
+        &self,
+        s: &Scenario,
+        plant: &str,
+        outcome: Outcome,
+        sim_s: f64,
+        stats: &RiccatiStats,
+        theta_violations: u64,
+        state_names: &[String],
+        input_names: &[String],
+    ) -> Summary {
+        let c = self.count;
+        let rms = |i: usize| Self::rms(self.sq[i], c);
+        let pose_idx: [usize; 3] = match s.vehicle.vehicle.kind {
+            VehicleKind::Car | VehicleKind::Ws4 => [0, 1, 4],
+            VehicleKind::TruckTrailer => [0, 1, 2],
+        };
+        let hitch = self.hitch;
+        let rmse = PoseErrors {
+            x_m: rms(pose_idx[0]),
+            y_m: rms(pose_idx[1]),
+            heading_rad: rms(pose_idx[2]),
+            hitch_rad: hitch.then(|| Self::rms(self.hitch_sq, c)),
+        };
+        let max_abs_error = PoseErrors {
+            x_m: self.max[pose_idx[0]],
+            y_m: self.max[pose_idx[1]],
+            heading_rad: self.max[pose_idx[2]],
+            hitch_rad: hitch.then_some(self.hitch_max),
+        };
+        let hinf_bound = self.rho.is_finite().then(|| {
+            let lhs = 2.0 * self.v_last + self.int_eqe;
+            let rhs = 2.0 * self.v0.unwrap_or(0.0) + self.rho * self.rho * self.int_d2;
+            HinfBound {
+                lhs,
+                rhs,
+                holds: lhs <= rhs,
+            }
+        });
+        Summary {
+            vehicle: s.vehicle.vehicle.name.clone(),
+            vehicle_kind: s.vehicle.vehicle.kind.as_str().to_owned(),
+            world: s.world.world.name.clone(),
+            controller: s.run.controller.as_str().to_owned(),
+            estimator: s.run.estimator.as_str().to_owned(),
+            plant: plant.to_owned(),
+            seed: s.run.seed,
+            outcome,
+            sim_s,
+            rmse,
+            max_abs_error,
+            control_effort: input_names
+                .iter()
+                .zip(self.effort_sq.iter())
+                .map(|(n, v)| (n.clone(), Self::rms(*v, c)))
+                .collect(),
+            riccati: RiccatiSummary {
+                solves: stats.solves,
+                failures: stats.failures,
+                warm_starts: stats.warm_starts,
+                residual_max: stats.residual_max,
+            },
+            hinf_bound,
+            estimation_rmse: state_names
+                .iter()
+                .zip(self.est_sq.iter())
+                .map(|(n, v)| (n.clone(), Self::rms(*v, c)))
+                .collect(),
+            theta_bound_violations: theta_violations,
+        }
+    }
+}

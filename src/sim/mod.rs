@@ -1,0 +1,264 @@
+//! The closed loop: Reference → Controller → Actuators → Plant → Sensors → Estimator.
+//!
+//! [`run`] is the loop. At each control instant `t_k`: sensors read the truth (those due
+//! at `k`), the estimator corrects with them; the controller maps `(x̂, x_d, u_d)` to a
+//! command; the actuators apply rate and box limits; the plant advances over the
+//! control period at the physics rate with the applied input held; the estimator
+//! predicts to `t_{k+1}` with the applied input. The estimator never sees the truth.
+
+pub mod metrics;
+pub mod output;
+pub mod scenario;
+
+use std::time::Instant;
+
+use nalgebra::DVector;
+use serde::Serialize;
+
+use crate::control::hinf::HinfController;
+use crate::estimate::hinf_kf::HinfKalmanFilter;
+use crate::math::angle::wrap_components;
+use crate::model::DynamicModel;
+use crate::model::any::AnyModel;
+use crate::plant::{ModelPlant, Plant};
+use crate::sensors::SensorSuite;
+use metrics::{Metrics, Summary, Timing};
+use scenario::{EstimatorChoice, Scenario, ScenarioError, Setup};
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Outcome {
+    /// Ran to the end.
+    Completed,
+    /// A truth, estimate or command became NaN or infinite.
+    NonFiniteState {
+        /// Simulated time of the event, s.
+        t_s: f64,
+    },
+    /// Tracking error beyond 25 m: the loop has lost the vehicle.
+    Diverged {
+        /// Simulated time of the event, s.
+        t_s: f64,
+        /// Position error at that time, m.
+        error_m: f64,
+    },
+}
+
+/// One row of the time series (control rate).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// Time, s.
+    pub t_s: f64,
+    /// Truth in design coordinates.
+    pub truth: DVector<f64>,
+    /// Reference state.
+    pub reference: DVector<f64>,
+    /// Estimate.
+    pub estimate: DVector<f64>,
+    /// Applied input.
+    pub input: DVector<f64>,
+    /// `V = ½ eᵀPe` (NaN before the first gain).
+    pub lyapunov_v: f64,
+    /// Riccati residual of this step (NaN on failure).
+    pub riccati_residual: f64,
+}
+
+/// Everything a run produced.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// The deterministic summary (`summary.json`).
+    pub summary: Summary,
+    /// Wall-clock figures (`timing.json`).
+    pub timing: Timing,
+    /// Design-model state names (CSV columns).
+    pub state_names: Vec<String>,
+    /// Input names.
+    pub input_names: Vec<String>,
+    /// The time series.
+    pub rows: Vec<Row>,
+}
+
+enum EstimatorBlock {
+    Filter(Box<HinfKalmanFilter<AnyModel>>),
+    Truth,
+}
+
+/// Position error (m) of design-state error `e` for the divergence check.
+fn position_error(e: &DVector<f64>) -> f64 {
+    e[0].hypot(e[1])
+}
+
+/// Runs a scenario on the model plant.
+///
+/// # Errors
+/// [`ScenarioError::Unavailable`] when the vehicle's tuning does not fit its design
+/// model (validated files never do this).
+#[allow(clippy::too_many_lines)]
+pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
+    let wall = Instant::now();
+    let setup = Setup::new(scenario);
+    let w = &scenario.world;
+    let dt = 1.0 / w.rates.control_hz;
+    let sub = w.substeps();
+    let h = dt / f64::from(u32::try_from(sub).unwrap_or(u32::MAX));
+    let steps = w.control_steps();
+
+    let design = setup.design;
+    let tuning = scenario.tuning();
+    let rho = tuning.rho;
+    let q_diag = tuning.q_diag.clone();
+    let limits = scenario.limits();
+    let rate_limits = scenario.vehicle.rate_limits();
+    let mut controller = HinfController::new(design, tuning, Some(limits.clone()))
+        .map_err(|e| ScenarioError::Unavailable(format!("controller tuning: {e}")))?;
+    let mut plant = ModelPlant::new(setup.truth, setup.x0_truth.clone());
+    let mut sensors = SensorSuite::new(
+        &w.sensors,
+        setup.coords,
+        w.rates.control_hz,
+        scenario.run.seed,
+    );
+    let x0_design = setup.design_state(plant.truth());
+    let mut estimator = match scenario.run.estimator {
+        EstimatorChoice::Truth => EstimatorBlock::Truth,
+        EstimatorChoice::HinfKf | EstimatorChoice::Ekf => EstimatorBlock::Filter(Box::new(
+            HinfKalmanFilter::new(design, x0_design, scenario.filter_config()),
+        )),
+    };
+    let (_, u0) = setup.reference.at(0);
+    controller.reset(u0.clone());
+    let mut u_applied = u0.clone();
+
+    let is_truck = matches!(setup.coords, crate::sensors::Coordinates::Truck { .. });
+    let mut metrics = Metrics::new(design.nx(), design.nu(), &q_diag, rho, is_truck);
+    let mut rows = Vec::with_capacity(steps + 1);
+    let mut solve_times = Vec::with_capacity(steps);
+    let mut outcome = Outcome::Completed;
+    let mut theta_violations = 0_u64;
+
+    for k in 0..=steps {
+        #[allow(clippy::cast_precision_loss)]
+        let t = k as f64 * dt;
+        let truth = setup.design_state(plant.truth());
+        // Sensors and estimator correction.
+        let x_hat = match &mut estimator {
+            EstimatorBlock::Truth => truth.clone(),
+            EstimatorBlock::Filter(kf) => {
+                for reading in sensors.sample(k, plant.truth()) {
+                    let model = &sensors.sensors()[reading.sensor].model;
+                    // A rejected update (non-finite reading, singular) keeps the estimate.
+                    if let Ok(rep) =
+                        kf.correct(model, &reading.y, sensors.covariance(reading.sensor))
+                        && !rep.theta_bound_holds
+                    {
+                        theta_violations += 1;
+                    }
+                }
+                kf.estimate().clone()
+            }
+        };
+        let (x_d, u_d) = setup.reference.at(k);
+        let mut e_truth = &truth - x_d;
+        wrap_components(&mut e_truth, design.angle_states());
+        if !x_hat.iter().chain(truth.iter()).all(|v| v.is_finite()) {
+            outcome = Outcome::NonFiniteState { t_s: t };
+            break;
+        }
+        let err_m = position_error(&e_truth);
+        if err_m > 25.0 {
+            outcome = Outcome::Diverged {
+                t_s: t,
+                error_m: err_m,
+            };
+            break;
+        }
+        // Controller (linearizes at (x̂, u_prev)), then actuators.
+        let (a, b) = design.ab(&x_hat, &u_applied);
+        let step = controller.step(&x_hat, x_d, u_d);
+        solve_times.push(step.solve_time_s);
+        let mut u = step.u.clone();
+        for (i, lim) in rate_limits.iter().enumerate() {
+            if let Some(rate) = lim {
+                let max_step = rate * dt;
+                u[i] = u[i].clamp(u_applied[i] - max_step, u_applied[i] + max_step);
+            }
+        }
+        let (u, _) = limits.saturate(&u);
+        controller.set_applied_input(u.clone());
+        if !u.iter().all(|v| v.is_finite()) {
+            outcome = Outcome::NonFiniteState { t_s: t };
+            break;
+        }
+        let p = controller.riccati_solution().cloned();
+        metrics.record(
+            &e_truth,
+            &(&x_hat - &truth),
+            &u,
+            u_d,
+            p.as_ref(),
+            &a,
+            &b,
+            dt,
+        );
+        rows.push(Row {
+            t_s: t,
+            truth: truth.clone(),
+            reference: x_d.clone(),
+            estimate: x_hat,
+            input: u.clone(),
+            lyapunov_v: step.lyapunov_v,
+            riccati_residual: step.residual,
+        });
+        u_applied = u;
+        if k == steps {
+            break;
+        }
+        // Plant over one control period, then the estimator's prediction.
+        let mut fault = false;
+        for _ in 0..sub {
+            if plant.step(&u_applied, h).is_err() {
+                fault = true;
+                break;
+            }
+        }
+        if fault {
+            #[allow(clippy::cast_precision_loss)]
+            let t_next = (k + 1) as f64 * dt;
+            outcome = Outcome::NonFiniteState { t_s: t_next };
+            break;
+        }
+        if let EstimatorBlock::Filter(kf) = &mut estimator {
+            kf.predict(&u_applied, dt);
+        }
+    }
+
+    let stats = controller.stats().clone();
+    let filter_stats = match &estimator {
+        EstimatorBlock::Filter(kf) => Some(kf.stats()),
+        EstimatorBlock::Truth => None,
+    };
+    let names = |v: &[&str]| v.iter().map(|s| (*s).to_owned()).collect::<Vec<_>>();
+    let state_names = names(design.state_names());
+    let input_names = names(design.input_names());
+    #[allow(clippy::cast_precision_loss)]
+    let sim_s = rows.last().map_or(0.0, |r| r.t_s);
+    let summary = metrics.summary(
+        scenario,
+        plant.name(),
+        outcome,
+        sim_s,
+        &stats,
+        filter_stats.map_or(theta_violations, |s| s.theta_bound_violations),
+        &state_names,
+        &input_names,
+    );
+    let timing = Timing::new(wall.elapsed().as_secs_f64(), &solve_times);
+    Ok(RunResult {
+        summary,
+        timing,
+        state_names,
+        input_names,
+        rows,
+    })
+}

@@ -1,0 +1,110 @@
+//! Run outputs, written atomically (temporary file + rename) into the run directory:
+//! `summary.json` (deterministic), `timing.json` (wall clock), `series.csv`,
+//! `scenario.resolved.toml` (enough to rerun: `agvlab run --resolved FILE`).
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use super::RunResult;
+use super::scenario::Scenario;
+
+/// Why outputs could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// A file system error, with the path.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// Serialization failed (a bug, reported rather than hidden).
+    #[error("cannot serialize {what}: {reason}")]
+    Serialize {
+        /// Which file.
+        what: &'static str,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// Writes `contents` to `dir/name` atomically.
+///
+/// # Errors
+/// [`OutputError::Io`].
+pub fn write_atomic(dir: &Path, name: &str, contents: &[u8]) -> Result<(), OutputError> {
+    let path = dir.join(name);
+    let tmp = dir.join(format!(".{name}.tmp"));
+    let io = |p: &Path| {
+        let p = p.to_owned();
+        move |source| OutputError::Io { path: p, source }
+    };
+    let mut f = std::fs::File::create(&tmp).map_err(io(&tmp))?;
+    f.write_all(contents).map_err(io(&tmp))?;
+    f.sync_all().map_err(io(&tmp))?;
+    drop(f);
+    std::fs::rename(&tmp, &path).map_err(io(&path))
+}
+
+/// The series as CSV: `t_s`, then `truth_*`, `ref_*`, `est_*` per design state, `u_*`
+/// per input, `lyapunov_v`, `riccati_residual`. Numbers use Rust's shortest round-trip
+/// formatting, so equal runs give equal bytes.
+#[must_use]
+pub fn series_csv(result: &RunResult) -> String {
+    let mut out = String::from("t_s");
+    for prefix in ["truth", "ref", "est"] {
+        for n in &result.state_names {
+            let _ = write!(out, ",{prefix}_{n}");
+        }
+    }
+    for n in &result.input_names {
+        let _ = write!(out, ",u_{n}");
+    }
+    out.push_str(",lyapunov_v,riccati_residual\n");
+    for r in &result.rows {
+        let _ = write!(out, "{}", r.t_s);
+        for v in r
+            .truth
+            .iter()
+            .chain(r.reference.iter())
+            .chain(r.estimate.iter())
+            .chain(r.input.iter())
+        {
+            let _ = write!(out, ",{v}");
+        }
+        let _ = writeln!(out, ",{},{}", r.lyapunov_v, r.riccati_residual);
+    }
+    out
+}
+
+/// Writes all outputs of a run into `dir` (created if missing).
+///
+/// # Errors
+/// [`OutputError`].
+pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult) -> Result<(), OutputError> {
+    std::fs::create_dir_all(dir).map_err(|source| OutputError::Io {
+        path: dir.to_owned(),
+        source,
+    })?;
+    let ser = |what, r: Result<String, String>| {
+        r.map_err(|reason| OutputError::Serialize { what, reason })
+    };
+    let summary = ser(
+        "summary.json",
+        serde_json::to_string_pretty(&result.summary).map_err(|e| e.to_string()),
+    )?;
+    let timing = ser(
+        "timing.json",
+        serde_json::to_string_pretty(&result.timing).map_err(|e| e.to_string()),
+    )?;
+    let resolved = ser(
+        "scenario.resolved.toml",
+        toml::to_string(scenario).map_err(|e| e.to_string()),
+    )?;
+    write_atomic(dir, "scenario.resolved.toml", resolved.as_bytes())?;
+    write_atomic(dir, "series.csv", series_csv(result).as_bytes())?;
+    write_atomic(dir, "timing.json", (timing + "\n").as_bytes())?;
+    write_atomic(dir, "summary.json", (summary + "\n").as_bytes())
+}

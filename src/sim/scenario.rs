@@ -1,0 +1,342 @@
+//! A resolved scenario: vehicle and world files plus the run's choices, and the blocks
+//! built from them (design and truth models, reference, initial states).
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::DVector;
+use serde::{Deserialize, Serialize};
+
+use crate::control::InputLimits;
+use crate::control::hinf::{ControlLaw, HinfTuning};
+use crate::estimate::hinf_kf::FilterConfig;
+use crate::model::ModelForm;
+use crate::model::any::AnyModel;
+use crate::model::car::CarModel;
+use crate::model::truck_trailer::{TrailerAxleModel, TruckTrailerModel};
+use crate::model::ws4::Ws4Model;
+use crate::reference::{self, Reference};
+use crate::sensors::Coordinates;
+use crate::spec::SpecError;
+use crate::spec::vehicle::{VehicleKind, VehicleSpec};
+use crate::spec::world::WorldSpec;
+
+/// Which controller runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerChoice {
+    /// Nonlinear H∞ with feed-forward `u = u_d − K e`.
+    Hinf,
+    /// The chapter's literal law `u = −K e` (no feed-forward).
+    HinfLiteral,
+    /// LQR: the same block with ρ = ∞.
+    Lqr,
+}
+
+/// Which estimator runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum EstimatorChoice {
+    /// H∞ Kalman filter with the vehicle file's θ.
+    HinfKf,
+    /// The same filter with θ = 0 (the EKF; equal to the textbook EKF to 1e-15).
+    Ekf,
+    /// Perfect state feedback (the estimator is bypassed; for diagnosis only).
+    Truth,
+}
+
+/// Which truth plant runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlantChoice {
+    /// The design model (full form, the file's parameters) integrated by RK4.
+    Model,
+    /// The Rapier multibody plant (not built yet).
+    Rapier,
+}
+
+impl ControllerChoice {
+    /// Name in outputs.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Hinf => "hinf",
+            Self::HinfLiteral => "hinf-literal",
+            Self::Lqr => "lqr",
+        }
+    }
+}
+
+impl EstimatorChoice {
+    /// Name in outputs.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::HinfKf => "hinf-kf",
+            Self::Ekf => "ekf",
+            Self::Truth => "truth",
+        }
+    }
+}
+
+impl PlantChoice {
+    /// Name in outputs.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Model => "model",
+            Self::Rapier => "rapier",
+        }
+    }
+}
+
+/// The run's choices besides the files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Choices {
+    /// Controller.
+    pub controller: ControllerChoice,
+    /// Estimator.
+    pub estimator: EstimatorChoice,
+    /// Plant.
+    pub plant: PlantChoice,
+    /// Seed of every random stream (the world's unless overridden).
+    pub seed: u64,
+}
+
+/// Everything a run needs, fully resolved (this is what `scenario.resolved.toml` holds).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// The run's choices.
+    pub run: Choices,
+    /// Where the vehicle came from (informational).
+    pub vehicle_file: String,
+    /// Where the world came from (informational).
+    pub world_file: String,
+    /// The vehicle, as loaded.
+    pub vehicle: VehicleSpec,
+    /// The world, as loaded.
+    pub world: WorldSpec,
+}
+
+/// Why a scenario could not be resolved.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ScenarioError {
+    /// A file is bad.
+    #[error(transparent)]
+    Spec(#[from] SpecError),
+    /// A choice is not available.
+    #[error("{0}")]
+    Unavailable(String),
+}
+
+impl Scenario {
+    /// Loads a world and its vehicle (`vehicle` overrides the world's default, which is
+    /// looked up as `vehicles/<stem>.toml` next to the world's `worlds/` directory, or in
+    /// `./vehicles/`).
+    ///
+    /// # Errors
+    /// [`ScenarioError`].
+    pub fn load(
+        world_path: &Path,
+        vehicle: Option<&Path>,
+        controller: ControllerChoice,
+        estimator: EstimatorChoice,
+        plant: PlantChoice,
+        seed: Option<u64>,
+    ) -> Result<Self, ScenarioError> {
+        let world = WorldSpec::load(world_path)?;
+        let vehicle_path = match vehicle {
+            Some(p) => p.to_owned(),
+            None => default_vehicle_path(world_path, &world.world.vehicle),
+        };
+        let vehicle_spec = VehicleSpec::load(&vehicle_path)?;
+        world.check_vehicle(world_path, vehicle_spec.vehicle.kind)?;
+        if plant == PlantChoice::Rapier {
+            return Err(ScenarioError::Unavailable(
+                "--plant rapier: the Rapier truth plant is not built yet (issue 4); use --plant model".to_owned(),
+            ));
+        }
+        let seed = seed.unwrap_or(world.world.seed);
+        Ok(Self {
+            run: Choices {
+                controller,
+                estimator,
+                plant,
+                seed,
+            },
+            vehicle_file: vehicle_path.display().to_string(),
+            world_file: world_path.display().to_string(),
+            vehicle: vehicle_spec,
+            world,
+        })
+    }
+
+    /// The controller tuning for the chosen controller.
+    #[must_use]
+    pub fn tuning(&self) -> HinfTuning {
+        let mut t = self.vehicle.tuning();
+        match self.run.controller {
+            ControllerChoice::Hinf => {}
+            ControllerChoice::HinfLiteral => t.law = ControlLaw::Literal,
+            ControllerChoice::Lqr => t = t.lqr(),
+        }
+        t
+    }
+
+    /// The filter configuration for the chosen estimator.
+    #[must_use]
+    pub fn filter_config(&self) -> FilterConfig {
+        let mut c = self.vehicle.filter_config();
+        if self.run.estimator == EstimatorChoice::Ekf {
+            c.theta = 0.0;
+        }
+        c
+    }
+
+    /// Input limits.
+    #[must_use]
+    pub fn limits(&self) -> InputLimits {
+        self.vehicle.input_limits()
+    }
+}
+
+/// `vehicles/<stem>.toml` beside the world's directory, else under the current directory.
+fn default_vehicle_path(world_path: &Path, stem: &str) -> PathBuf {
+    let file = format!("{stem}.toml");
+    if let Some(root) = world_path.parent().and_then(Path::parent) {
+        let candidate = root.join("vehicles").join(&file);
+        if candidate.exists() {
+            return candidate;
+        }
+    }
+    PathBuf::from("vehicles").join(file)
+}
+
+/// The models and initial conditions built from a scenario.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// What the controller and estimator know (mismatched parameters, file's form).
+    pub design: AnyModel,
+    /// The truth model of the model plant (full form, the file's parameters).
+    pub truth: AnyModel,
+    /// Coordinates of truth and design states.
+    pub coords: Coordinates,
+    /// Initial truth state (plant coordinates).
+    pub x0_truth: DVector<f64>,
+    /// The reference.
+    pub reference: Reference,
+}
+
+impl Setup {
+    /// Builds models, reference and initial states.
+    #[must_use]
+    pub fn new(s: &Scenario) -> Self {
+        let w = &s.world;
+        let m = &w.mismatch;
+        let dt = 1.0 / w.rates.control_hz;
+        let steps = w.control_steps();
+        let sub = w.substeps();
+        let o = &w.initial_offset;
+        match s.vehicle.vehicle.kind {
+            VehicleKind::Car => {
+                let truth_p = s.vehicle.car_params();
+                let mut p = truth_p;
+                p.iz_kgm2 *= m.iz_scale;
+                p.mass_kg *= m.mass_scale;
+                p.cf_n_per_rad *= m.cf_scale;
+                p.cr_n_per_rad *= m.cr_scale;
+                let design = CarModel::new(p, s.vehicle.form());
+                let x0 =
+                    DVector::from_column_slice(&[0.0, 0.0, w.reference.speed_mps, 0.0, 0.0, 0.0]);
+                let reference = reference::build(
+                    &design,
+                    &w.reference,
+                    x0.clone(),
+                    dt,
+                    steps,
+                    sub,
+                    |prof, xd| reference::car_feedforward(&p, prof, xd),
+                );
+                let x0_truth = DVector::from_column_slice(&[
+                    o.x_m,
+                    o.y_m,
+                    x0[2] + o.speed_mps,
+                    0.0,
+                    o.heading_rad,
+                    0.0,
+                ]);
+                Self {
+                    design: AnyModel::Car(design),
+                    truth: AnyModel::Car(CarModel::new(truth_p, ModelForm::Full)),
+                    coords: Coordinates::Planar,
+                    x0_truth,
+                    reference,
+                }
+            }
+            VehicleKind::Ws4 => {
+                let truth_p = s.vehicle.ws4_params();
+                let mut p = truth_p;
+                p.iz_kgm2 *= m.iz_scale;
+                p.mass_kg *= m.mass_scale;
+                p.cf_per_rad *= m.cf_scale;
+                p.cr_per_rad *= m.cr_scale;
+                let design = Ws4Model::new(p, s.vehicle.form());
+                let x0 =
+                    DVector::from_column_slice(&[0.0, 0.0, w.reference.speed_mps, 0.0, 0.0, 0.0]);
+                let reference = reference::build(
+                    &design,
+                    &w.reference,
+                    x0.clone(),
+                    dt,
+                    steps,
+                    sub,
+                    |prof, xd| reference::ws4_feedforward(&p, prof, xd),
+                );
+                let x0_truth = DVector::from_column_slice(&[
+                    o.x_m,
+                    o.y_m,
+                    x0[2] + o.speed_mps,
+                    0.0,
+                    o.heading_rad,
+                    0.0,
+                ]);
+                Self {
+                    design: AnyModel::Ws4(design),
+                    truth: AnyModel::Ws4(Ws4Model::new(truth_p, ModelForm::Full)),
+                    coords: Coordinates::Planar,
+                    x0_truth,
+                    reference,
+                }
+            }
+            VehicleKind::TruckTrailer => {
+                let params = s.vehicle.truck_params();
+                let design = TrailerAxleModel { params };
+                let x0 = DVector::zeros(4);
+                let reference =
+                    reference::build(&design, &w.reference, x0, dt, steps, sub, |prof, _| {
+                        reference::truck_feedforward(prof)
+                    });
+                let start =
+                    DVector::from_column_slice(&[o.x_m, o.y_m, o.heading_rad, o.heading_rad]);
+                Self {
+                    design: AnyModel::TrailerAxle(design),
+                    truth: AnyModel::TruckTrailer(TruckTrailerModel { params }),
+                    coords: Coordinates::Truck {
+                        hitch_to_axle_m: params.hitch_to_axle_m,
+                    },
+                    x0_truth: design.to_full(&start),
+                    reference,
+                }
+            }
+        }
+    }
+
+    /// The truth in design coordinates.
+    #[must_use]
+    pub fn design_state(&self, truth: &DVector<f64>) -> DVector<f64> {
+        match self.coords {
+            Coordinates::Planar => truth.clone(),
+            Coordinates::Truck { .. } => TrailerAxleModel::from_full(truth),
+        }
+    }
+}

@@ -1,0 +1,526 @@
+//! `vehicles/*.toml`: one table per subsystem.
+//!
+//! ```toml
+//! [vehicle]     kind = "car" | "truck_trailer" | "ws4", name
+//! [chassis]     mass_kg, iz_kgm2, cog_height_m, lf_m, lr_m, track_m
+//! [tires]       cornering stiffness (car: N/rad per axle; ws4: per unit load, 1/rad), friction
+//! [wheels]      radius_m, inertia_kgm2
+//! [steering]    max_steer_deg, max_rate_degps (+ rear for ws4)
+//! [drive]       layout, max_torque_nm | max_traction_n | max_speed_mps, max_yaw_rate_radps
+//! [trailer]     hitch_to_axle_m, mass_kg (truck_trailer)
+//! [hitch]       offset_m (truck_trailer)
+//! [aero]        drag_kg_per_m (ws4)
+//! [model]       form = "affine" | "full", min_speed_mps
+//! [controller]  q_diag, r, r_weights, rho (inf or omitted for LQR is not allowed: use --controller lqr)
+//! [estimator]   process_noise_density, initial_variance, theta
+//! ```
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::{Check, SpecError, parse, read};
+use crate::control::InputLimits;
+use crate::control::hinf::HinfTuning;
+use crate::estimate::hinf_kf::FilterConfig;
+use crate::model::ModelForm;
+use crate::model::car::CarParams;
+use crate::model::truck_trailer::TruckTrailerParams;
+use crate::model::ws4::Ws4Params;
+
+/// Which vehicle a file describes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VehicleKind {
+    /// Four-wheel car, front steering, front-wheel drive (§8.2).
+    Car,
+    /// Truck with a single-axle trailer on a hitch (§8.3).
+    TruckTrailer,
+    /// Four-wheel-steering vehicle (§8.4).
+    Ws4,
+}
+
+impl VehicleKind {
+    /// The file-format name.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Car => "car",
+            Self::TruckTrailer => "truck_trailer",
+            Self::Ws4 => "ws4",
+        }
+    }
+}
+
+/// `[vehicle]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Header {
+    /// Vehicle kind.
+    pub kind: VehicleKind,
+    /// Human-readable name.
+    pub name: String,
+}
+
+/// `[chassis]` (for the truck–trailer: the truck).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Chassis {
+    /// Mass, kg.
+    pub mass_kg: f64,
+    /// Yaw inertia about the CoG, kg·m².
+    pub iz_kgm2: f64,
+    /// CoG height above ground, m.
+    pub cog_height_m: f64,
+    /// CoG to front axle, m.
+    pub lf_m: f64,
+    /// CoG to rear axle, m.
+    pub lr_m: f64,
+    /// Track width, m.
+    pub track_m: f64,
+}
+
+/// `[tires]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tires {
+    /// Front-axle cornering stiffness, N/rad (car, truck).
+    pub front_cornering_stiffness_n_per_rad: Option<f64>,
+    /// Rear-axle cornering stiffness, N/rad (car, truck).
+    pub rear_cornering_stiffness_n_per_rad: Option<f64>,
+    /// Front cornering stiffness per unit load, 1/rad (ws4).
+    pub front_cornering_coeff_per_rad: Option<f64>,
+    /// Rear cornering stiffness per unit load, 1/rad (ws4).
+    pub rear_cornering_coeff_per_rad: Option<f64>,
+    /// Tire–road friction coefficient μ.
+    pub friction_coefficient: f64,
+}
+
+/// `[wheels]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Wheels {
+    /// Rolling radius, m.
+    pub radius_m: f64,
+    /// Spin inertia of one wheel, kg·m².
+    pub inertia_kgm2: f64,
+}
+
+/// `[steering]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Steering {
+    /// Front steering angle limit, degrees.
+    pub max_steer_deg: f64,
+    /// Front steering rate limit, degrees/s.
+    pub max_rate_degps: f64,
+    /// Rear steering angle limit, degrees (ws4).
+    pub max_rear_steer_deg: Option<f64>,
+}
+
+/// `[drive]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Drive {
+    /// Drive layout: "fwd", "rwd" or "awd".
+    pub layout: String,
+    /// Net wheel torque limit, N·m (car).
+    pub max_torque_nm: Option<f64>,
+    /// Traction force limit per axle, N (ws4).
+    pub max_traction_n: Option<f64>,
+    /// Speed command limit, m/s (truck).
+    pub max_speed_mps: Option<f64>,
+    /// Yaw-rate command limit, rad/s (truck).
+    pub max_yaw_rate_radps: Option<f64>,
+}
+
+/// `[trailer]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Trailer {
+    /// Hitch point to trailer axle centre, m.
+    pub hitch_to_axle_m: f64,
+    /// Trailer mass, kg.
+    pub mass_kg: f64,
+}
+
+/// `[hitch]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Hitch {
+    /// Hitch point behind the truck's rear axle, m (0: on the axle, as in (8.70)).
+    pub offset_m: f64,
+}
+
+/// `[aero]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Aero {
+    /// Drag coefficient `½ρC_dA`, kg/m.
+    pub drag_kg_per_m: f64,
+}
+
+/// Design-model form as written in files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FormName {
+    /// Trigonometric, all input products kept.
+    Full,
+    /// The chapter's input-affine form.
+    Affine,
+}
+
+/// `[model]`: how the design model is built from this file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelTable {
+    /// Form of the design model the controller and estimator use.
+    pub form: FormName,
+    /// Speed below which slip angles hold `V_x` at this value, m/s.
+    pub min_speed_mps: f64,
+}
+
+/// `[controller]`: default H∞/LQR tuning.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerTable {
+    /// Diagonal of `Q`, one per design-model state.
+    pub q_diag: Vec<f64>,
+    /// Scalar input weight `r`.
+    pub r: f64,
+    /// Per-input weights (`R = r·diag(w)`).
+    pub r_weights: Vec<f64>,
+    /// Attenuation level ρ.
+    pub rho: f64,
+}
+
+/// `[estimator]`: default H∞ Kalman filter tuning.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimatorTable {
+    /// Diagonal of the continuous process-noise density, (state unit)²/s.
+    pub process_noise_density: Vec<f64>,
+    /// Diagonal of the initial covariance, (state unit)².
+    pub initial_variance: Vec<f64>,
+    /// H∞ parameter θ (0 = EKF).
+    pub theta: f64,
+}
+
+/// A whole vehicle file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleSpec {
+    /// `[vehicle]`.
+    pub vehicle: Header,
+    /// `[chassis]`.
+    pub chassis: Chassis,
+    /// `[tires]`.
+    pub tires: Tires,
+    /// `[wheels]`.
+    pub wheels: Wheels,
+    /// `[steering]`.
+    pub steering: Steering,
+    /// `[drive]`.
+    pub drive: Drive,
+    /// `[trailer]` (truck_trailer only).
+    pub trailer: Option<Trailer>,
+    /// `[hitch]` (truck_trailer only).
+    pub hitch: Option<Hitch>,
+    /// `[aero]` (ws4 only).
+    pub aero: Option<Aero>,
+    /// `[model]`.
+    pub model: ModelTable,
+    /// `[controller]`.
+    pub controller: ControllerTable,
+    /// `[estimator]`.
+    pub estimator: EstimatorTable,
+}
+
+impl VehicleSpec {
+    /// Loads and validates a vehicle file.
+    ///
+    /// # Errors
+    /// [`SpecError`] naming file, key, value and line.
+    pub fn load(path: &Path) -> Result<Self, SpecError> {
+        let text = read(path)?;
+        Self::from_text(path, &text)
+    }
+
+    /// Parses and validates `text` as if read from `path`.
+    ///
+    /// # Errors
+    /// [`SpecError`].
+    pub fn from_text(path: &Path, text: &str) -> Result<Self, SpecError> {
+        let spec: Self = parse(path, text)?;
+        let mut check = Check::new(path, text);
+        spec.validate(&mut check);
+        check.finish()?;
+        Ok(spec)
+    }
+
+    /// Number of design-model states and inputs of this kind.
+    #[must_use]
+    pub fn design_dims(&self) -> (usize, usize) {
+        match self.vehicle.kind {
+            VehicleKind::Car => (6, 2),
+            VehicleKind::TruckTrailer => (4, 2),
+            VehicleKind::Ws4 => (6, 3),
+        }
+    }
+
+    #[allow(clippy::too_many_lines)]
+    fn validate(&self, c: &mut Check<'_>) {
+        let ch = &self.chassis;
+        c.positive("chassis", "mass_kg", ch.mass_kg);
+        c.positive("chassis", "iz_kgm2", ch.iz_kgm2);
+        c.non_negative("chassis", "cog_height_m", ch.cog_height_m);
+        c.positive("chassis", "lf_m", ch.lf_m);
+        c.positive("chassis", "lr_m", ch.lr_m);
+        c.positive("chassis", "track_m", ch.track_m);
+        c.positive(
+            "tires",
+            "friction_coefficient",
+            self.tires.friction_coefficient,
+        );
+        c.positive("wheels", "radius_m", self.wheels.radius_m);
+        c.positive("wheels", "inertia_kgm2", self.wheels.inertia_kgm2);
+        c.within(
+            "steering",
+            "max_steer_deg",
+            self.steering.max_steer_deg,
+            0.1,
+            80.0,
+        );
+        c.positive("steering", "max_rate_degps", self.steering.max_rate_degps);
+        if !["fwd", "rwd", "awd"].contains(&self.drive.layout.as_str()) {
+            c.fail(
+                "drive",
+                "layout",
+                format!("{:?}", self.drive.layout),
+                "must be one of \"fwd\", \"rwd\", \"awd\"",
+            );
+        }
+        c.positive("model", "min_speed_mps", self.model.min_speed_mps);
+        let kind = self.vehicle.kind;
+        let need = |c: &mut Check<'_>, table: &str, key: &str, v: Option<f64>| match v {
+            Some(v) => c.positive(table, key, v),
+            None => c.fail(
+                table,
+                key,
+                "",
+                format!("required for kind = \"{}\"", kind.as_str()),
+            ),
+        };
+        let forbid = |c: &mut Check<'_>, table: &str, key: &str, present: bool| {
+            if present {
+                c.fail(
+                    table,
+                    key,
+                    "",
+                    format!("not used by kind = \"{}\"; remove it", kind.as_str()),
+                );
+            }
+        };
+        match kind {
+            VehicleKind::Car => {
+                need(
+                    c,
+                    "tires",
+                    "front_cornering_stiffness_n_per_rad",
+                    self.tires.front_cornering_stiffness_n_per_rad,
+                );
+                need(
+                    c,
+                    "tires",
+                    "rear_cornering_stiffness_n_per_rad",
+                    self.tires.rear_cornering_stiffness_n_per_rad,
+                );
+                need(c, "drive", "max_torque_nm", self.drive.max_torque_nm);
+                forbid(c, "trailer", "", self.trailer.is_some());
+                forbid(c, "aero", "", self.aero.is_some());
+            }
+            VehicleKind::Ws4 => {
+                need(
+                    c,
+                    "tires",
+                    "front_cornering_coeff_per_rad",
+                    self.tires.front_cornering_coeff_per_rad,
+                );
+                need(
+                    c,
+                    "tires",
+                    "rear_cornering_coeff_per_rad",
+                    self.tires.rear_cornering_coeff_per_rad,
+                );
+                need(c, "drive", "max_traction_n", self.drive.max_traction_n);
+                need(
+                    c,
+                    "steering",
+                    "max_rear_steer_deg",
+                    self.steering.max_rear_steer_deg,
+                );
+                match &self.aero {
+                    Some(a) => c.non_negative("aero", "drag_kg_per_m", a.drag_kg_per_m),
+                    None => c.fail(
+                        "aero",
+                        "",
+                        "",
+                        "table [aero] is required for kind = \"ws4\"",
+                    ),
+                }
+                forbid(c, "trailer", "", self.trailer.is_some());
+            }
+            VehicleKind::TruckTrailer => {
+                need(c, "drive", "max_speed_mps", self.drive.max_speed_mps);
+                need(
+                    c,
+                    "drive",
+                    "max_yaw_rate_radps",
+                    self.drive.max_yaw_rate_radps,
+                );
+                match &self.trailer {
+                    Some(t) => {
+                        c.positive("trailer", "hitch_to_axle_m", t.hitch_to_axle_m);
+                        c.positive("trailer", "mass_kg", t.mass_kg);
+                    }
+                    None => c.fail(
+                        "trailer",
+                        "",
+                        "",
+                        "table [trailer] is required for kind = \"truck_trailer\"",
+                    ),
+                }
+                if let Some(h) = &self.hitch {
+                    c.non_negative("hitch", "offset_m", h.offset_m);
+                }
+                forbid(c, "aero", "", self.aero.is_some());
+            }
+        }
+        let (n, m) = self.design_dims();
+        c.weights("controller", "q_diag", &self.controller.q_diag, n, false);
+        c.positive("controller", "r", self.controller.r);
+        c.weights(
+            "controller",
+            "r_weights",
+            &self.controller.r_weights,
+            m,
+            true,
+        );
+        c.positive("controller", "rho", self.controller.rho);
+        c.weights(
+            "estimator",
+            "process_noise_density",
+            &self.estimator.process_noise_density,
+            n,
+            false,
+        );
+        c.weights(
+            "estimator",
+            "initial_variance",
+            &self.estimator.initial_variance,
+            n,
+            true,
+        );
+        c.non_negative("estimator", "theta", self.estimator.theta);
+    }
+
+    /// The design-model form.
+    #[must_use]
+    pub fn form(&self) -> ModelForm {
+        match self.model.form {
+            FormName::Full => ModelForm::Full,
+            FormName::Affine => ModelForm::Affine,
+        }
+    }
+
+    /// Car parameters (kind = car; for other kinds the tire stiffness fields are 0).
+    #[must_use]
+    pub fn car_params(&self) -> CarParams {
+        CarParams {
+            mass_kg: self.chassis.mass_kg,
+            iz_kgm2: self.chassis.iz_kgm2,
+            lf_m: self.chassis.lf_m,
+            lr_m: self.chassis.lr_m,
+            wheel_radius_m: self.wheels.radius_m,
+            cf_n_per_rad: self
+                .tires
+                .front_cornering_stiffness_n_per_rad
+                .unwrap_or(0.0),
+            cr_n_per_rad: self.tires.rear_cornering_stiffness_n_per_rad.unwrap_or(0.0),
+            min_speed_mps: self.model.min_speed_mps,
+        }
+    }
+
+    /// 4WS parameters.
+    #[must_use]
+    pub fn ws4_params(&self) -> Ws4Params {
+        Ws4Params {
+            mass_kg: self.chassis.mass_kg,
+            iz_kgm2: self.chassis.iz_kgm2,
+            lf_m: self.chassis.lf_m,
+            lr_m: self.chassis.lr_m,
+            cf_per_rad: self.tires.front_cornering_coeff_per_rad.unwrap_or(0.0),
+            cr_per_rad: self.tires.rear_cornering_coeff_per_rad.unwrap_or(0.0),
+            drag_kg_per_m: self.aero.as_ref().map_or(0.0, |a| a.drag_kg_per_m),
+            min_speed_mps: self.model.min_speed_mps,
+        }
+    }
+
+    /// Truck–trailer parameters.
+    #[must_use]
+    pub fn truck_params(&self) -> TruckTrailerParams {
+        TruckTrailerParams {
+            truck_wheelbase_m: self.chassis.lf_m + self.chassis.lr_m,
+            hitch_to_axle_m: self.trailer.as_ref().map_or(1.0, |t| t.hitch_to_axle_m),
+        }
+    }
+
+    /// Default controller tuning.
+    #[must_use]
+    pub fn tuning(&self) -> HinfTuning {
+        let c = &self.controller;
+        HinfTuning::new(c.q_diag.clone(), c.r, c.r_weights.clone(), c.rho)
+    }
+
+    /// Actuator limits of the design model's inputs.
+    #[must_use]
+    pub fn input_limits(&self) -> InputLimits {
+        let steer = self.steering.max_steer_deg.to_radians();
+        match self.vehicle.kind {
+            VehicleKind::Car => {
+                InputLimits::symmetric(&[self.drive.max_torque_nm.unwrap_or(0.0), steer])
+            }
+            VehicleKind::Ws4 => InputLimits::symmetric(&[
+                self.drive.max_traction_n.unwrap_or(0.0),
+                steer,
+                self.steering.max_rear_steer_deg.unwrap_or(0.0).to_radians(),
+            ]),
+            VehicleKind::TruckTrailer => {
+                let v = self.drive.max_speed_mps.unwrap_or(0.0);
+                let w = self.drive.max_yaw_rate_radps.unwrap_or(0.0);
+                InputLimits {
+                    lower: nalgebra::DVector::from_column_slice(&[-v, -w]),
+                    upper: nalgebra::DVector::from_column_slice(&[v, w]),
+                }
+            }
+        }
+    }
+
+    /// Steering-rate limits per design input, units/s (`None` for non-steering inputs).
+    #[must_use]
+    pub fn rate_limits(&self) -> Vec<Option<f64>> {
+        let rate = self.steering.max_rate_degps.to_radians();
+        match self.vehicle.kind {
+            VehicleKind::Car => vec![None, Some(rate)],
+            VehicleKind::Ws4 => vec![None, Some(rate), Some(rate)],
+            VehicleKind::TruckTrailer => vec![None, None],
+        }
+    }
+
+    /// Default filter configuration.
+    #[must_use]
+    pub fn filter_config(&self) -> FilterConfig {
+        let e = &self.estimator;
+        FilterConfig::diagonal(&e.process_noise_density, &e.initial_variance, e.theta)
+    }
+}

@@ -1,0 +1,433 @@
+//! `worlds/*.toml`: what a run does.
+//!
+//! ```toml
+//! [world]           name, description, vehicle (a file stem in vehicles/), duration_s, seed
+//! [rates]           physics_hz, control_hz (physics_hz a multiple of control_hz)
+//! [reference]       path = straight | circle | lane_change | slalom | figure_eight | parallel_shift | turn,
+//!                   speed_mps, and the path's own keys (radius_m, lateral_offset_m, ...)
+//! [initial_offset]  x_m, y_m, heading_rad, speed_mps (truth minus reference at t = 0)
+//! [[sensors]]       kind = velocity | heading | yaw_rate | gnss | hitch, rate_hz, noise_std, bias
+//! [mismatch]        iz_scale, mass_scale, cf_scale, cr_scale (design model = file × scale)
+//! ```
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::vehicle::VehicleKind;
+use super::{Check, SpecError, parse, read};
+
+/// `[world]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldHeader {
+    /// Short name (used for run directories).
+    pub name: String,
+    /// One line on what the world tests.
+    pub description: String,
+    /// Default vehicle: a file stem under `vehicles/` (e.g. `car`).
+    pub vehicle: String,
+    /// Simulated duration, s.
+    pub duration_s: f64,
+    /// Seed of every random stream of the run.
+    pub seed: u64,
+}
+
+/// `[rates]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rates {
+    /// Physics (plant integration) rate, Hz.
+    pub physics_hz: f64,
+    /// Control and estimation rate, Hz.
+    pub control_hz: f64,
+}
+
+/// Reference path shapes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PathKind {
+    /// Straight line at constant (or ramped) speed.
+    Straight,
+    /// Constant-radius circle entered through a curvature ramp.
+    Circle,
+    /// Single lane change (one sine period of curvature).
+    LaneChange,
+    /// Slalom: sinusoidal heading with smooth start and end.
+    Slalom,
+    /// Figure-eight: a left circle, then a right circle.
+    FigureEight,
+    /// Lateral shift without yaw, by in-phase front and rear steering (4WS).
+    ParallelShift,
+    /// Turn onto a new heading (truck setpoint 2).
+    Turn,
+}
+
+/// `[reference]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceSpec {
+    /// Path shape.
+    pub path: PathKind,
+    /// Initial speed, m/s.
+    pub speed_mps: f64,
+    /// Speed change during the run, m/s (0: constant speed).
+    #[serde(default)]
+    pub speed_change_mps: f64,
+    /// Acceleration limit of the speed profile, m/s².
+    #[serde(default = "default_accel")]
+    pub max_accel_mps2: f64,
+    /// Start of the manoeuvre (and of the speed change), s.
+    #[serde(default = "default_start")]
+    pub start_s: f64,
+    /// Circle / figure-eight radius, m.
+    pub radius_m: Option<f64>,
+    /// Lane change / parallel shift lateral offset, m.
+    pub lateral_offset_m: Option<f64>,
+    /// Duration of one lane change / shift, or slalom period, s.
+    pub period_s: Option<f64>,
+    /// Slalom heading amplitude, degrees.
+    pub heading_amplitude_deg: Option<f64>,
+    /// Slalom: number of periods.
+    pub cycles: Option<u32>,
+    /// Turn: heading change, degrees.
+    pub heading_change_deg: Option<f64>,
+    /// Curvature ramp duration (circle, figure-eight, turn), s.
+    #[serde(default = "default_ramp")]
+    pub ramp_s: f64,
+}
+
+fn default_accel() -> f64 {
+    1.0
+}
+fn default_start() -> f64 {
+    2.0
+}
+fn default_ramp() -> f64 {
+    2.0
+}
+
+/// `[initial_offset]`: truth minus reference at t = 0 (world frame for positions).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialOffset {
+    /// X (or trailer x) offset, m.
+    #[serde(default)]
+    pub x_m: f64,
+    /// Y (or trailer y) offset, m.
+    #[serde(default)]
+    pub y_m: f64,
+    /// Heading offset, rad.
+    #[serde(default)]
+    pub heading_rad: f64,
+    /// Speed offset, m/s (car, ws4).
+    #[serde(default)]
+    pub speed_mps: f64,
+}
+
+/// Sensor kinds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SensorKind {
+    /// Body velocities `V_x, V_y` (car, ws4).
+    Velocity,
+    /// Heading (car, ws4: ψ; truck: θ).
+    Heading,
+    /// Yaw rate r (car, ws4).
+    YawRate,
+    /// Position: car/ws4 CoG `X, Y`; truck rear-axle centre `x_t, y_t`.
+    Gnss,
+    /// Hitch angle θ − ψ (truck).
+    Hitch,
+}
+
+/// One `[[sensors]]` entry.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSpec {
+    /// What it measures.
+    pub kind: SensorKind,
+    /// Sample rate, Hz (the control rate must be a multiple of it).
+    pub rate_hz: f64,
+    /// White-noise standard deviation per channel (m/s, rad, rad/s or m).
+    pub noise_std: f64,
+    /// Constant bias added to every channel, same unit.
+    #[serde(default)]
+    pub bias: f64,
+}
+
+/// `[mismatch]`: the design model's parameters are the vehicle file's times these.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Mismatch {
+    /// Yaw inertia scale (Tables 8.2/8.4: 1 + Δa).
+    #[serde(default = "one")]
+    pub iz_scale: f64,
+    /// Mass scale.
+    #[serde(default = "one")]
+    pub mass_scale: f64,
+    /// Front cornering stiffness scale.
+    #[serde(default = "one")]
+    pub cf_scale: f64,
+    /// Rear cornering stiffness scale.
+    #[serde(default = "one")]
+    pub cr_scale: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl Default for Mismatch {
+    fn default() -> Self {
+        Self {
+            iz_scale: 1.0,
+            mass_scale: 1.0,
+            cf_scale: 1.0,
+            cr_scale: 1.0,
+        }
+    }
+}
+
+/// A whole world file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldSpec {
+    /// `[world]`.
+    pub world: WorldHeader,
+    /// `[rates]`.
+    pub rates: Rates,
+    /// `[reference]`.
+    pub reference: ReferenceSpec,
+    /// `[initial_offset]`.
+    #[serde(default)]
+    pub initial_offset: InitialOffset,
+    /// `[[sensors]]`.
+    pub sensors: Vec<SensorSpec>,
+    /// `[mismatch]`.
+    #[serde(default)]
+    pub mismatch: Mismatch,
+}
+
+impl WorldSpec {
+    /// Loads and validates a world file (vehicle-independent checks).
+    ///
+    /// # Errors
+    /// [`SpecError`] naming file, key, value and line.
+    pub fn load(path: &Path) -> Result<Self, SpecError> {
+        let text = read(path)?;
+        Self::from_text(path, &text)
+    }
+
+    /// Parses and validates `text` as if read from `path`.
+    ///
+    /// # Errors
+    /// [`SpecError`].
+    pub fn from_text(path: &Path, text: &str) -> Result<Self, SpecError> {
+        let spec: Self = parse(path, text)?;
+        let mut c = Check::new(path, text);
+        spec.validate(&mut c);
+        c.finish()?;
+        Ok(spec)
+    }
+
+    /// Checks that the world suits `kind` (paths and sensors).
+    ///
+    /// # Errors
+    /// [`SpecError`] naming the offending key.
+    pub fn check_vehicle(&self, path: &Path, kind: VehicleKind) -> Result<(), SpecError> {
+        let text = read(path).unwrap_or_default();
+        let mut c = Check::new(path, &text);
+        let r = &self.reference;
+        let allowed: &[PathKind] = match kind {
+            VehicleKind::Car => &[
+                PathKind::Straight,
+                PathKind::Circle,
+                PathKind::LaneChange,
+                PathKind::Slalom,
+                PathKind::FigureEight,
+            ],
+            VehicleKind::Ws4 => &[
+                PathKind::Straight,
+                PathKind::Circle,
+                PathKind::LaneChange,
+                PathKind::Slalom,
+                PathKind::FigureEight,
+                PathKind::ParallelShift,
+            ],
+            VehicleKind::TruckTrailer => &[PathKind::Straight, PathKind::Turn, PathKind::Circle],
+        };
+        if !allowed.contains(&r.path) {
+            c.fail(
+                "reference",
+                "path",
+                format!("{:?}", r.path),
+                format!(
+                    "is not a path for a {} (allowed: {allowed:?})",
+                    kind.as_str()
+                ),
+            );
+        }
+        for (i, s) in self.sensors.iter().enumerate() {
+            let ok = match kind {
+                VehicleKind::Car | VehicleKind::Ws4 => s.kind != SensorKind::Hitch,
+                VehicleKind::TruckTrailer => matches!(
+                    s.kind,
+                    SensorKind::Gnss | SensorKind::Hitch | SensorKind::Heading
+                ),
+            };
+            if !ok {
+                c.fail(
+                    &format!("sensors[{i}]"),
+                    "kind",
+                    format!("{:?}", s.kind),
+                    format!("no such sensor on a {}", kind.as_str()),
+                );
+            }
+        }
+        c.finish()
+    }
+
+    fn validate(&self, c: &mut Check<'_>) {
+        c.positive("world", "duration_s", self.world.duration_s);
+        if self.world.vehicle.is_empty() || self.world.vehicle.contains(['/', '\\', '.']) {
+            c.fail(
+                "world",
+                "vehicle",
+                format!("{:?}", self.world.vehicle),
+                "must be a file stem under vehicles/ (e.g. \"car\")",
+            );
+        }
+        c.positive("rates", "physics_hz", self.rates.physics_hz);
+        c.positive("rates", "control_hz", self.rates.control_hz);
+        let ratio = self.rates.physics_hz / self.rates.control_hz;
+        if ratio.is_finite() && (ratio < 1.0 || (ratio - ratio.round()).abs() > 1e-9) {
+            c.fail(
+                "rates",
+                "control_hz",
+                self.rates.control_hz,
+                "physics_hz must be an integer multiple of control_hz",
+            );
+        }
+        let r = &self.reference;
+        c.positive("reference", "speed_mps", r.speed_mps);
+        c.finite("reference", "speed_change_mps", r.speed_change_mps);
+        if r.speed_mps + r.speed_change_mps <= 0.0 {
+            c.fail(
+                "reference",
+                "speed_change_mps",
+                r.speed_change_mps,
+                "the final speed speed_mps + speed_change_mps must be > 0",
+            );
+        }
+        c.positive("reference", "max_accel_mps2", r.max_accel_mps2);
+        c.non_negative("reference", "start_s", r.start_s);
+        c.positive("reference", "ramp_s", r.ramp_s);
+        let need = |c: &mut Check<'_>, key: &str, v: Option<f64>| match v {
+            Some(v) => c.positive("reference", key, v),
+            None => c.fail(
+                "reference",
+                key,
+                "",
+                format!("required for path = {:?}", r.path),
+            ),
+        };
+        match r.path {
+            PathKind::Straight => {}
+            PathKind::Circle | PathKind::FigureEight => need(c, "radius_m", r.radius_m),
+            PathKind::LaneChange | PathKind::ParallelShift => {
+                match r.lateral_offset_m {
+                    Some(v) => c.finite("reference", "lateral_offset_m", v),
+                    None => c.fail(
+                        "reference",
+                        "lateral_offset_m",
+                        "",
+                        format!("required for path = {:?}", r.path),
+                    ),
+                }
+                need(c, "period_s", r.period_s);
+            }
+            PathKind::Slalom => {
+                need(c, "period_s", r.period_s);
+                need(c, "heading_amplitude_deg", r.heading_amplitude_deg);
+                if r.cycles.is_none_or(|n| n == 0) {
+                    c.fail(
+                        "reference",
+                        "cycles",
+                        format!("{:?}", r.cycles),
+                        "required for path = Slalom, >= 1",
+                    );
+                }
+            }
+            PathKind::Turn => match r.heading_change_deg {
+                Some(v) => c.within("reference", "heading_change_deg", v, -180.0, 180.0),
+                None => c.fail(
+                    "reference",
+                    "heading_change_deg",
+                    "",
+                    "required for path = Turn",
+                ),
+            },
+        }
+        let o = &self.initial_offset;
+        c.finite("initial_offset", "x_m", o.x_m);
+        c.finite("initial_offset", "y_m", o.y_m);
+        c.within(
+            "initial_offset",
+            "heading_rad",
+            o.heading_rad,
+            -std::f64::consts::PI,
+            std::f64::consts::PI,
+        );
+        c.finite("initial_offset", "speed_mps", o.speed_mps);
+        if self.sensors.is_empty() {
+            c.fail(
+                "",
+                "sensors",
+                "[]",
+                "at least one [[sensors]] entry is required",
+            );
+        }
+        for (i, s) in self.sensors.iter().enumerate() {
+            let t = format!("sensors[{i}]");
+            c.positive(&t, "rate_hz", s.rate_hz);
+            let div = self.rates.control_hz / s.rate_hz;
+            if s.rate_hz > 0.0 && div.is_finite() && (div < 1.0 || (div - div.round()).abs() > 1e-9)
+            {
+                c.fail(
+                    &t,
+                    "rate_hz",
+                    s.rate_hz,
+                    "control_hz must be an integer multiple of the sensor rate",
+                );
+            }
+            c.non_negative(&t, "noise_std", s.noise_std);
+            c.finite(&t, "bias", s.bias);
+        }
+        let m = &self.mismatch;
+        for (k, v) in [
+            ("iz_scale", m.iz_scale),
+            ("mass_scale", m.mass_scale),
+            ("cf_scale", m.cf_scale),
+            ("cr_scale", m.cr_scale),
+        ] {
+            c.within("mismatch", k, v, 0.1, 10.0);
+        }
+    }
+
+    /// Control steps in the run.
+    #[must_use]
+    pub fn control_steps(&self) -> usize {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let n = (self.world.duration_s * self.rates.control_hz).round() as usize;
+        n
+    }
+
+    /// Physics steps per control step.
+    #[must_use]
+    pub fn substeps(&self) -> usize {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let n = (self.rates.physics_hz / self.rates.control_hz).round() as usize;
+        n.max(1)
+    }
+}
