@@ -205,10 +205,12 @@ impl<'a> Check<'a> {
         if self.error.is_some() {
             return;
         }
+        // A missing key is reported at its table's header line.
         let found = if key.is_empty() {
             find_table(self.text, table).map(|l| (l, String::new()))
         } else {
             find_key(self.text, table, key)
+                .or_else(|| find_table(self.text, table).map(|l| (l, String::new())))
         };
         let (line, value) = found.map_or((None, shown.to_string()), |(l, v)| (Some(l), v));
         let path = match (table.is_empty(), key.is_empty()) {

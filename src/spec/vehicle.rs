@@ -362,10 +362,10 @@ impl VehicleSpec {
                 match &self.aero {
                     Some(a) => c.non_negative("aero", "drag_kg_per_m", a.drag_kg_per_m),
                     None => c.fail(
-                        "aero",
+                        "vehicle",
+                        "kind",
                         "",
-                        "",
-                        "table [aero] is required for kind = \"ws4\"",
+                        "needs an [aero] table (drag_kg_per_m)",
                     ),
                 }
                 forbid(c, "trailer", "", self.trailer.is_some());
@@ -384,10 +384,10 @@ impl VehicleSpec {
                         c.positive("trailer", "mass_kg", t.mass_kg);
                     }
                     None => c.fail(
-                        "trailer",
+                        "vehicle",
+                        "kind",
                         "",
-                        "",
-                        "table [trailer] is required for kind = \"truck_trailer\"",
+                        "needs a [trailer] table (hitch_to_axle_m, mass_kg)",
                     ),
                 }
                 if let Some(h) = &self.hitch {

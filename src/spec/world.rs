@@ -63,6 +63,22 @@ pub enum PathKind {
     Turn,
 }
 
+impl PathKind {
+    /// The file-format name.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Straight => "straight",
+            Self::Circle => "circle",
+            Self::LaneChange => "lane_change",
+            Self::Slalom => "slalom",
+            Self::FigureEight => "figure_eight",
+            Self::ParallelShift => "parallel_shift",
+            Self::Turn => "turn",
+        }
+    }
+}
+
 /// `[reference]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -329,7 +345,7 @@ impl WorldSpec {
                 "reference",
                 key,
                 "",
-                format!("required for path = {:?}", r.path),
+                format!("required for path = \"{}\"", r.path.as_str()),
             ),
         };
         match r.path {
@@ -342,7 +358,7 @@ impl WorldSpec {
                         "reference",
                         "lateral_offset_m",
                         "",
-                        format!("required for path = {:?}", r.path),
+                        format!("required for path = \"{}\"", r.path.as_str()),
                     ),
                 }
                 need(c, "period_s", r.period_s);
@@ -355,7 +371,7 @@ impl WorldSpec {
                         "reference",
                         "cycles",
                         format!("{:?}", r.cycles),
-                        "required for path = Slalom, >= 1",
+                        "required for path = \"slalom\", >= 1",
                     );
                 }
             }
@@ -365,7 +381,7 @@ impl WorldSpec {
                     "reference",
                     "heading_change_deg",
                     "",
-                    "required for path = Turn",
+                    "required for path = \"turn\"",
                 ),
             },
         }
