@@ -48,6 +48,17 @@ pub fn write_atomic(dir: &Path, name: &str, contents: &[u8]) -> Result<(), Outpu
     std::fs::rename(&tmp, &path).map_err(io(&path))
 }
 
+/// A number for CSV: shortest round-trip digits, in exponent form when very small or
+/// very large (so `4.2e-20`, not twenty zeros).
+fn num(v: f64) -> String {
+    let a = v.abs();
+    if v != 0.0 && v.is_finite() && !(1e-4..1e7).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// The series as CSV: `t_s`, then `truth_*`, `ref_*`, `est_*` per design state, `u_*`
 /// per input, `lyapunov_v`, `riccati_residual`. Numbers use Rust's shortest round-trip
 /// formatting, so equal runs give equal bytes.
@@ -64,7 +75,7 @@ pub fn series_csv(result: &RunResult) -> String {
     }
     out.push_str(",lyapunov_v,riccati_residual\n");
     for r in &result.rows {
-        let _ = write!(out, "{}", r.t_s);
+        out.push_str(&num(r.t_s));
         for v in r
             .truth
             .iter()
@@ -72,9 +83,10 @@ pub fn series_csv(result: &RunResult) -> String {
             .chain(r.estimate.iter())
             .chain(r.input.iter())
         {
-            let _ = write!(out, ",{v}");
+            out.push(',');
+            out.push_str(&num(*v));
         }
-        let _ = writeln!(out, ",{},{}", r.lyapunov_v, r.riccati_residual);
+        let _ = writeln!(out, ",{},{}", num(r.lyapunov_v), num(r.riccati_residual));
     }
     out
 }
