@@ -45,7 +45,7 @@ pub enum Command {
         /// World file (worlds/*.toml). Omit when giving --resolved.
         #[arg(required_unless_present = "resolved")]
         world: Option<PathBuf>,
-        /// Vehicle file (default: vehicles/<world's vehicle>.toml).
+        /// Vehicle file (default: `vehicles/<world vehicle>.toml`).
         #[arg(long)]
         vehicle: Option<PathBuf>,
         /// Controller.
@@ -60,7 +60,7 @@ pub enum Command {
         /// Seed (default: the world's).
         #[arg(long)]
         seed: Option<u64>,
-        /// Output directory (default: out/<world name>).
+        /// Output directory (default: `out/<world name>`).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Rerun a scenario.resolved.toml written by an earlier run (world, vehicle and

@@ -25,6 +25,7 @@
 //! Conventions: SI units throughout (m, s, kg, N, N·m, rad), ISO 8855 axes (X forward,
 //! Y left, Z up), yaw counter-clockwise positive. Matrices are `nalgebra::DMatrix<f64>`.
 
+pub mod actuators;
 pub mod cli;
 pub mod control;
 pub mod estimate;

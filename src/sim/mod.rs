@@ -15,6 +15,7 @@ use std::time::Instant;
 use nalgebra::DVector;
 use serde::Serialize;
 
+use crate::actuators::Actuators;
 use crate::control::hinf::HinfController;
 use crate::estimate::hinf_kf::HinfKalmanFilter;
 use crate::math::angle::wrap_components;
@@ -109,7 +110,6 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
     let rho = tuning.rho;
     let q_diag = tuning.q_diag.clone();
     let limits = scenario.limits();
-    let rate_limits = scenario.vehicle.rate_limits();
     let mut controller = HinfController::new(design, tuning, Some(limits.clone()))
         .map_err(|e| ScenarioError::Unavailable(format!("controller tuning: {e}")))?;
     let mut plant = ModelPlant::new(setup.truth, setup.x0_truth.clone());
@@ -128,7 +128,7 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
     };
     let (_, u0) = setup.reference.at(0);
     controller.reset(u0.clone());
-    let mut u_applied = u0.clone();
+    let mut actuators = Actuators::new(limits.clone(), scenario.vehicle.rate_limits(), u0.clone());
 
     let is_truck = matches!(setup.coords, crate::sensors::Coordinates::Truck { .. });
     let mut metrics = Metrics::new(design.nx(), design.nu(), &q_diag, rho, is_truck);
@@ -174,17 +174,10 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
             break;
         }
         // Controller (linearizes at (x̂, u_prev)), then actuators.
-        let (a, b) = design.ab(&x_hat, &u_applied);
+        let (a, b) = design.ab(&x_hat, actuators.applied());
         let step = controller.step(&x_hat, x_d, u_d);
         solve_times.push(step.solve_time_s);
-        let mut u = step.u.clone();
-        for (i, lim) in rate_limits.iter().enumerate() {
-            if let Some(rate) = lim {
-                let max_step = rate * dt;
-                u[i] = u[i].clamp(u_applied[i] - max_step, u_applied[i] + max_step);
-            }
-        }
-        let (u, _) = limits.saturate(&u);
+        let u = actuators.apply(&step.u, dt).clone();
         controller.set_applied_input(u.clone());
         if !u.iter().all(|v| v.is_finite()) {
             outcome = Outcome::NonFiniteState { t_s: t };
@@ -206,18 +199,17 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
             truth: truth.clone(),
             reference: x_d.clone(),
             estimate: x_hat,
-            input: u.clone(),
+            input: u,
             lyapunov_v: step.lyapunov_v,
             riccati_residual: step.residual,
         });
-        u_applied = u;
         if k == steps {
             break;
         }
         // Plant over one control period, then the estimator's prediction.
         let mut fault = false;
         for _ in 0..sub {
-            if plant.step(&u_applied, h).is_err() {
+            if plant.step(actuators.applied(), h).is_err() {
                 fault = true;
                 break;
             }
@@ -229,7 +221,7 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
             break;
         }
         if let EstimatorBlock::Filter(kf) = &mut estimator {
-            kf.predict(&u_applied, dt);
+            kf.predict(actuators.applied(), dt);
         }
     }
 
