@@ -18,7 +18,7 @@ use agvlab::model::ws4::{Ws4Model, Ws4Params};
 use agvlab::model::{DynamicModel, ModelForm};
 use agvlab::presets;
 use criterion::{Criterion, criterion_group, criterion_main};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 
 fn problem_at<M: DynamicModel>(
     model: &M,
@@ -27,16 +27,7 @@ fn problem_at<M: DynamicModel>(
     t: &HinfTuning,
 ) -> CareProblem {
     let j = model.jacobians(x, u);
-    let n = x.len();
-    let r: Vec<f64> = t.r_weights.iter().map(|w| w * t.r).collect();
-    CareProblem {
-        a: j.a,
-        b: j.b,
-        q: linalg::diag(&t.q_diag),
-        r: linalg::diag(&r),
-        l: DMatrix::identity(n, n),
-        rho: t.rho,
-    }
+    t.care_problem(j.a, j.b)
 }
 
 /// Cold and warm solves at `x1`, the warm start being the solution at `x0`.

@@ -11,7 +11,6 @@ use std::fmt::Write as _;
 use std::time::Instant;
 
 use agvlab::control::hinf::HinfTuning;
-use agvlab::math::linalg;
 use agvlab::math::riccati::{CareOptions, CareProblem, solve_care};
 use agvlab::model::car::{CarModel, CarParams};
 use agvlab::model::truck_trailer::{TrailerAxleModel, TruckTrailerParams};
@@ -21,17 +20,11 @@ use agvlab::presets;
 use nalgebra::{DMatrix, DVector};
 
 fn problem<M: DynamicModel>(model: &M, x: &[f64], u: &[f64], t: &HinfTuning) -> CareProblem {
-    let (x, u) = (DVector::from_column_slice(x), DVector::from_column_slice(u));
-    let j = model.jacobians(&x, &u);
-    let r: Vec<f64> = t.r_weights.iter().map(|w| w * t.r).collect();
-    CareProblem {
-        a: j.a,
-        b: j.b,
-        q: linalg::diag(&t.q_diag),
-        r: linalg::diag(&r),
-        l: DMatrix::identity(x.len(), x.len()),
-        rho: t.rho,
-    }
+    let j = model.jacobians(
+        &DVector::from_column_slice(x),
+        &DVector::from_column_slice(u),
+    );
+    t.care_problem(j.a, j.b)
 }
 
 fn json_matrix(m: &DMatrix<f64>) -> String {

@@ -542,15 +542,8 @@ fn linearize(
     let x = DVector::from_column_slice(state);
     let u = DVector::from_column_slice(input);
     let j = model.jacobians(&x, &u);
-    let rdiag: Vec<f64> = tuning.r_weights.iter().map(|w| w * tuning.r).collect();
-    let problem = CareProblem {
-        a: j.a.clone(),
-        b: j.b.clone(),
-        q: linalg::diag(&tuning.q_diag),
-        r: linalg::diag(&rdiag),
-        l: DMatrix::identity(n, n),
-        rho: tuning.rho,
-    };
+    let problem = tuning.care_problem(j.a.clone(), j.b.clone());
+    let rdiag: Vec<f64> = problem.r.diagonal().iter().copied().collect();
     let rho_json = if tuning.rho.is_finite() {
         serde_json::json!(tuning.rho)
     } else {
@@ -732,16 +725,7 @@ fn shipped_problem<M: DynamicModel>(
     t: &HinfTuning,
 ) -> CareProblem {
     let j = model.jacobians(x, u);
-    let n = x.len();
-    let r: Vec<f64> = t.r_weights.iter().map(|w| w * t.r).collect();
-    CareProblem {
-        a: j.a,
-        b: j.b,
-        q: linalg::diag(&t.q_diag),
-        r: linalg::diag(&r),
-        l: DMatrix::identity(n, n),
-        rho: f64::INFINITY,
-    }
+    t.clone().lqr().care_problem(j.a, j.b)
 }
 
 fn feasibility(

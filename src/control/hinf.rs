@@ -102,6 +102,34 @@ impl HinfTuning {
         }
     }
 
+    /// The Riccati problem (8.53) of this tuning for a linearization `(A, B)`:
+    /// `Q = diag(q)`, `R = r·diag(w)` (`w = 1` when empty), `L` per
+    /// [`Self::disturbance_input`]. Dimension mismatches surface as
+    /// [`crate::math::riccati::CareError::InvalidInput`] from the solver.
+    #[must_use]
+    pub fn care_problem(&self, a: DMatrix<f64>, b: DMatrix<f64>) -> CareProblem {
+        let (n, m) = (a.nrows(), b.ncols());
+        let weights = if self.r_weights.is_empty() {
+            vec![1.0; m]
+        } else {
+            self.r_weights.clone()
+        };
+        let r: Vec<f64> = weights.iter().map(|w| w * self.r).collect();
+        let l = match &self.disturbance_input {
+            DisturbanceInput::Identity => DMatrix::identity(n, n),
+            DisturbanceInput::Diagonal(d) => linalg::diag(d),
+            DisturbanceInput::Matrix(mat) => mat.clone(),
+        };
+        CareProblem {
+            a,
+            b,
+            q: linalg::diag(&self.q_diag),
+            r: linalg::diag(&r),
+            l,
+            rho: self.rho,
+        }
+    }
+
     /// The same weights with `ρ = ∞`: the LQR baseline.
     #[must_use]
     pub fn lqr(mut self) -> Self {

@@ -484,21 +484,16 @@ fn warm_newton(
         options.warm_newton_steps,
         options.target_residual,
     );
-    if !(residual <= options.accept_residual) {
-        return Err(Failure {
-            reason: FailureReason::ResidualTooLarge,
-            residual,
-        });
-    }
-    let abscissa = verify(a, s, q, &p, residual)?;
-    Ok(CareSolution {
+    accept(
+        a,
+        s,
+        q,
         p,
         residual,
-        sign_iterations: 0,
-        newton_steps: steps,
-        method: CareMethod::WarmNewton,
-        closed_loop_abscissa: abscissa,
-    })
+        (0, steps),
+        CareMethod::WarmNewton,
+        options,
+    )
 }
 
 /// Largest absolute column sum of an `n×n` column-major buffer.
@@ -625,20 +620,44 @@ fn cold_solve(
         options.refine_steps,
         options.target_residual,
     );
+    accept(
+        a,
+        s,
+        q,
+        p,
+        residual,
+        (iterations, steps),
+        CareMethod::SignFunction,
+        options,
+    )
+}
+
+/// The acceptance test shared by both paths: residual, then [`verify`].
+#[allow(clippy::too_many_arguments)]
+fn accept(
+    a: &DMatrix<f64>,
+    s: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    p: DMatrix<f64>,
+    residual: f64,
+    (sign_iterations, newton_steps): (usize, usize),
+    method: CareMethod,
+    options: &CareOptions,
+) -> Result<CareSolution, Failure> {
     if !(residual <= options.accept_residual) {
         return Err(Failure {
             reason: FailureReason::ResidualTooLarge,
             residual,
         });
     }
-    let abscissa = verify(a, s, q, &p, residual)?;
+    let closed_loop_abscissa = verify(a, s, q, &p, residual)?;
     Ok(CareSolution {
         p,
         residual,
-        sign_iterations: iterations,
-        newton_steps: steps,
-        method: CareMethod::SignFunction,
-        closed_loop_abscissa: abscissa,
+        sign_iterations,
+        newton_steps,
+        method,
+        closed_loop_abscissa,
     })
 }
 

@@ -3,6 +3,21 @@
 //! in-place inversion with the log-determinant. Generic `DMatrix` code spends most of
 //! its time on bounds checks and temporaries at these sizes.
 
+/// Partial pivoting: the row `i ≥ k` with the largest `|a[i, k]|`; `None` when that
+/// is zero or not finite (singular to working precision).
+fn pivot_row(a: &[f64], n: usize, k: usize) -> Option<usize> {
+    let col = &a[k * n + k..k * n + n];
+    let (offset, best) = col
+        .iter()
+        .map(|v| v.abs())
+        .enumerate()
+        .fold(
+            (0, -1.0),
+            |acc, (i, v)| if v > acc.1 { (i, v) } else { acc },
+        );
+    (best > 0.0 && best.is_finite()).then_some(k + offset)
+}
+
 /// LU factorization with partial pivoting, in place: `a` (n×n, column-major) becomes
 /// `L\U` (unit lower `L`), `perm[i]` is the row swapped with `i` at step `i`.
 /// Returns `(ln|det|, sign det)`, or `None` if a pivot is exactly zero or not finite.
@@ -11,19 +26,7 @@ pub fn lu_in_place(a: &mut [f64], n: usize, perm: &mut [usize]) -> Option<(f64, 
     let mut log_det = 0.0;
     let mut sign = 1.0;
     for k in 0..n {
-        // Pivot: largest |a[i, k]|, i ≥ k.
-        let mut p = k;
-        let mut best = a[k * n + k].abs();
-        for i in k + 1..n {
-            let v = a[k * n + i].abs();
-            if v > best {
-                best = v;
-                p = i;
-            }
-        }
-        if !(best > 0.0) || !best.is_finite() {
-            return None;
-        }
+        let p = pivot_row(a, n, k)?;
         perm[k] = p;
         if p != k {
             sign = -sign;
@@ -92,18 +95,7 @@ pub fn invert_in_place(a: &mut [f64], n: usize, perm: &mut Vec<usize>) -> Option
     let mut log_det = 0.0;
     let mut sign = 1.0;
     for k in 0..n {
-        let mut p = k;
-        let mut best = a[k * n + k].abs();
-        for i in k + 1..n {
-            let v = a[k * n + i].abs();
-            if v > best {
-                best = v;
-                p = i;
-            }
-        }
-        if !(best > 0.0) || !best.is_finite() {
-            return None;
-        }
+        let p = pivot_row(a, n, k)?;
         perm[k] = p;
         if p != k {
             sign = -sign;

@@ -23,9 +23,11 @@
 //! has `x₅` for `x₄` and f₁ has `sin x₃` for `sin x₅`; (8.7) swaps sin/cos in `F_y1`.
 //! Wheel-inertia terms `I_r ω̇` are neglected.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 
-use super::{DynamicModel, Jacobians, ModelForm, guarded_speed, named_vector};
+use super::{
+    DynamicModel, Jacobians, ModelForm, guarded_speed, named_vector, planar_f, planar_jacobians,
+};
 
 /// Nominal parameters of the car (SI units).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -223,33 +225,12 @@ impl DynamicModel for CarModel {
     }
 
     fn f(&self, x: &DVector<f64>, u: &DVector<f64>) -> DVector<f64> {
-        let (vx, vy, psi, r) = (x[2], x[3], x[4], x[5]);
-        let v = car_velocity_dynamics(&self.params, self.form, vx, vy, r, u[0], u[1]);
-        let (s, c) = psi.sin_cos();
-        DVector::from_column_slice(&[vx * c - vy * s, vx * s + vy * c, v.f[0], v.f[1], r, v.f[2]])
+        let v = car_velocity_dynamics(&self.params, self.form, x[2], x[3], x[5], u[0], u[1]);
+        planar_f(x, v.f)
     }
 
     fn jacobians(&self, x: &DVector<f64>, u: &DVector<f64>) -> Jacobians {
-        let (vx, vy, psi, r) = (x[2], x[3], x[4], x[5]);
-        let v = car_velocity_dynamics(&self.params, self.form, vx, vy, r, u[0], u[1]);
-        let (s, c) = psi.sin_cos();
-        let mut a = DMatrix::<f64>::zeros(6, 6);
-        a[(0, 2)] = c;
-        a[(0, 3)] = -s;
-        a[(0, 4)] = -vx * s - vy * c;
-        a[(1, 2)] = s;
-        a[(1, 3)] = c;
-        a[(1, 4)] = vx * c - vy * s;
-        a[(4, 5)] = 1.0;
-        let mut b = DMatrix::<f64>::zeros(6, 2);
-        // Velocity rows 2, 3, 5 depend on (V_x, V_y, r) = columns 2, 3, 5.
-        for (row, vrow) in [(2, 0), (3, 1), (5, 2)] {
-            for (col, vcol) in [(2, 0), (3, 1), (5, 2)] {
-                a[(row, col)] = v.dx[vrow][vcol];
-            }
-            b[(row, 0)] = v.du[vrow][0];
-            b[(row, 1)] = v.du[vrow][1];
-        }
-        Jacobians { a, b }
+        let v = car_velocity_dynamics(&self.params, self.form, x[2], x[3], x[5], u[0], u[1]);
+        planar_jacobians(x, &v.dx, &v.du)
     }
 }

@@ -138,3 +138,50 @@ pub(crate) fn guarded_speed(vx: f64, min_speed: f64) -> (f64, f64) {
         (min_speed, 0.0)
     }
 }
+
+/// `f` of a 6-state planar vehicle `[X, Y, V_x, V_y, ψ, r]` from its velocity subsystem
+/// `[V̇_x, V̇_y, ṙ]` (the car and the 4WS vehicle share this kinematics).
+#[must_use]
+pub(crate) fn planar_f(x: &DVector<f64>, velocity_dot: [f64; 3]) -> DVector<f64> {
+    let (vx, vy, psi, r) = (x[2], x[3], x[4], x[5]);
+    let (s, c) = psi.sin_cos();
+    DVector::from_column_slice(&[
+        vx * c - vy * s,
+        vx * s + vy * c,
+        velocity_dot[0],
+        velocity_dot[1],
+        r,
+        velocity_dot[2],
+    ])
+}
+
+/// Jacobians of a 6-state planar vehicle from the velocity subsystem's partials `dx`
+/// (by `V_x, V_y, r`) and `du` (by the `M` inputs).
+#[must_use]
+pub(crate) fn planar_jacobians<const M: usize>(
+    x: &DVector<f64>,
+    dx: &[[f64; 3]; 3],
+    du: &[[f64; M]; 3],
+) -> Jacobians {
+    let (vx, vy, psi) = (x[2], x[3], x[4]);
+    let (s, c) = psi.sin_cos();
+    let mut a = DMatrix::<f64>::zeros(6, 6);
+    a[(0, 2)] = c;
+    a[(0, 3)] = -s;
+    a[(0, 4)] = -vx * s - vy * c;
+    a[(1, 2)] = s;
+    a[(1, 3)] = c;
+    a[(1, 4)] = vx * c - vy * s;
+    a[(4, 5)] = 1.0;
+    let mut b = DMatrix::<f64>::zeros(6, M);
+    // Velocity rows 2, 3, 5 depend on (V_x, V_y, r) = columns 2, 3, 5.
+    for (row, vrow) in [(2, 0), (3, 1), (5, 2)] {
+        for (col, vcol) in [(2, 0), (3, 1), (5, 2)] {
+            a[(row, col)] = dx[vrow][vcol];
+        }
+        for j in 0..M {
+            b[(row, j)] = du[vrow][j];
+        }
+    }
+    Jacobians { a, b }
+}

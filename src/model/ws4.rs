@@ -19,9 +19,12 @@
 //! front slip; (8.129), (8.135), (8.144) carry spurious `m/(I l)` factors; (8.132)–(8.145)
 //! mix `l_f`/`l_r` in β.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 
-use super::{DynamicModel, GRAVITY_MPS2, Jacobians, ModelForm, guarded_speed, named_vector};
+use super::{
+    DynamicModel, GRAVITY_MPS2, Jacobians, ModelForm, guarded_speed, named_vector, planar_f,
+    planar_jacobians,
+};
 
 /// Nominal parameters of the 4WS vehicle (SI units).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -211,34 +214,26 @@ impl DynamicModel for Ws4Model {
     }
 
     fn f(&self, x: &DVector<f64>, u: &DVector<f64>) -> DVector<f64> {
-        let (vx, vy, th, r) = (x[2], x[3], x[4], x[5]);
-        let (v, _, _) = velocity_dynamics(&self.params, self.form, vx, vy, r, [u[0], u[1], u[2]]);
-        let (s, c) = th.sin_cos();
-        DVector::from_column_slice(&[vx * c - vy * s, vx * s + vy * c, v[0], v[1], r, v[2]])
+        let (v, _, _) = velocity_dynamics(
+            &self.params,
+            self.form,
+            x[2],
+            x[3],
+            x[5],
+            [u[0], u[1], u[2]],
+        );
+        planar_f(x, v)
     }
 
     fn jacobians(&self, x: &DVector<f64>, u: &DVector<f64>) -> Jacobians {
-        let (vx, vy, th, r) = (x[2], x[3], x[4], x[5]);
-        let (_, dxv, duv) =
-            velocity_dynamics(&self.params, self.form, vx, vy, r, [u[0], u[1], u[2]]);
-        let (s, c) = th.sin_cos();
-        let mut a = DMatrix::<f64>::zeros(6, 6);
-        a[(0, 2)] = c;
-        a[(0, 3)] = -s;
-        a[(0, 4)] = -vx * s - vy * c;
-        a[(1, 2)] = s;
-        a[(1, 3)] = c;
-        a[(1, 4)] = vx * c - vy * s;
-        a[(4, 5)] = 1.0;
-        let mut b = DMatrix::<f64>::zeros(6, 3);
-        for (row, vrow) in [(2, 0), (3, 1), (5, 2)] {
-            for (col, vcol) in [(2, 0), (3, 1), (5, 2)] {
-                a[(row, col)] = dxv[vrow][vcol];
-            }
-            for j in 0..3 {
-                b[(row, j)] = duv[vrow][j];
-            }
-        }
-        Jacobians { a, b }
+        let (_, dx, du) = velocity_dynamics(
+            &self.params,
+            self.form,
+            x[2],
+            x[3],
+            x[5],
+            [u[0], u[1], u[2]],
+        );
+        planar_jacobians(x, &dx, &du)
     }
 }
