@@ -306,6 +306,8 @@ impl WorldSpec {
 
     fn validate(&self, c: &mut Check<'_>) {
         c.positive("world", "duration_s", self.world.duration_s);
+        // Bounds that keep a run's memory and time finite (series rows, physics steps).
+        c.within("world", "duration_s", self.world.duration_s, 0.0, 3600.0);
         if self.world.vehicle.is_empty() || self.world.vehicle.contains(['/', '\\', '.']) {
             c.fail(
                 "world",
@@ -315,6 +317,7 @@ impl WorldSpec {
             );
         }
         c.positive("rates", "physics_hz", self.rates.physics_hz);
+        c.within("rates", "physics_hz", self.rates.physics_hz, 0.0, 100_000.0);
         c.positive("rates", "control_hz", self.rates.control_hz);
         let ratio = self.rates.physics_hz / self.rates.control_hz;
         if ratio.is_finite() && (ratio < 1.0 || (ratio - ratio.round()).abs() > 1e-9) {
