@@ -10,6 +10,8 @@ use crate::math::integrate::rk4_step;
 use crate::model::DynamicModel;
 use crate::model::any::AnyModel;
 
+pub mod tire;
+
 /// Why a plant stopped.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum PlantFault {

@@ -1,0 +1,142 @@
+//! The tire model of the truth plant: lateral force from cornering stiffness, longitudinal
+//! force from slip ratio, combined and saturated on the friction circle.
+//!
+//! Per tire, in the wheel frame at the contact point (x along the wheel's heading, y to
+//! its left):
+//!
+//! ```text
+//! α = atan2(v_y, |v_x|)                       slip angle
+//! κ = (ω R − v_x) / max(|v_x|, v_min)         slip ratio
+//! F_y = −C_α α,   F_x = C_κ κ                 linear in the slips
+//! ‖(F_x, F_y)‖ ≤ μ F_z                         friction circle (both scaled together)
+//! ```
+//!
+//! `C_α` is this tire's share of its axle's cornering stiffness. Below `v_min` the slips
+//! are regularized by `v_min` so the forces stay finite and damp motion at standstill.
+//! The design models know only the linear part (`F_y = −C_α α` with small-angle
+//! slips, no saturation, no load dependence); what they leave out is the point of the
+//! truth plant.
+
+/// Parameters of one tire.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TireParams {
+    /// Cornering stiffness of this tire, N/rad (axle stiffness / tires on the axle).
+    pub cornering_stiffness_n_per_rad: f64,
+    /// Longitudinal slip stiffness, N per unit slip ratio.
+    pub longitudinal_stiffness_n: f64,
+    /// Friction coefficient μ.
+    pub friction_coefficient: f64,
+    /// Speed below which slips are regularized, m/s.
+    pub min_speed_mps: f64,
+}
+
+/// The contact state of one tire.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactState {
+    /// Contact-point velocity along the wheel heading, m/s.
+    pub v_long_mps: f64,
+    /// Contact-point velocity across the wheel (to its left), m/s.
+    pub v_lat_mps: f64,
+    /// Wheel spin rate times rolling radius, m/s.
+    pub spin_speed_mps: f64,
+    /// Normal load, N (0 when the wheel is off the ground).
+    pub normal_load_n: f64,
+}
+
+/// Forces of one tire in the wheel frame, and its slips.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TireForces {
+    /// Longitudinal force, N.
+    pub fx_n: f64,
+    /// Lateral force, N.
+    pub fy_n: f64,
+    /// Slip angle, rad.
+    pub slip_angle_rad: f64,
+    /// Slip ratio.
+    pub slip_ratio: f64,
+    /// Whether the friction circle limited the force.
+    pub saturated: bool,
+}
+
+/// Forces of one tire (see the module docs).
+#[must_use]
+pub fn tire_forces(p: &TireParams, c: &ContactState) -> TireForces {
+    let fz = c.normal_load_n.max(0.0);
+    let speed = c.v_long_mps.abs().max(p.min_speed_mps);
+    let slip_angle = c.v_lat_mps.atan2(speed);
+    let slip_ratio = (c.spin_speed_mps - c.v_long_mps) / speed;
+    let mut fx = p.longitudinal_stiffness_n * slip_ratio;
+    let mut fy = -p.cornering_stiffness_n_per_rad * slip_angle;
+    let limit = p.friction_coefficient * fz;
+    let norm = fx.hypot(fy);
+    let saturated = norm > limit;
+    if saturated {
+        let scale = if norm > 0.0 { limit / norm } else { 0.0 };
+        fx *= scale;
+        fy *= scale;
+    }
+    TireForces {
+        fx_n: fx,
+        fy_n: fy,
+        slip_angle_rad: slip_angle,
+        slip_ratio,
+        saturated,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const P: TireParams = TireParams {
+        cornering_stiffness_n_per_rad: 40_000.0,
+        longitudinal_stiffness_n: 100_000.0,
+        friction_coefficient: 1.0,
+        min_speed_mps: 0.5,
+    };
+
+    fn contact(vx: f64, vy: f64, spin: f64, fz: f64) -> ContactState {
+        ContactState {
+            v_long_mps: vx,
+            v_lat_mps: vy,
+            spin_speed_mps: spin,
+            normal_load_n: fz,
+        }
+    }
+
+    #[test]
+    fn linear_regime_is_cornering_stiffness_times_slip() {
+        let f = tire_forces(&P, &contact(20.0, 0.2, 20.0, 4000.0));
+        let alpha = (0.2_f64 / 20.0).atan();
+        assert!((f.fy_n + 40_000.0 * alpha).abs() < 1e-9);
+        assert!(f.fx_n.abs() < 1e-12 && !f.saturated);
+        // The sign opposes the sliding: moving left, pushed right.
+        assert!(f.fy_n < 0.0);
+    }
+
+    #[test]
+    fn friction_circle_bounds_the_combined_force() {
+        for (vy, spin) in [(3.0, 10.0), (0.0, 15.0), (-5.0, 2.0), (8.0, 10.0)] {
+            let f = tire_forces(&P, &contact(10.0, vy, spin, 3000.0));
+            assert!(f.fx_n.hypot(f.fy_n) <= 3000.0 * (1.0 + 1e-12), "{f:?}");
+        }
+        let f = tire_forces(&P, &contact(10.0, 5.0, 10.0, 3000.0));
+        assert!(f.saturated && (f.fy_n + 3000.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn drive_torque_gives_forward_force_and_no_load_no_force() {
+        let f = tire_forces(&P, &contact(10.0, 0.0, 10.2, 4000.0));
+        assert!((f.fx_n - 100_000.0 * 0.02).abs() < 1e-9);
+        let f = tire_forces(&P, &contact(10.0, 1.0, 12.0, 0.0));
+        assert_eq!((f.fx_n, f.fy_n), (0.0, 0.0));
+    }
+
+    #[test]
+    fn standstill_is_finite() {
+        let f = tire_forces(&P, &contact(0.0, 0.0, 0.0, 4000.0));
+        assert_eq!((f.fx_n, f.fy_n), (0.0, 0.0));
+        let f = tire_forces(&P, &contact(0.0, 0.01, 0.0, 4000.0));
+        assert!(f.fy_n.is_finite() && f.fy_n < 0.0);
+    }
+}
