@@ -10,6 +10,7 @@ use crate::math::integrate::rk4_step;
 use crate::model::DynamicModel;
 use crate::model::any::AnyModel;
 
+pub mod rapier;
 pub mod tire;
 
 /// Why a plant stopped.
