@@ -495,8 +495,10 @@ impl Plant for RapierPlant {
     }
 
     fn derivative(&self, _u: &DVector<f64>) -> DVector<f64> {
-        // The plant's own rate of change over the last physics step.
-        (&self.truth - &self.prev_truth) / self.last_dt
+        // The plant's own rate of change over the last physics step (heading wrapped).
+        let mut d = &self.truth - &self.prev_truth;
+        d[4] = crate::math::angle::wrap_pi(d[4]);
+        d / self.last_dt
     }
 
     fn name(&self) -> &'static str {

@@ -85,6 +85,9 @@ pub struct Summary {
     pub estimation_rmse: BTreeMap<String, f64>,
     /// Filter updates where the θ bound failed (θ = 0 was used).
     pub theta_bound_violations: u64,
+    /// RMS of the model–plant gap `d̃ = ẋ_truth − f_design(x_truth, u)` per design state
+    /// (state unit per second): what the design model leaves out of this plant.
+    pub model_plant_gap_rms: BTreeMap<String, f64>,
 }
 
 /// `timing.json`: wall-clock figures, kept apart so that `summary.json` is deterministic.
@@ -137,6 +140,8 @@ pub struct Metrics {
     hitch: bool,
     hitch_sq: f64,
     hitch_max: f64,
+    gap_sq: DVector<f64>,
+    gap_count: f64,
 }
 
 impl Metrics {
@@ -160,6 +165,8 @@ impl Metrics {
             hitch,
             hitch_sq: 0.0,
             hitch_max: 0.0,
+            gap_sq: DVector::zeros(n),
+            gap_count: 0.0,
         }
     }
 
@@ -214,6 +221,14 @@ impl Metrics {
         }
         let u_tilde = u - u_d;
         self.prev = Some((a * e + b * u_tilde, e.clone()));
+    }
+
+    /// Records one sample of the model–plant gap `ẋ_truth − f_design(x_truth, u)`.
+    pub fn record_gap(&mut self, gap: &DVector<f64>) {
+        for (s, g) in self.gap_sq.iter_mut().zip(gap.iter()) {
+            *s += g * g;
+        }
+        self.gap_count += 1.0;
     }
 
     fn rms(sum: f64, count: f64) -> f64 {
@@ -296,6 +311,11 @@ impl Metrics {
                 .map(|(n, v)| (n.clone(), Self::rms(*v, c)))
                 .collect(),
             theta_bound_violations: theta_violations,
+            model_plant_gap_rms: state_names
+                .iter()
+                .zip(self.gap_sq.iter())
+                .map(|(n, v)| (n.clone(), Self::rms(*v, self.gap_count)))
+                .collect(),
         }
     }
 }

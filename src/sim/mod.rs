@@ -21,10 +21,11 @@ use crate::estimate::hinf_kf::HinfKalmanFilter;
 use crate::math::angle::wrap_components;
 use crate::model::DynamicModel;
 use crate::model::any::AnyModel;
+use crate::plant::rapier::RapierPlant;
 use crate::plant::{ModelPlant, Plant};
 use crate::sensors::SensorSuite;
 use metrics::{Metrics, Summary, Timing};
-use scenario::{EstimatorChoice, Scenario, ScenarioError, Setup};
+use scenario::{EstimatorChoice, PlantChoice, Scenario, ScenarioError, Setup};
 
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -112,7 +113,10 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
     let limits = scenario.limits();
     let mut controller = HinfController::new(design, tuning, Some(limits.clone()))
         .map_err(|e| ScenarioError::Unavailable(format!("controller tuning: {e}")))?;
-    let mut plant = ModelPlant::new(setup.truth, setup.x0_truth.clone());
+    let mut plant: Box<dyn Plant> = match scenario.run.plant {
+        PlantChoice::Model => Box::new(ModelPlant::new(setup.truth, setup.x0_truth.clone())),
+        PlantChoice::Rapier => Box::new(RapierPlant::car(&scenario.vehicle, &setup.x0_truth, h)),
+    };
     let mut sensors = SensorSuite::new(
         &w.sensors,
         setup.coords,
@@ -141,6 +145,13 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
         #[allow(clippy::cast_precision_loss)]
         let t = k as f64 * dt;
         let truth = setup.design_state(plant.truth());
+        // Model–plant gap d̃ = ẋ_truth − f_design(x_truth, u) with the input held over the
+        // last period (the truth's own rate of change, in design coordinates).
+        if k > 0 {
+            let gap = setup.design_state(&plant.derivative(actuators.applied()))
+                - design.f(&truth, actuators.applied());
+            metrics.record_gap(&gap);
+        }
         // Sensors and estimator correction.
         let x_hat = match &mut estimator {
             EstimatorBlock::Truth => truth.clone(),

@@ -50,7 +50,7 @@ pub enum EstimatorChoice {
 pub enum PlantChoice {
     /// The design model (full form, the file's parameters) integrated by RK4.
     Model,
-    /// The Rapier multibody plant (not built yet).
+    /// The Rapier multibody plant (the car; truck–trailer and 4WS to come).
     Rapier,
 }
 
@@ -151,10 +151,11 @@ impl Scenario {
         };
         let vehicle_spec = VehicleSpec::load(&vehicle_path)?;
         world.check_vehicle(world_path, vehicle_spec.vehicle.kind)?;
-        if plant == PlantChoice::Rapier {
-            return Err(ScenarioError::Unavailable(
-                "--plant rapier: the Rapier truth plant is not built yet (issue 4); use --plant model".to_owned(),
-            ));
+        if plant == PlantChoice::Rapier && vehicle_spec.vehicle.kind != VehicleKind::Car {
+            return Err(ScenarioError::Unavailable(format!(
+                "--plant rapier: the Rapier plant of the {} is not built yet (the car's is); use --plant model",
+                vehicle_spec.vehicle.kind.as_str()
+            )));
         }
         let seed = seed.unwrap_or(world.world.seed);
         Ok(Self {
