@@ -15,8 +15,9 @@
 //! normal load `F_z`, [`super::tire`] gives the longitudinal and lateral forces from the
 //! contact-point slips, and all three are applied at the contact point on the wheel body
 //! (so load transfer, the spin reaction `−R F_x` and roll/pitch are real). Drive torque
-//! acts between wheel and its carrier. Rapier computes in f32; the truth is read back
-//! into f64 design coordinates.
+//! acts between wheel and its carrier. Rapier runs in f64 (`rapier3d-f64`): in f32 the
+//! position rounding at every step drifts by millimetres per second a few hundred metres
+//! from the origin.
 
 use nalgebra::DVector;
 use rapier3d::prelude::*;
@@ -58,6 +59,12 @@ type WheelLoad = (
     Option<TireForces>,
     f64,
 );
+
+/// TGS substeps per physics step. The joints are reduced coordinates (exact by
+/// construction) and there are no contacts, so one substep at 1 kHz suffices; it is
+/// 3.6× faster than the default 4 and leaves the validation figures unchanged to the
+/// digits quoted in the README.
+const SOLVER_ITERATIONS: usize = 1;
 
 /// One wheel's bodies and tire.
 #[derive(Debug, Clone)]
@@ -106,9 +113,17 @@ impl std::fmt::Debug for RapierPlant {
     }
 }
 
-#[allow(clippy::cast_possible_truncation)]
-fn f(v: f64) -> f32 {
-    v as f32
+/// Rapier's scalar as `f64`.
+#[allow(clippy::unnecessary_cast)]
+fn d(v: Real) -> f64 {
+    v as f64
+}
+
+/// An `f64` as Rapier's scalar (`f64` in the `rapier3d-f64` build this crate uses; the
+/// conversion keeps the code correct for an `f32` build too).
+#[allow(clippy::cast_possible_truncation, clippy::unnecessary_cast)]
+fn f(v: f64) -> Real {
+    v as Real
 }
 
 impl RapierPlant {
@@ -281,6 +296,7 @@ impl RapierPlant {
         }
         let params = IntegrationParameters {
             dt: f(dt_secs),
+            num_solver_iterations: SOLVER_ITERATIONS,
             ..IntegrationParameters::default()
         };
         let mut plant = Self {
@@ -349,16 +365,16 @@ impl RapierPlant {
         let v = rb.velocity_at_point(origin);
         let w = rb.angvel();
         let fwd = rot * Vector::X;
-        let psi = f64::from(fwd.y).atan2(f64::from(fwd.x));
+        let psi = d(fwd.y).atan2(d(fwd.x));
         let (s, c) = psi.sin_cos();
-        let (vxw, vyw) = (f64::from(v.x), f64::from(v.y));
+        let (vxw, vyw) = (d(v.x), d(v.y));
         DVector::from_column_slice(&[
-            f64::from(origin.x),
-            f64::from(origin.y),
+            d(origin.x),
+            d(origin.y),
             c * vxw + s * vyw,
             -s * vxw + c * vyw,
             psi,
-            f64::from(w.z),
+            d(w.z),
         ])
     }
 
@@ -379,7 +395,7 @@ impl RapierPlant {
     pub fn cog_height(&self) -> f64 {
         self.bodies.get(self.chassis).map_or(f64::NAN, |rb| {
             let origin = rb.translation() - *rb.rotation() * self.chassis_com_offset;
-            f64::from(origin.z)
+            d(origin.z)
         })
     }
 
@@ -409,7 +425,7 @@ impl RapierPlant {
                 forces.push((c.wheel, c.carrier, Vector::ZERO, center, torque, None, 0.0));
                 continue;
             };
-            let dist = f64::from(hit.time_of_impact);
+            let dist = d(hit.time_of_impact);
             let pen = c.radius_m - dist;
             let n = hit.normal;
             // Forces act at the effective rolling radius R below the centre (along the
@@ -417,7 +433,7 @@ impl RapierPlant {
             // (the ray's hit, ~1.7 cm less) a drive torque would push 5 % harder.
             let contact = center - n * f(c.radius_m);
             let v_center = wheel.linvel();
-            let vn = f64::from(v_center.dot(n));
+            let vn = d(v_center.dot(n));
             let fz = (TIRE_VERTICAL_N_PER_M * pen - TIRE_VERTICAL_DAMPING * vn).max(0.0);
             if pen <= 0.0 || fz <= 0.0 {
                 forces.push((c.wheel, c.carrier, Vector::ZERO, center, torque, None, 0.0));
@@ -427,10 +443,10 @@ impl RapierPlant {
             let heading = *carrier.rotation() * Vector::X;
             let fwd = (heading - n * heading.dot(n)).normalize_or_zero();
             let lat = n.cross(fwd);
-            let spin = f64::from((wheel.angvel() - carrier.angvel()).dot(axle));
+            let spin = d((wheel.angvel() - carrier.angvel()).dot(axle));
             let state = ContactState {
-                v_long_mps: f64::from(v_center.dot(fwd)),
-                v_lat_mps: f64::from(v_center.dot(lat)),
+                v_long_mps: d(v_center.dot(fwd)),
+                v_lat_mps: d(v_center.dot(lat)),
                 spin_speed_mps: spin * c.radius_m,
                 normal_load_n: fz,
             };
