@@ -108,6 +108,14 @@ pub enum Command {
         #[arg(long, value_enum)]
         model: Option<FormChoice>,
     },
+    /// Validate a vehicle's Rapier plant against independent facts — steady-state
+    /// cornering against the single-track model (yaw-rate gain, understeer gradient),
+    /// step-steer rise time, the friction limit, a straight line at constant torque — and
+    /// print the table. Exit code 1 if a check fails.
+    ValidatePlant {
+        /// Vehicle file.
+        vehicle: PathBuf,
+    },
     /// List the shipped vehicles and worlds.
     List {
         /// Directory holding vehicle files.
@@ -201,6 +209,12 @@ pub enum CliError {
         /// `{"error": …}`.
         json: String,
     },
+    /// A plant validation check failed (exit code 1); the table says which.
+    #[error("plant validation failed:\n{table}")]
+    Validation {
+        /// The checks.
+        table: String,
+    },
     /// The run ended before its duration (exit code 3); its files were written.
     #[error("run ended early: {outcome} (outputs in {dir})")]
     Incomplete {
@@ -227,7 +241,7 @@ impl CliError {
     pub fn exit_code(&self) -> i32 {
         match self {
             Self::Input { .. } | Self::Scenario(_) => 2,
-            Self::Output(_) | Self::NoSolution { .. } => 1,
+            Self::Output(_) | Self::NoSolution { .. } | Self::Validation { .. } => 1,
             Self::Incomplete { .. } => 3,
         }
     }
@@ -288,6 +302,7 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
             model,
         } => linearize(vehicle, state, input, *rho, *r, *model),
         Command::List { vehicles, worlds } => list(vehicles, worlds),
+        Command::ValidatePlant { vehicle } => validate_plant(vehicle),
     }
 }
 
@@ -579,6 +594,28 @@ fn linearize(
         Err(e) => Err(CliError::NoSolution {
             json: serde_json::json!({ "error": e.to_string(), "rho": rho_json }).to_string(),
         }),
+    }
+}
+
+fn validate_plant(vehicle: &Path) -> Result<String, CliError> {
+    let spec = VehicleSpec::load(vehicle).map_err(ScenarioError::from)?;
+    if spec.vehicle.kind != crate::spec::vehicle::VehicleKind::Car {
+        return Err(CliError::Scenario(ScenarioError::Unavailable(format!(
+            "validate-plant: the Rapier plant of the {} is not built yet (the car's is)",
+            spec.vehicle.kind.as_str()
+        ))));
+    }
+    let checks = crate::plant::validate::validate_car(&spec);
+    let table = crate::plant::validate::table(&checks);
+    if checks.iter().all(|c| c.pass) {
+        Ok(format!(
+            "Rapier plant of {} ({})\n\n{table}\nall {} checks pass\n",
+            spec.vehicle.name,
+            vehicle.display(),
+            checks.len()
+        ))
+    } else {
+        Err(CliError::Validation { table })
     }
 }
 

@@ -83,3 +83,32 @@ fn other_vehicles_say_their_rapier_plant_is_not_built_yet() {
     .expect_err("not built");
     assert!(err.to_string().contains("not built yet"), "{err}");
 }
+
+#[test]
+fn validate_plant_cli_prints_a_passing_table() {
+    let bin = env!("CARGO_BIN_EXE_agvlab");
+    let car = Path::new(env!("CARGO_MANIFEST_DIR")).join("vehicles/car.toml");
+    let out = std::process::Command::new(bin)
+        .arg("validate-plant")
+        .arg(&car)
+        .output()
+        .expect("runs");
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("all 13 checks pass") && text.contains("understeer gradient"),
+        "{text}"
+    );
+    let ws4 = Path::new(env!("CARGO_MANIFEST_DIR")).join("vehicles/ws4.toml");
+    let out = std::process::Command::new(bin)
+        .arg("validate-plant")
+        .arg(&ws4)
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -12,6 +12,7 @@ use crate::model::any::AnyModel;
 
 pub mod rapier;
 pub mod tire;
+pub mod validate;
 
 /// Why a plant stopped.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]

@@ -1,0 +1,262 @@
+//! Validation of the Rapier plant against independent vehicle-dynamics facts
+//! (`agvlab validate-plant VEHICLE`, and `tests/rapier_car_validation.rs`).
+//!
+//! For the car:
+//! - steady-state cornering at 10 and 20 m/s, steer 0.5°–3°, flat ground, μ = 1: yaw-rate
+//!   gain against the single-track model `r/δ = V/(l + K V²)` (bound 5 %), and the
+//!   understeer gradient against `K = m/l (l_r/C_f − l_f/C_r)` (bound 10 %);
+//! - step-steer yaw-rate rise time (10 → 90 %) against the single-track model's (20 %);
+//! - on μ = 0.3 with 12° of steer, the lateral acceleration never above 1.05 μ g;
+//! - straight line at constant torque: lateral drift over 100 m (< 0.01 m), and the
+//!   acceleration against `T / (R (m + ΣI_w / R²))` (5 %).
+
+use std::fmt::Write as _;
+
+use nalgebra::DVector;
+
+use super::Plant;
+use super::rapier::RapierPlant;
+use crate::math::integrate::rk4;
+use crate::model::car::CarModel;
+use crate::model::{GRAVITY_MPS2, ModelForm};
+use crate::spec::vehicle::VehicleSpec;
+
+/// Physics step of the validation runs, s.
+const DT: f64 = 0.001;
+
+/// One validation check.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckResult {
+    /// What was checked.
+    pub name: String,
+    /// The plant's figure.
+    pub measured: f64,
+    /// The independent reference figure.
+    pub reference: f64,
+    /// How the two are compared, e.g. "relative error 0.3 %" or "≤ 1.05 μg".
+    pub comparison: String,
+    /// Whether the bound holds.
+    pub pass: bool,
+}
+
+/// Runs the car with a PI speed hold at `v0` and steer `steer(t)`; the truth at 1 kHz.
+fn drive(spec: &VehicleSpec, v0: f64, secs: f64, steer: impl Fn(f64) -> f64) -> Vec<DVector<f64>> {
+    let mut p = RapierPlant::car(
+        spec,
+        &DVector::from_column_slice(&[0.0, 0.0, v0, 0.0, 0.0, 0.0]),
+        DT,
+    );
+    let mut integ = 0.0;
+    let mut out = Vec::new();
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let n = (secs / DT) as usize;
+    for k in 0..n {
+        #[allow(clippy::cast_precision_loss)]
+        let t = k as f64 * DT;
+        let e = v0 - p.truth()[2];
+        integ += e * DT;
+        let torque = 3000.0 * e + 3000.0 * integ;
+        if p.step(&DVector::from_column_slice(&[torque, steer(t)]), DT)
+            .is_err()
+        {
+            break;
+        }
+        out.push(p.truth().clone());
+    }
+    out
+}
+
+fn relative(name: String, measured: f64, reference: f64, bound: f64) -> CheckResult {
+    let err = (measured - reference).abs() / reference.abs();
+    CheckResult {
+        name,
+        measured,
+        reference,
+        comparison: format!(
+            "rel. error {:.2} % (bound {:.0} %)",
+            100.0 * err,
+            100.0 * bound
+        ),
+        pass: err < bound,
+    }
+}
+
+/// Steady-state cornering: yaw-rate gains at 10 and 20 m/s for 0.5°, 1°, 2°, 3°, then
+/// the understeer gradient estimated at 20 m/s.
+#[must_use]
+pub fn steady_state_cornering(spec: &VehicleSpec) -> Vec<CheckResult> {
+    let cp = spec.car_params();
+    let l = cp.wheelbase_m();
+    let mut out = Vec::new();
+    let mut k_at_20 = Vec::new();
+    for v0 in [10.0, 20.0] {
+        for deg in [0.5, 1.0, 2.0, 3.0] {
+            let delta = f64::to_radians(deg);
+            let hist = drive(spec, v0, 6.0, |t| if t > 0.5 { delta } else { 0.0 });
+            let Some(last) = hist.last() else { continue };
+            let (v, r) = (last[2], last[5]);
+            let model = v / (l + cp.understeer_gradient() * v * v);
+            out.push(relative(
+                format!("yaw-rate gain r/δ (1/s), {v0} m/s, {deg}°"),
+                r / delta,
+                model,
+                0.05,
+            ));
+            if v0 > 15.0 {
+                // δ = (l + K V²) r / V  ⇒  K = (δ V / r − l) / V².
+                k_at_20.push((delta * v / r - l) / (v * v));
+            }
+        }
+    }
+    #[allow(clippy::cast_precision_loss)]
+    let k_plant = k_at_20.iter().sum::<f64>() / k_at_20.len().max(1) as f64;
+    out.push(relative(
+        "understeer gradient (rad/(m/s²))".to_owned(),
+        k_plant,
+        cp.understeer_gradient(),
+        0.10,
+    ));
+    out
+}
+
+fn rise_time(t: &[f64], r: &[f64]) -> f64 {
+    let fin = r.last().copied().unwrap_or(f64::NAN);
+    let cross = |frac: f64| {
+        t.iter()
+            .zip(r)
+            .find(|(_, v)| **v >= frac * fin)
+            .map_or(f64::NAN, |(t, _)| *t)
+    };
+    cross(0.9) - cross(0.1)
+}
+
+/// Step steer of 1° at 15 m/s: yaw-rate rise time against the single-track model's.
+#[must_use]
+pub fn step_steer(spec: &VehicleSpec) -> CheckResult {
+    let v0 = 15.0;
+    let delta = f64::to_radians(1.0);
+    let step = |t: f64| if t >= 0.5 { delta } else { 0.0 };
+    let hist = drive(spec, v0, 4.0, step);
+    #[allow(clippy::cast_precision_loss)]
+    let times: Vec<f64> = (0..hist.len()).map(|k| (k + 1) as f64 * DT).collect();
+    let r_plant: Vec<f64> = hist.iter().map(|x| x[5]).collect();
+    let model = CarModel::new(spec.car_params(), ModelForm::Full);
+    let mut x = DVector::from_column_slice(&[0.0, 0.0, v0, 0.0, 0.0, 0.0]);
+    let r_model: Vec<f64> = times
+        .iter()
+        .map(|&t| {
+            x = rk4(
+                &model,
+                &x,
+                &DVector::from_column_slice(&[0.0, step(t - DT)]),
+                DT,
+                1,
+            );
+            x[5]
+        })
+        .collect();
+    relative(
+        "step-steer yaw-rate rise time (s), 15 m/s, 1°".to_owned(),
+        rise_time(&times, &r_plant),
+        rise_time(&times, &r_model),
+        0.20,
+    )
+}
+
+/// μ = 0.3, 12° of steer at 15 m/s: the largest lateral acceleration.
+#[must_use]
+pub fn friction_limit(spec: &VehicleSpec) -> CheckResult {
+    let mut low = spec.clone();
+    low.tires.friction_coefficient = 0.3;
+    let hist = drive(&low, 15.0, 5.0, |t| {
+        if t > 0.5 { f64::to_radians(12.0) } else { 0.0 }
+    });
+    let worst = hist
+        .windows(2)
+        .map(|w| ((w[1][3] - w[0][3]) / DT + w[1][5] * w[1][2]).abs())
+        .fold(0.0, f64::max);
+    let limit = 0.3 * GRAVITY_MPS2;
+    CheckResult {
+        name: "max abs(a_y) (m/s²) on μ = 0.3, 12° at 15 m/s".to_owned(),
+        measured: worst,
+        reference: limit,
+        comparison: format!("{:.4} μg (bound 1.05 μg)", worst / limit),
+        pass: worst <= 1.05 * limit,
+    }
+}
+
+/// Constant 1000 N·m from 2 m/s for 100 m: lateral drift and acceleration.
+#[must_use]
+pub fn straight_line(spec: &VehicleSpec) -> Vec<CheckResult> {
+    let torque = 1000.0;
+    let mut p = RapierPlant::car(
+        spec,
+        &DVector::from_column_slice(&[0.0, 0.0, 2.0, 0.0, 0.0, 0.0]),
+        DT,
+    );
+    let mut hist = vec![p.truth().clone()];
+    while p.truth()[0] < 100.0 && hist.len() < 60_000 {
+        if p.step(&DVector::from_column_slice(&[torque, 0.0]), DT)
+            .is_err()
+        {
+            break;
+        }
+        hist.push(p.truth().clone());
+    }
+    let drift = hist.iter().map(|x| x[1].abs()).fold(0.0, f64::max);
+    let (m, rw, iw) = (
+        spec.chassis.mass_kg,
+        spec.wheels.radius_m,
+        spec.wheels.inertia_kgm2,
+    );
+    let a_theory = torque / (rw * (m + 4.0 * iw / (rw * rw)));
+    // Mean over 1.5–3.5 s, once the squat (pitch) transient of the suspension has decayed.
+    let a_plant = match (hist.get(1500), hist.get(3500)) {
+        (Some(a), Some(b)) => (b[2] - a[2]) / 2.0,
+        _ => f64::NAN,
+    };
+    vec![
+        CheckResult {
+            name: "lateral drift (m) over 100 m at 1000 N·m".to_owned(),
+            measured: drift,
+            reference: 0.0,
+            comparison: "bound 0.01 m".to_owned(),
+            pass: drift < 0.01,
+        },
+        relative(
+            "acceleration (m/s²) at 1000 N·m vs T/(R(m + ΣI_w/R²))".to_owned(),
+            a_plant,
+            a_theory,
+            0.05,
+        ),
+    ]
+}
+
+/// All checks for a car.
+#[must_use]
+pub fn validate_car(spec: &VehicleSpec) -> Vec<CheckResult> {
+    let mut out = steady_state_cornering(spec);
+    out.push(step_steer(spec));
+    out.push(friction_limit(spec));
+    out.extend(straight_line(spec));
+    out
+}
+
+/// The checks as a markdown table.
+#[must_use]
+pub fn table(checks: &[CheckResult]) -> String {
+    let mut s =
+        String::from("| check | plant | reference | comparison | pass |\n|---|---|---|---|---|\n");
+    for c in checks {
+        let _ = writeln!(
+            s,
+            "| {} | {:.5} | {:.5} | {} | {} |",
+            c.name,
+            c.measured,
+            c.reference,
+            c.comparison,
+            if c.pass { "yes" } else { "NO" }
+        );
+    }
+    s
+}
