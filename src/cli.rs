@@ -599,13 +599,15 @@ fn linearize(
 
 fn validate_plant(vehicle: &Path) -> Result<String, CliError> {
     let spec = VehicleSpec::load(vehicle).map_err(ScenarioError::from)?;
-    if spec.vehicle.kind != crate::spec::vehicle::VehicleKind::Car {
-        return Err(CliError::Scenario(ScenarioError::Unavailable(format!(
-            "validate-plant: the Rapier plant of the {} is not built yet (the car's is)",
-            spec.vehicle.kind.as_str()
-        ))));
-    }
-    let checks = crate::plant::validate::validate_car(&spec);
+    let checks = match spec.vehicle.kind {
+        crate::spec::vehicle::VehicleKind::Car => crate::plant::validate::validate_car(&spec),
+        crate::spec::vehicle::VehicleKind::Ws4 => crate::plant::validate::validate_ws4(&spec),
+        crate::spec::vehicle::VehicleKind::TruckTrailer => {
+            return Err(CliError::Scenario(ScenarioError::Unavailable(
+                "validate-plant: the Rapier plant of the truck_trailer is not built yet (the car's and the 4WS vehicle's are)".to_owned(),
+            )));
+        }
+    };
     let table = crate::plant::validate::table(&checks);
     if checks.iter().all(|c| c.pass) {
         Ok(format!(

@@ -3,6 +3,7 @@
 //! suspension, load transfer, steering actuator, tire slip and saturation that the
 //! controller's affine design model knows nothing of — with RMSE X, Y ≤ 0.10 m and
 //! heading ≤ 0.03 rad, zero Riccati failures, and byte-identical outputs for a seed.
+//! The truck–trailer says its Rapier plant is not built yet.
 
 use std::path::Path;
 
@@ -104,10 +105,10 @@ fn validate_plant_cli_prints_a_passing_table() {
         text.contains("all 13 checks pass") && text.contains("understeer gradient"),
         "{text}"
     );
-    let ws4 = Path::new(env!("CARGO_MANIFEST_DIR")).join("vehicles/ws4.toml");
+    let truck = Path::new(env!("CARGO_MANIFEST_DIR")).join("vehicles/truck_trailer.toml");
     let out = std::process::Command::new(bin)
         .arg("validate-plant")
-        .arg(&ws4)
+        .arg(&truck)
         .output()
         .expect("runs");
     assert_eq!(out.status.code(), Some(2));

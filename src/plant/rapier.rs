@@ -25,7 +25,7 @@ use rapier3d::prelude::*;
 use super::tire::{ContactState, TireForces, TireParams, tire_forces};
 use super::{Plant, PlantFault};
 use crate::model::GRAVITY_MPS2;
-use crate::spec::vehicle::VehicleSpec;
+use crate::spec::vehicle::{VehicleKind, VehicleSpec};
 
 /// Unsprung mass per corner (wheel + hub + brake), kg.
 const WHEEL_MASS_KG: f64 = 18.0;
@@ -73,6 +73,7 @@ struct Corner {
     carrier: RigidBodyHandle,
     wheel: RigidBodyHandle,
     steer_joint: Option<MultibodyJointHandle>,
+    front: bool,
     driven: bool,
     tire: TireParams,
     radius_m: f64,
@@ -102,7 +103,9 @@ pub struct RapierPlant {
     truth: DVector<f64>,
     prev_truth: DVector<f64>,
     last_dt: f64,
-    steer_cmd: f64,
+    steer_cmd: (f64, f64),
+    kind: VehicleKind,
+    drag_kg_per_m: f64,
 }
 
 impl std::fmt::Debug for RapierPlant {
@@ -127,11 +130,12 @@ fn f(v: f64) -> Real {
 }
 
 impl RapierPlant {
-    /// Builds a car from its vehicle file at design state `x0 = [X, Y, V_x, V_y, ψ, r]`
-    /// (V_y and r are started at zero), on flat ground, physics step `dt_secs`.
+    /// Builds a car or 4WS vehicle (rear axle steered too) from its vehicle file at design
+    /// state `x0 = [X, Y, V_x, V_y, ψ, r]` (V_y and r are started at zero), on flat
+    /// ground, physics step `dt_secs`.
     #[must_use]
     #[allow(clippy::too_many_lines)]
-    pub fn car(spec: &VehicleSpec, x0: &DVector<f64>, dt_secs: f64) -> Self {
+    pub fn new(spec: &VehicleSpec, x0: &DVector<f64>, dt_secs: f64) -> Self {
         let ch = &spec.chassis;
         let radius = spec.wheels.radius_m;
         let track = ch.track_m;
@@ -192,12 +196,24 @@ impl RapierPlant {
                 .translation(Vector::new(0.0, 0.0, -1.0)),
         );
 
-        let cf_tire = spec
-            .tires
-            .front_cornering_stiffness_n_per_rad
-            .unwrap_or(0.0)
-            / 2.0;
-        let cr_tire = spec.tires.rear_cornering_stiffness_n_per_rad.unwrap_or(0.0) / 2.0;
+        // Per-tire cornering stiffness: the car's file gives it per axle; the 4WS file per
+        // unit load (axle stiffness = c · static axle load, as in the design model).
+        let ws4 = spec.vehicle.kind == VehicleKind::Ws4;
+        let (cf_tire, cr_tire) = if ws4 {
+            let p = spec.ws4_params();
+            (
+                p.front_axle_stiffness_n_per_rad() / 2.0,
+                p.rear_axle_stiffness_n_per_rad() / 2.0,
+            )
+        } else {
+            (
+                spec.tires
+                    .front_cornering_stiffness_n_per_rad
+                    .unwrap_or(0.0)
+                    / 2.0,
+                spec.tires.rear_cornering_stiffness_n_per_rad.unwrap_or(0.0) / 2.0,
+            )
+        };
         let mu = spec.tires.friction_coefficient;
         let driven_front = spec.drive.layout != "rwd";
         let driven_rear = spec.drive.layout != "fwd";
@@ -228,14 +244,19 @@ impl RapierPlant {
                 .motor_model(MotorModel::ForceBased)
                 .motor_position(f(-(load - unsprung * GRAVITY_MPS2) / k), f(k), f(c));
             multibody_joints.insert(chassis, strut, spring, true);
-            let (carrier, steer_joint) = if front {
+            let (carrier, steer_joint) = if front || ws4 {
                 let knuckle = bodies.insert(
                     RigidBodyBuilder::dynamic()
                         .pose(Pose::from_parts(wheel_world, yaw))
                         .additional_mass_properties(small(KNUCKLE_MASS_KG))
                         .can_sleep(false),
                 );
-                let max_steer = spec.steering.max_steer_deg.to_radians();
+                let max_steer = if front {
+                    spec.steering.max_steer_deg
+                } else {
+                    spec.steering.max_rear_steer_deg.unwrap_or(0.0)
+                }
+                .to_radians();
                 let steer = RevoluteJointBuilder::new(Vector::Z)
                     .limits([f(-max_steer), f(max_steer)])
                     .motor_model(MotorModel::ForceBased)
@@ -263,6 +284,7 @@ impl RapierPlant {
                 carrier,
                 wheel,
                 steer_joint,
+                front,
                 driven: if front { driven_front } else { driven_rear },
                 tire: TireParams {
                     cornering_stiffness_n_per_rad: c_alpha,
@@ -318,7 +340,9 @@ impl RapierPlant {
             truth: x0.clone(),
             prev_truth: x0.clone(),
             last_dt: dt_secs,
-            steer_cmd: 0.0,
+            steer_cmd: (0.0, 0.0),
+            kind: spec.vehicle.kind,
+            drag_kg_per_m: spec.aero.as_ref().map_or(0.0, |a| a.drag_kg_per_m),
         };
         // Let the broad phase see the ground before the first ray casts.
         let saved = plant.params.dt;
@@ -399,10 +423,9 @@ impl RapierPlant {
         })
     }
 
-    fn apply_tires_and_drive(&mut self, torque_nm: f64) {
-        let driven = self.corners.iter().filter(|c| c.driven).count().max(1);
-        #[allow(clippy::cast_precision_loss)]
-        let per_wheel = torque_nm / driven as f64;
+    /// Tire forces and drive torques; `torque_nm(front)` is the wheel torque of each
+    /// driven wheel on that axle.
+    fn apply_tires_and_drive(&mut self, torque_nm: impl Fn(bool) -> f64) {
         let qp = self.broad_phase.as_query_pipeline(
             self.narrow_phase.query_dispatcher(),
             &self.bodies,
@@ -418,7 +441,7 @@ impl RapierPlant {
             };
             let center = wheel.translation();
             let axle = *carrier.rotation() * Vector::Y;
-            let torque = axle * f(if c.driven { per_wheel } else { 0.0 });
+            let torque = axle * f(if c.driven { torque_nm(c.front) } else { 0.0 });
             let ray = Ray::new(center, Vector::new(0.0, 0.0, -1.0));
             let hit = qp.cast_ray_and_get_normal(&ray, f(2.0 * c.radius_m), true);
             let Some((_, hit)) = hit else {
@@ -470,23 +493,42 @@ impl RapierPlant {
         }
     }
 
-    fn set_steering(&mut self, steer_rad: f64) {
-        if (steer_rad - self.steer_cmd).abs() < 1e-12 {
+    fn set_steering(&mut self, front_rad: f64, rear_rad: f64) {
+        if (front_rad - self.steer_cmd.0).abs() < 1e-12
+            && (rear_rad - self.steer_cmd.1).abs() < 1e-12
+        {
             return;
         }
-        self.steer_cmd = steer_rad;
+        self.steer_cmd = (front_rad, rear_rad);
         for c in &self.corners {
+            let target = if c.front { front_rad } else { rear_rad };
             if let Some(h) = c.steer_joint
                 && let Some((mb, link)) = self.multibody_joints.get_mut(h)
                 && let Some(l) = mb.link_mut(link)
             {
                 l.joint.data.set_motor_position(
                     JointAxis::AngX,
-                    f(steer_rad),
+                    f(target),
                     f(STEER_STIFFNESS),
                     f(STEER_DAMPING),
                 );
             }
+        }
+    }
+
+    /// Aerodynamic drag `−c_a V|V|` along the chassis' heading, at its CoM.
+    fn apply_drag(&mut self) {
+        if self.drag_kg_per_m == 0.0 {
+            if let Some(rb) = self.bodies.get_mut(self.chassis) {
+                rb.reset_forces(false);
+            }
+            return;
+        }
+        if let Some(rb) = self.bodies.get_mut(self.chassis) {
+            let fwd = *rb.rotation() * Vector::X;
+            let v = d(rb.linvel().dot(fwd));
+            rb.reset_forces(false);
+            rb.add_force(fwd * f(-self.drag_kg_per_m * v * v.abs()), false);
         }
     }
 }
@@ -498,8 +540,23 @@ impl Plant for RapierPlant {
 
     fn step(&mut self, u: &DVector<f64>, dt_secs: f64) -> Result<(), PlantFault> {
         self.params.dt = f(dt_secs);
-        self.set_steering(u[1]);
-        self.apply_tires_and_drive(u[0]);
+        match self.kind {
+            // Car: u = [T, δ]; T split over the driven wheels.
+            VehicleKind::Car | VehicleKind::TruckTrailer => {
+                #[allow(clippy::cast_precision_loss)]
+                let per_wheel =
+                    u[0] / self.corners.iter().filter(|c| c.driven).count().max(1) as f64;
+                self.set_steering(u[1], 0.0);
+                self.apply_tires_and_drive(|_| per_wheel);
+            }
+            // 4WS: u = [F_l, δ_f, δ_r]; F_l is the traction force of each axle.
+            VehicleKind::Ws4 => {
+                let radius = self.corners.first().map_or(0.0, |c| c.radius_m);
+                self.set_steering(u[1], u[2]);
+                self.apply_tires_and_drive(|_| 0.5 * u[0] * radius);
+            }
+        }
+        self.apply_drag();
         self.raw_step();
         let next = self.read_truth();
         if !next.iter().all(|v| v.is_finite()) {

@@ -41,7 +41,7 @@ pub struct CheckResult {
 
 /// Runs the car with a PI speed hold at `v0` and steer `steer(t)`; the truth at 1 kHz.
 fn drive(spec: &VehicleSpec, v0: f64, secs: f64, steer: impl Fn(f64) -> f64) -> Vec<DVector<f64>> {
-    let mut p = RapierPlant::car(
+    let mut p = RapierPlant::new(
         spec,
         &DVector::from_column_slice(&[0.0, 0.0, v0, 0.0, 0.0, 0.0]),
         DT,
@@ -189,7 +189,7 @@ pub fn friction_limit(spec: &VehicleSpec) -> CheckResult {
 #[must_use]
 pub fn straight_line(spec: &VehicleSpec) -> Vec<CheckResult> {
     let torque = 1000.0;
-    let mut p = RapierPlant::car(
+    let mut p = RapierPlant::new(
         spec,
         &DVector::from_column_slice(&[0.0, 0.0, 2.0, 0.0, 0.0, 0.0]),
         DT,
@@ -230,6 +230,95 @@ pub fn straight_line(spec: &VehicleSpec) -> Vec<CheckResult> {
             0.05,
         ),
     ]
+}
+
+/// Runs a 4WS vehicle open loop at `v0` (PI speed hold on the traction force) with
+/// front and rear steer; the truth at 1 kHz.
+fn drive_ws4(spec: &VehicleSpec, v0: f64, secs: f64, front: f64, rear: f64) -> Vec<DVector<f64>> {
+    let mut p = RapierPlant::new(
+        spec,
+        &DVector::from_column_slice(&[0.0, 0.0, v0, 0.0, 0.0, 0.0]),
+        DT,
+    );
+    let mut integ = 0.0;
+    let mut out = Vec::new();
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let n = (secs / DT) as usize;
+    for k in 0..n {
+        #[allow(clippy::cast_precision_loss)]
+        let on = k as f64 * DT > 0.5;
+        let e = v0 - p.truth()[2];
+        integ += e * DT;
+        let traction = 4000.0 * e + 4000.0 * integ;
+        let (df, dr) = if on { (front, rear) } else { (0.0, 0.0) };
+        if p.step(&DVector::from_column_slice(&[traction, df, dr]), DT)
+            .is_err()
+        {
+            break;
+        }
+        out.push(p.truth().clone());
+    }
+    out
+}
+
+/// 4WS checks: counter-phase rear steer shortens the turning radius as kinematics
+/// predicts (`R = l/(tan δ_f − tan δ_r)` against `l/tan δ_f`, at a low 4 m/s where slip is
+/// small), and in-phase steer moves the vehicle sideways with yaw rate near zero.
+#[must_use]
+pub fn validate_ws4(spec: &VehicleSpec) -> Vec<CheckResult> {
+    let l = spec.chassis.lf_m + spec.chassis.lr_m;
+    let (v_low, delta) = (4.0, f64::to_radians(3.0));
+    let radius = |h: &[DVector<f64>]| h.last().map_or(f64::NAN, |x| x[2] / x[5]);
+    let r_front = radius(&drive_ws4(spec, v_low, 8.0, delta, 0.0));
+    let r_counter = radius(&drive_ws4(spec, v_low, 8.0, delta, -delta));
+    let kinematic_ratio = delta.tan() / (delta.tan() + delta.tan());
+    let mut out = vec![
+        relative(
+            format!(
+                "turning radius (m), front steer {:.0}°, {v_low} m/s, vs l/tan δ",
+                delta.to_degrees()
+            ),
+            r_front,
+            l / delta.tan(),
+            0.10,
+        ),
+        relative(
+            "turning-radius ratio counter-phase / front-only vs kinematics".to_owned(),
+            r_counter / r_front,
+            kinematic_ratio,
+            0.10,
+        ),
+    ];
+    // In phase: a crab. Compare the yaw rate with the front-only one at the same speed.
+    let v = 10.0;
+    let d = f64::to_radians(2.0);
+    let front_only = drive_ws4(spec, v, 4.0, d, 0.0);
+    let in_phase = drive_ws4(spec, v, 4.0, d, d);
+    let r_f = front_only.last().map_or(f64::NAN, |x| x[5]);
+    let last = in_phase
+        .last()
+        .cloned()
+        .unwrap_or_else(|| DVector::from_element(6, f64::NAN));
+    out.push(CheckResult {
+        name: format!(
+            "in-phase steer {:.0}° at {v} m/s: yaw rate vs front-only (rad/s)",
+            d.to_degrees()
+        ),
+        measured: last[5],
+        reference: r_f,
+        comparison: format!(
+            "abs(r) = {:.1} % of front-only (bound 10 %)",
+            100.0 * (last[5] / r_f).abs()
+        ),
+        pass: (last[5] / r_f).abs() < 0.10,
+    });
+    out.push(relative(
+        "in-phase lateral velocity V_y (m/s) vs kinematic V tan δ".to_owned(),
+        last[3],
+        v * d.tan(),
+        0.25,
+    ));
+    out
 }
 
 /// All checks for a car.

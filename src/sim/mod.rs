@@ -115,7 +115,7 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
         .map_err(|e| ScenarioError::Unavailable(format!("controller tuning: {e}")))?;
     let mut plant: Box<dyn Plant> = match scenario.run.plant {
         PlantChoice::Model => Box::new(ModelPlant::new(setup.truth, setup.x0_truth.clone())),
-        PlantChoice::Rapier => Box::new(RapierPlant::car(&scenario.vehicle, &setup.x0_truth, h)),
+        PlantChoice::Rapier => Box::new(RapierPlant::new(&scenario.vehicle, &setup.x0_truth, h)),
     };
     let mut sensors = SensorSuite::new(
         &w.sensors,

@@ -1,0 +1,68 @@
+//! Contract (issue 4, 4WS part): the Rapier 4WS plant (front and rear steered knuckles,
+//! all-wheel drive, aerodynamic drag) against kinematics — counter-phase rear steer
+//! halves the turning radius for equal angles, in-phase steer crabs sideways with no
+//! yaw — and the H∞ controller with the H∞ KF tracks every 4WS path on it within
+//! RMSE X, Y ≤ 0.10 m and heading ≤ 0.03 rad.
+
+use std::path::Path;
+
+use agvlab::plant::validate;
+use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::{self, Outcome};
+use agvlab::spec::vehicle::VehicleSpec;
+
+#[test]
+fn four_wheel_steering_kinematics() {
+    let spec = VehicleSpec::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("vehicles/ws4.toml"))
+        .expect("ws4.toml");
+    let checks = validate::validate_ws4(&spec);
+    eprint!("{}", validate::table(&checks));
+    assert_eq!(checks.len(), 4);
+    for c in &checks {
+        assert!(
+            c.measured.is_finite() && c.pass,
+            "{}: {} vs {} ({})",
+            c.name,
+            c.measured,
+            c.reference,
+            c.comparison
+        );
+    }
+}
+
+#[test]
+fn ws4_paths_on_the_rapier_plant() {
+    for world in [
+        "ws4_path_1",
+        "ws4_path_2",
+        "ws4_path_3",
+        "ws4_path_4",
+        "ws4_path_5",
+        "ws4_path_6",
+    ] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("worlds")
+            .join(format!("{world}.toml"));
+        let s = Scenario::load(
+            &path,
+            None,
+            ControllerChoice::Hinf,
+            EstimatorChoice::HinfKf,
+            PlantChoice::Rapier,
+            None,
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let r = sim::run(&s).unwrap_or_else(|e| panic!("{e}")).summary;
+        eprintln!(
+            "{world} (rapier): RMSE X {:.4} Y {:.4} heading {:.5}",
+            r.rmse.x_m, r.rmse.y_m, r.rmse.heading_rad
+        );
+        assert_eq!(r.outcome, Outcome::Completed, "{world}");
+        assert_eq!(r.riccati.failures, 0, "{world}");
+        assert!(
+            r.rmse.x_m <= 0.10 && r.rmse.y_m <= 0.10 && r.rmse.heading_rad <= 0.03,
+            "{world}: {:?}",
+            r.rmse
+        );
+    }
+}
