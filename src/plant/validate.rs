@@ -39,8 +39,16 @@ pub struct CheckResult {
     pub pass: bool,
 }
 
-/// Runs the car with a PI speed hold at `v0` and steer `steer(t)`; the truth at 1 kHz.
-fn drive(spec: &VehicleSpec, v0: f64, secs: f64, steer: impl Fn(f64) -> f64) -> Vec<DVector<f64>> {
+/// Runs the plant from `v0` for `secs` with a PI speed hold (gain `gain` on the speed
+/// error and its integral) whose output `cmd` goes into the input `input(t, cmd)`; the
+/// truth at 1 kHz.
+fn drive_with(
+    spec: &VehicleSpec,
+    v0: f64,
+    secs: f64,
+    gain: f64,
+    input: impl Fn(f64, f64) -> DVector<f64>,
+) -> Vec<DVector<f64>> {
     let mut p = RapierPlant::new(
         spec,
         &DVector::from_column_slice(&[0.0, 0.0, v0, 0.0, 0.0, 0.0]),
@@ -55,15 +63,19 @@ fn drive(spec: &VehicleSpec, v0: f64, secs: f64, steer: impl Fn(f64) -> f64) -> 
         let t = k as f64 * DT;
         let e = v0 - p.truth()[2];
         integ += e * DT;
-        let torque = 3000.0 * e + 3000.0 * integ;
-        if p.step(&DVector::from_column_slice(&[torque, steer(t)]), DT)
-            .is_err()
-        {
+        if p.step(&input(t, gain * (e + integ)), DT).is_err() {
             break;
         }
         out.push(p.truth().clone());
     }
     out
+}
+
+/// The car with a speed hold at `v0` and steer `steer(t)`.
+fn drive(spec: &VehicleSpec, v0: f64, secs: f64, steer: impl Fn(f64) -> f64) -> Vec<DVector<f64>> {
+    drive_with(spec, v0, secs, 3000.0, |t, torque| {
+        DVector::from_column_slice(&[torque, steer(t)])
+    })
 }
 
 fn relative(name: String, measured: f64, reference: f64, bound: f64) -> CheckResult {
@@ -232,33 +244,12 @@ pub fn straight_line(spec: &VehicleSpec) -> Vec<CheckResult> {
     ]
 }
 
-/// Runs a 4WS vehicle open loop at `v0` (PI speed hold on the traction force) with
-/// front and rear steer; the truth at 1 kHz.
+/// The 4WS vehicle with a speed hold at `v0` and front and rear steer from t = 0.5 s.
 fn drive_ws4(spec: &VehicleSpec, v0: f64, secs: f64, front: f64, rear: f64) -> Vec<DVector<f64>> {
-    let mut p = RapierPlant::new(
-        spec,
-        &DVector::from_column_slice(&[0.0, 0.0, v0, 0.0, 0.0, 0.0]),
-        DT,
-    );
-    let mut integ = 0.0;
-    let mut out = Vec::new();
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let n = (secs / DT) as usize;
-    for k in 0..n {
-        #[allow(clippy::cast_precision_loss)]
-        let on = k as f64 * DT > 0.5;
-        let e = v0 - p.truth()[2];
-        integ += e * DT;
-        let traction = 4000.0 * e + 4000.0 * integ;
-        let (df, dr) = if on { (front, rear) } else { (0.0, 0.0) };
-        if p.step(&DVector::from_column_slice(&[traction, df, dr]), DT)
-            .is_err()
-        {
-            break;
-        }
-        out.push(p.truth().clone());
-    }
-    out
+    drive_with(spec, v0, secs, 4000.0, |t, traction| {
+        let (df, dr) = if t > 0.5 { (front, rear) } else { (0.0, 0.0) };
+        DVector::from_column_slice(&[traction, df, dr])
+    })
 }
 
 /// 4WS checks: counter-phase rear steer shortens the turning radius as kinematics
