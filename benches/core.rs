@@ -1,5 +1,6 @@
-//! Benchmarks of the core: Riccati solves (cold and warm-started) for the three
-//! vehicles' design models, one full H∞ controller step, one H∞ KF step.
+//! Benchmarks: Riccati solves (cold and warm-started) for the three vehicles' design
+//! models, one full H∞ controller step, one H∞ KF step, one Rapier physics step (car,
+//! 4WS), and a whole 20 s car closed loop on the Rapier plant.
 //!
 //! Warm starts use the `P` of the previous control step (10 ms earlier on a smooth
 //! trajectory), which is what the controller does at every step.
@@ -16,7 +17,12 @@ use agvlab::model::car::{CarModel, CarParams, CarState};
 use agvlab::model::truck_trailer::{TrailerAxleModel, TruckTrailerParams};
 use agvlab::model::ws4::{Ws4Model, Ws4Params};
 use agvlab::model::{DynamicModel, ModelForm};
+use agvlab::plant::Plant;
+use agvlab::plant::rapier::RapierPlant;
 use agvlab::presets;
+use agvlab::sim;
+use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::spec::vehicle::VehicleSpec;
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::DVector;
 
@@ -118,5 +124,45 @@ fn controller_and_filter(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, riccati, controller_and_filter);
+fn truth_plant(c: &mut Criterion) {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (name, file, u) in [
+        ("car", "vehicles/car.toml", vec![100.0, 0.02]),
+        ("ws4", "vehicles/ws4.toml", vec![200.0, 0.02, -0.01]),
+    ] {
+        let spec = VehicleSpec::load(&root.join(file)).expect("vehicle file");
+        let mut plant = RapierPlant::new(
+            &spec,
+            &DVector::from_column_slice(&[0.0, 0.0, 10.0, 0.0, 0.0, 0.0]),
+            0.001,
+        );
+        let u = DVector::from_column_slice(&u);
+        c.bench_function(
+            &format!("rapier_step/{name} (1 ms physics step, tires, joints)"),
+            |b| {
+                b.iter(|| plant.step(black_box(&u), 0.001).expect("finite"));
+            },
+        );
+    }
+    // A whole 20 s closed loop: 1 kHz Rapier physics, 100 Hz H∞ + H∞ KF.
+    let world = root.join("worlds/car_path_3.toml");
+    let mut scenario = Scenario::load(
+        &world,
+        None,
+        ControllerChoice::Hinf,
+        EstimatorChoice::HinfKf,
+        PlantChoice::Rapier,
+        None,
+    )
+    .expect("scenario");
+    scenario.world.world.duration_s = 20.0;
+    let mut group = c.benchmark_group("closed_loop");
+    group.sample_size(10);
+    group.bench_function("car 20 s on rapier (1 kHz physics, 100 Hz control)", |b| {
+        b.iter(|| sim::run(black_box(&scenario)).expect("runs"))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, riccati, controller_and_filter, truth_plant);
 criterion_main!(benches);
