@@ -139,7 +139,6 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
     let mut rows = Vec::with_capacity(steps + 1);
     let mut solve_times = Vec::with_capacity(steps);
     let mut outcome = Outcome::Completed;
-    let mut theta_violations = 0_u64;
 
     for k in 0..=steps {
         #[allow(clippy::cast_precision_loss)]
@@ -158,13 +157,9 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
             EstimatorBlock::Filter(kf) => {
                 for reading in sensors.sample(k, plant.truth()) {
                     let model = &sensors.sensors()[reading.sensor].model;
-                    // A rejected update (non-finite reading, singular) keeps the estimate.
-                    if let Ok(rep) =
-                        kf.correct(model, &reading.y, sensors.covariance(reading.sensor))
-                        && !rep.theta_bound_holds
-                    {
-                        theta_violations += 1;
-                    }
+                    // A rejected update (non-finite reading, singular) keeps the estimate;
+                    // θ-bound failures are counted in the filter's stats.
+                    let _ = kf.correct(model, &reading.y, sensors.covariance(reading.sensor));
                 }
                 kf.estimate().clone()
             }
@@ -237,14 +232,13 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
     }
 
     let stats = controller.stats().clone();
-    let filter_stats = match &estimator {
-        EstimatorBlock::Filter(kf) => Some(kf.stats()),
-        EstimatorBlock::Truth => None,
+    let theta_violations = match &estimator {
+        EstimatorBlock::Filter(kf) => kf.stats().theta_bound_violations,
+        EstimatorBlock::Truth => 0,
     };
     let names = |v: &[&str]| v.iter().map(|s| (*s).to_owned()).collect::<Vec<_>>();
     let state_names = names(design.state_names());
     let input_names = names(design.input_names());
-    #[allow(clippy::cast_precision_loss)]
     let sim_s = rows.last().map_or(0.0, |r| r.t_s);
     let summary = metrics.summary(
         scenario,
@@ -252,7 +246,7 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
         outcome,
         sim_s,
         &stats,
-        filter_stats.map_or(theta_violations, |s| s.theta_bound_violations),
+        theta_violations,
         &state_names,
         &input_names,
     );
