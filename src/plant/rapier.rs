@@ -27,19 +27,9 @@ use super::{Plant, PlantFault};
 use crate::model::GRAVITY_MPS2;
 use crate::spec::vehicle::{VehicleKind, VehicleSpec};
 
-/// Unsprung mass per corner (wheel + hub + brake), kg.
-const WHEEL_MASS_KG: f64 = 18.0;
-/// Strut / knuckle masses, kg (part of the unsprung mass).
+/// Strut / knuckle masses, kg (part of the unsprung mass, with the file's wheel mass).
 const STRUT_MASS_KG: f64 = 4.0;
 const KNUCKLE_MASS_KG: f64 = 4.0;
-/// Suspension natural frequency and damping ratio (sprung corner mass).
-const SUSPENSION_HZ: f64 = 1.4;
-const SUSPENSION_DAMPING_RATIO: f64 = 0.35;
-/// Suspension travel each way, m.
-const SUSPENSION_TRAVEL_M: f64 = 0.12;
-/// Tire vertical stiffness (N/m) and damping (N·s/m).
-const TIRE_VERTICAL_N_PER_M: f64 = 250_000.0;
-const TIRE_VERTICAL_DAMPING: f64 = 1_500.0;
 /// Longitudinal slip stiffness as a multiple of the cornering stiffness (per rad).
 const LONGITUDINAL_OVER_CORNERING: f64 = 1.5;
 /// Steering actuator: stiffness (N·m/rad), damping (N·m·s/rad), torque limit (N·m).
@@ -77,6 +67,9 @@ struct Corner {
     driven: bool,
     tire: TireParams,
     radius_m: f64,
+    /// Tire vertical stiffness (N/m) and damping (N·s/m).
+    tire_kz: f64,
+    tire_cz: f64,
     last: Option<TireForces>,
     normal_load_n: f64,
 }
@@ -139,7 +132,8 @@ impl RapierPlant {
         let ch = &spec.chassis;
         let radius = spec.wheels.radius_m;
         let track = ch.track_m;
-        let unsprung = WHEEL_MASS_KG + STRUT_MASS_KG + KNUCKLE_MASS_KG;
+        let sus = &spec.suspension;
+        let unsprung = sus.wheel_mass_kg + STRUT_MASS_KG + KNUCKLE_MASS_KG;
         let m_total = ch.mass_kg;
         let m_chassis = m_total - 4.0 * unsprung;
         // Corner positions relative to the vehicle CoG (ride height): x, y, and the
@@ -148,7 +142,7 @@ impl RapierPlant {
             let share = if front { ch.lr_m } else { ch.lf_m } / (ch.lf_m + ch.lr_m);
             0.5 * m_total * GRAVITY_MPS2 * share
         };
-        let tire_sink = |front: bool| static_load(front) / TIRE_VERTICAL_N_PER_M;
+        let tire_sink = |front: bool| static_load(front) / sus.tire_vertical_stiffness_n_per_m;
         let corners_cs: [(f64, f64, bool); 4] = [
             (ch.lf_m, 0.5 * track, true),
             (ch.lf_m, -0.5 * track, true),
@@ -222,9 +216,9 @@ impl RapierPlant {
         for &(cx, cy, front) in &corners_cs {
             let load = static_load(front);
             let sprung_corner = load / GRAVITY_MPS2 - unsprung;
-            let omega = 2.0 * std::f64::consts::PI * SUSPENSION_HZ;
+            let omega = 2.0 * std::f64::consts::PI * sus.natural_frequency_hz;
             let k = sprung_corner * omega * omega;
-            let c = 2.0 * SUSPENSION_DAMPING_RATIO * (sprung_corner * k).sqrt();
+            let c = 2.0 * sus.damping_ratio * (sprung_corner * k).sqrt();
             // Anchor on the chassis: the wheel centre at ride height, in the chassis frame.
             let anchor = Vector::new(f(cx), f(cy), f(wheel_z(front))) - com_off;
             let wheel_world = chassis_pos + yaw * anchor;
@@ -240,7 +234,7 @@ impl RapierPlant {
             let spring = PrismaticJointBuilder::new(Vector::Z)
                 .local_anchor1(anchor)
                 .local_anchor2(Vector::ZERO)
-                .limits([f(-SUSPENSION_TRAVEL_M), f(SUSPENSION_TRAVEL_M)])
+                .limits([f(-sus.travel_m), f(sus.travel_m)])
                 .motor_model(MotorModel::ForceBased)
                 .motor_position(f(-(load - unsprung * GRAVITY_MPS2) / k), f(k), f(c));
             multibody_joints.insert(chassis, strut, spring, true);
@@ -272,7 +266,7 @@ impl RapierPlant {
                     .pose(Pose::from_parts(wheel_world, yaw))
                     .additional_mass_properties(MassProperties::new(
                         Vector::ZERO,
-                        f(WHEEL_MASS_KG),
+                        f(sus.wheel_mass_kg),
                         Vector::new(f(0.5 * iw), f(iw), f(0.5 * iw)),
                     ))
                     .allow_fast_rotation(true)
@@ -293,6 +287,8 @@ impl RapierPlant {
                     min_speed_mps: 0.5,
                 },
                 radius_m: radius,
+                tire_kz: sus.tire_vertical_stiffness_n_per_m,
+                tire_cz: sus.tire_vertical_damping_ns_per_m,
                 last: None,
                 normal_load_n: load,
             });
@@ -457,7 +453,7 @@ impl RapierPlant {
             let contact = center - n * f(c.radius_m);
             let v_center = wheel.linvel();
             let vn = d(v_center.dot(n));
-            let fz = (TIRE_VERTICAL_N_PER_M * pen - TIRE_VERTICAL_DAMPING * vn).max(0.0);
+            let fz = (c.tire_kz * pen - c.tire_cz * vn).max(0.0);
             if pen <= 0.0 || fz <= 0.0 {
                 forces.push((c.wheel, c.carrier, Vector::ZERO, center, torque, None, 0.0));
                 continue;

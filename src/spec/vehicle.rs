@@ -160,6 +160,37 @@ pub struct Aero {
     pub drag_kg_per_m: f64,
 }
 
+/// `[suspension]` (optional): the truth plant's suspension and tire vertical properties.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Suspension {
+    /// Wheel mass (rim, tire, hub, brake) per corner, kg; strut and knuckle add 4 kg each.
+    pub wheel_mass_kg: f64,
+    /// Natural frequency of the sprung mass on one corner's spring, Hz.
+    pub natural_frequency_hz: f64,
+    /// Damping ratio of that corner.
+    pub damping_ratio: f64,
+    /// Travel each way from ride height, m.
+    pub travel_m: f64,
+    /// Tire vertical stiffness, N/m.
+    pub tire_vertical_stiffness_n_per_m: f64,
+    /// Tire vertical damping, N·s/m.
+    pub tire_vertical_damping_ns_per_m: f64,
+}
+
+impl Default for Suspension {
+    fn default() -> Self {
+        Self {
+            wheel_mass_kg: 18.0,
+            natural_frequency_hz: 1.4,
+            damping_ratio: 0.35,
+            travel_m: 0.12,
+            tire_vertical_stiffness_n_per_m: 250_000.0,
+            tire_vertical_damping_ns_per_m: 1_500.0,
+        }
+    }
+}
+
 /// Design-model form as written in files.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -228,6 +259,9 @@ pub struct VehicleSpec {
     pub hitch: Option<Hitch>,
     /// `[aero]` (ws4 only).
     pub aero: Option<Aero>,
+    /// `[suspension]` (the truth plant's; defaults when absent).
+    #[serde(default)]
+    pub suspension: Suspension,
     /// `[model]`.
     pub model: ModelTable,
     /// `[controller]`.
@@ -301,6 +335,35 @@ impl VehicleSpec {
             );
         }
         c.positive("model", "min_speed_mps", self.model.min_speed_mps);
+        let su = &self.suspension;
+        c.positive("suspension", "wheel_mass_kg", su.wheel_mass_kg);
+        c.within(
+            "suspension",
+            "natural_frequency_hz",
+            su.natural_frequency_hz,
+            0.3,
+            10.0,
+        );
+        c.within("suspension", "damping_ratio", su.damping_ratio, 0.01, 2.0);
+        c.within("suspension", "travel_m", su.travel_m, 0.01, 0.5);
+        c.positive(
+            "suspension",
+            "tire_vertical_stiffness_n_per_m",
+            su.tire_vertical_stiffness_n_per_m,
+        );
+        c.non_negative(
+            "suspension",
+            "tire_vertical_damping_ns_per_m",
+            su.tire_vertical_damping_ns_per_m,
+        );
+        if 4.0 * (su.wheel_mass_kg + 8.0) >= 0.5 * self.chassis.mass_kg {
+            c.fail(
+                "suspension",
+                "wheel_mass_kg",
+                su.wheel_mass_kg,
+                "four corners (wheel + 8 kg strut and knuckle) must weigh under half the vehicle",
+            );
+        }
         let kind = self.vehicle.kind;
         let need = |c: &mut Check<'_>, table: &str, key: &str, v: Option<f64>| match v {
             Some(v) => c.positive(table, key, v),
