@@ -238,6 +238,24 @@ impl Setup {
         let steps = w.control_steps();
         let sub = w.substeps();
         let o = &w.initial_offset;
+        // Car and 4WS: design state [X, Y, V_x, V_y, ψ, r], the reference starts at the
+        // origin at its initial speed, the truth at the world's offset from it.
+        let planar_x0 =
+            DVector::from_column_slice(&[0.0, 0.0, w.reference.speed_mps, 0.0, 0.0, 0.0]);
+        let planar = |design: AnyModel, truth: AnyModel, reference: Reference| Self {
+            design,
+            truth,
+            coords: Coordinates::Planar,
+            x0_truth: DVector::from_column_slice(&[
+                o.x_m,
+                o.y_m,
+                planar_x0[2] + o.speed_mps,
+                0.0,
+                o.heading_rad,
+                0.0,
+            ]),
+            reference,
+        };
         match s.vehicle.vehicle.kind {
             VehicleKind::Car => {
                 let truth_p = s.vehicle.car_params();
@@ -247,32 +265,20 @@ impl Setup {
                 p.cf_n_per_rad *= m.cf_scale;
                 p.cr_n_per_rad *= m.cr_scale;
                 let design = CarModel::new(p, s.vehicle.form());
-                let x0 =
-                    DVector::from_column_slice(&[0.0, 0.0, w.reference.speed_mps, 0.0, 0.0, 0.0]);
                 let reference = reference::build(
                     &design,
                     &w.reference,
-                    x0.clone(),
+                    planar_x0.clone(),
                     dt,
                     steps,
                     sub,
                     |prof, xd| reference::car_feedforward(&p, prof, xd),
                 );
-                let x0_truth = DVector::from_column_slice(&[
-                    o.x_m,
-                    o.y_m,
-                    x0[2] + o.speed_mps,
-                    0.0,
-                    o.heading_rad,
-                    0.0,
-                ]);
-                Self {
-                    design: AnyModel::Car(design),
-                    truth: AnyModel::Car(CarModel::new(truth_p, ModelForm::Full)),
-                    coords: Coordinates::Planar,
-                    x0_truth,
+                planar(
+                    AnyModel::Car(design),
+                    AnyModel::Car(CarModel::new(truth_p, ModelForm::Full)),
                     reference,
-                }
+                )
             }
             VehicleKind::Ws4 => {
                 let truth_p = s.vehicle.ws4_params();
@@ -282,32 +288,20 @@ impl Setup {
                 p.cf_per_rad *= m.cf_scale;
                 p.cr_per_rad *= m.cr_scale;
                 let design = Ws4Model::new(p, s.vehicle.form());
-                let x0 =
-                    DVector::from_column_slice(&[0.0, 0.0, w.reference.speed_mps, 0.0, 0.0, 0.0]);
                 let reference = reference::build(
                     &design,
                     &w.reference,
-                    x0.clone(),
+                    planar_x0.clone(),
                     dt,
                     steps,
                     sub,
                     |prof, xd| reference::ws4_feedforward(&p, prof, xd),
                 );
-                let x0_truth = DVector::from_column_slice(&[
-                    o.x_m,
-                    o.y_m,
-                    x0[2] + o.speed_mps,
-                    0.0,
-                    o.heading_rad,
-                    0.0,
-                ]);
-                Self {
-                    design: AnyModel::Ws4(design),
-                    truth: AnyModel::Ws4(Ws4Model::new(truth_p, ModelForm::Full)),
-                    coords: Coordinates::Planar,
-                    x0_truth,
+                planar(
+                    AnyModel::Ws4(design),
+                    AnyModel::Ws4(Ws4Model::new(truth_p, ModelForm::Full)),
                     reference,
-                }
+                )
             }
             VehicleKind::TruckTrailer => {
                 let params = s.vehicle.truck_params();
