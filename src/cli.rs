@@ -55,7 +55,7 @@ pub enum Command {
         #[arg(long, value_enum, default_value_t = EstimatorChoice::HinfKf)]
         estimator: EstimatorChoice,
         /// Truth plant.
-        #[arg(long, value_enum, default_value_t = PlantChoice::Model)]
+        #[arg(long, value_enum, default_value_t = PlantChoice::Rapier)]
         plant: PlantChoice,
         /// Seed (default: the world's).
         #[arg(long)]
@@ -76,7 +76,7 @@ pub enum Command {
         #[arg(value_enum, default_value_t = TableChoice::All)]
         table: TableChoice,
         /// Truth plant.
-        #[arg(long, value_enum, default_value_t = PlantChoice::Model)]
+        #[arg(long, value_enum, default_value_t = PlantChoice::Rapier)]
         plant: PlantChoice,
         /// Directory holding the shipped worlds.
         #[arg(long, default_value = "worlds")]
@@ -157,7 +157,10 @@ pub enum TableChoice {
     /// Table 8.4: 4WS path 3 under an I_z error Δa = 0…60 %.
     #[value(name = "8.4")]
     T84,
-    /// All four.
+    /// Truck–trailer setpoints 1–3 (§8.3; the chapter prints figures, no table):
+    /// trailer-axle position and truck heading.
+    Truck,
+    /// All of them.
     All,
 }
 
@@ -438,6 +441,16 @@ pub fn reproduce_tables(
     if want(TableChoice::T84) {
         tables.push(sweep("8.4", "ws4_path_3", &TABLE_8_4)?);
     }
+    if want(TableChoice::Truck) {
+        let none = [f64::NAN; 3];
+        let mut t = paths(
+            "truck",
+            "truck_setpoint",
+            &[("1", none), ("2", none), ("3", none)],
+        )?;
+        t.label = "setpoint";
+        tables.push(t);
+    }
     Ok(tables)
 }
 
@@ -450,10 +463,14 @@ fn reproduce(
     let tables = reproduce_tables(table, plant, worlds, out)?;
     let mut s = String::new();
     for t in &tables {
+        let title = if t.name == "truck" {
+            "Truck-trailer setpoints (trailer-axle X, Y and truck heading; the chapter has no table)".to_owned()
+        } else {
+            format!("Table {}", t.name)
+        };
         let _ = writeln!(
             s,
-            "Table {} (RMSE, x10^-3; ours on plant '{}' / chapter)\n",
-            t.name,
+            "{title} (RMSE, x10^-3; ours on plant '{}' / chapter)\n",
             plant.as_str()
         );
         let _ = writeln!(
@@ -463,10 +480,22 @@ fn reproduce(
         );
         let _ = writeln!(s, "|---|---|---|---|---|---|---|");
         for (label, ours, ch) in &t.rows {
+            let chapter = |v: f64| {
+                if v.is_finite() {
+                    format!("{v:.1}")
+                } else {
+                    "—".to_owned()
+                }
+            };
             let _ = writeln!(
                 s,
-                "| {label} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} | {:.1} |",
-                ours[0], ch[0], ours[1], ch[1], ours[2], ch[2]
+                "| {label} | {:.1} | {} | {:.1} | {} | {:.2} | {} |",
+                ours[0],
+                chapter(ch[0]),
+                ours[1],
+                chapter(ch[1]),
+                ours[2],
+                chapter(ch[2])
             );
         }
         s.push('\n');
@@ -603,9 +632,7 @@ fn validate_plant(vehicle: &Path) -> Result<String, CliError> {
         crate::spec::vehicle::VehicleKind::Car => crate::plant::validate::validate_car(&spec),
         crate::spec::vehicle::VehicleKind::Ws4 => crate::plant::validate::validate_ws4(&spec),
         crate::spec::vehicle::VehicleKind::TruckTrailer => {
-            return Err(CliError::Scenario(ScenarioError::Unavailable(
-                "validate-plant: the Rapier plant of the truck_trailer is not built yet (the car's and the 4WS vehicle's are)".to_owned(),
-            )));
+            crate::plant::validate::validate_truck(&spec)
         }
     };
     let table = crate::plant::validate::table(&checks);

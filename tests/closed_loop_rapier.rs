@@ -3,7 +3,7 @@
 //! suspension, load transfer, steering actuator, tire slip and saturation that the
 //! controller's affine design model knows nothing of — with RMSE X, Y ≤ 0.10 m and
 //! heading ≤ 0.03 rad, zero Riccati failures, and byte-identical outputs for a seed.
-//! The truck–trailer says its Rapier plant is not built yet.
+//! `validate-plant` prints passing tables for the car and the truck–trailer.
 
 use std::path::Path;
 
@@ -71,21 +71,6 @@ fn rapier_runs_are_deterministic() {
 }
 
 #[test]
-fn other_vehicles_say_their_rapier_plant_is_not_built_yet() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("worlds/truck_setpoint_1.toml");
-    let err = Scenario::load(
-        &path,
-        None,
-        ControllerChoice::Hinf,
-        EstimatorChoice::HinfKf,
-        PlantChoice::Rapier,
-        None,
-    )
-    .expect_err("not built");
-    assert!(err.to_string().contains("not built yet"), "{err}");
-}
-
-#[test]
 fn validate_plant_cli_prints_a_passing_table() {
     let bin = env!("CARGO_BIN_EXE_agvlab");
     let car = Path::new(env!("CARGO_MANIFEST_DIR")).join("vehicles/car.toml");
@@ -111,5 +96,10 @@ fn validate_plant_cli_prints_a_passing_table() {
         .arg(&truck)
         .output()
         .expect("runs");
-    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(out.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("all 5 checks pass") && text.contains("hitch angle"),
+        "{text}"
+    );
 }

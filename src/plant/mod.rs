@@ -20,6 +20,9 @@ pub enum PlantFault {
     /// A state became NaN or infinite.
     #[error("non-finite plant state")]
     NonFinite,
+    /// A chassis tilted past 60° from upright.
+    #[error("rollover")]
+    Rollover,
 }
 
 /// A truth plant.

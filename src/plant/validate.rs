@@ -312,6 +312,105 @@ pub fn validate_ws4(spec: &VehicleSpec) -> Vec<CheckResult> {
     out
 }
 
+/// The truck–trailer at a constant `(v, ω)` command through its adapter for `secs`,
+/// from a straight start at `v`.
+fn drive_truck(spec: &VehicleSpec, v: f64, omega: f64, secs: f64) -> Vec<DVector<f64>> {
+    let li = spec.truck_params().hitch_to_axle_m;
+    let x0 = DVector::from_column_slice(&[0.0, 0.0, 0.0, -li, 0.0, 0.0]);
+    let mut p = RapierPlant::with_world(spec, &super::rapier::PlantWorld::default(), &x0, v, DT);
+    let u = DVector::from_column_slice(&[v, omega]);
+    let mut out = Vec::new();
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let n = (secs / DT) as usize;
+    for _ in 0..n {
+        if p.step(&u, DT).is_err() {
+            break;
+        }
+        out.push(p.truth().clone());
+    }
+    out
+}
+
+/// Truck–trailer checks on a steady circle at low speed (where tire slip is small):
+/// the hitch angle against the kinematic steady state `θ − ψ = asin(L_i/R_h) + atan(h/R)`
+/// (hitch `h` behind the rear axle, `R_h = √(R² + h²)`), and the trailer's off-tracking
+/// `R − √(R_h² − L_i²)`, both at the truck's measured rear-axle radius `R`; that radius
+/// against the adapter's kinematic `v/ω`; and a straight run: lateral drift of truck and
+/// trailer over 100 m.
+#[must_use]
+pub fn validate_truck(spec: &VehicleSpec) -> Vec<CheckResult> {
+    let li = spec.truck_params().hitch_to_axle_m;
+    let h = spec.hitch.as_ref().map_or(0.0, |x| x.offset_m);
+    let (v, r_cmd) = (2.0, 12.0);
+    let hist = drive_truck(spec, v, v / r_cmd, 60.0);
+    // Steady state: the last 10 s (the hitch angle settles over a few L_i of travel).
+    let tail = &hist[hist.len().saturating_sub(10_000)..];
+    let (Some(first), Some(last)) = (tail.first(), tail.last()) else {
+        return Vec::new();
+    };
+    #[allow(clippy::cast_precision_loss)]
+    let secs = tail.len() as f64 * DT;
+    let dtheta = crate::math::angle::wrap_pi(last[2] - first[2]);
+    let omega = dtheta / secs;
+    let path: f64 = tail
+        .windows(2)
+        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .sum();
+    let radius = path / dtheta;
+    #[allow(clippy::cast_precision_loss)]
+    let mean =
+        |f: &dyn Fn(&DVector<f64>) -> f64| tail.iter().map(f).sum::<f64>() / tail.len() as f64;
+    let hitch = mean(&|x| crate::math::angle::wrap_pi(x[2] - x[5]));
+    // Circle centre from each rear-axle sample: R to the left of the heading.
+    let trailer_radius = mean(&|x| {
+        let (cx, cy) = (x[0] - radius * x[2].sin(), x[1] + radius * x[2].cos());
+        (x[3] - cx).hypot(x[4] - cy)
+    });
+    let r_h = radius.hypot(h);
+    let hitch_kin = (li / r_h).asin() + (h / radius).atan();
+    let off_kin = radius - (r_h * r_h - li * li).sqrt();
+    let mut out = vec![
+        relative(
+            format!("truck rear-axle radius (m) at {v} m/s vs v/ω = {r_cmd} m"),
+            radius,
+            r_cmd,
+            0.05,
+        ),
+        relative(
+            format!("steady hitch angle θ − ψ (rad) on R = {radius:.2} m vs kinematic"),
+            hitch,
+            hitch_kin,
+            0.05,
+        ),
+        relative(
+            "trailer off-tracking R − R_i (m) vs kinematic".to_owned(),
+            radius - trailer_radius,
+            off_kin,
+            0.10,
+        ),
+        relative(
+            "speed held by the adapter (m/s)".to_owned(),
+            path / secs,
+            v,
+            0.02,
+        ),
+    ];
+    let _ = omega;
+    let straight = drive_truck(spec, 5.0, 0.0, 100.0 / 5.0);
+    let drift = straight
+        .iter()
+        .map(|x| x[1].abs().max(x[4].abs()))
+        .fold(0.0, f64::max);
+    out.push(CheckResult {
+        name: "lateral drift of truck and trailer (m) over 100 m at 5 m/s".to_owned(),
+        measured: drift,
+        reference: 0.0,
+        comparison: "bound 0.01 m".to_owned(),
+        pass: drift < 0.01,
+    });
+    out
+}
+
 /// All checks for a car.
 #[must_use]
 pub fn validate_car(spec: &VehicleSpec) -> Vec<CheckResult> {

@@ -21,8 +21,8 @@ use crate::estimate::hinf_kf::HinfKalmanFilter;
 use crate::math::angle::wrap_components;
 use crate::model::DynamicModel;
 use crate::model::any::AnyModel;
-use crate::plant::rapier::RapierPlant;
-use crate::plant::{ModelPlant, Plant};
+use crate::plant::rapier::{PlantWorld, RapierPlant};
+use crate::plant::{ModelPlant, Plant, PlantFault};
 use crate::sensors::SensorSuite;
 use metrics::{Metrics, Summary, Timing};
 use scenario::{EstimatorChoice, PlantChoice, Scenario, ScenarioError, Setup};
@@ -38,7 +38,20 @@ pub enum Outcome {
         /// Simulated time of the event, s.
         t_s: f64,
     },
-    /// Tracking error beyond 25 m: the loop has lost the vehicle.
+    /// A chassis tilted past 60° from upright (Rapier plant).
+    Rollover {
+        /// Simulated time of the event, s.
+        t_s: f64,
+    },
+    /// The vehicle made under 10 % of the reference's progress over the last 3 s while
+    /// the reference moved at least 3 m (bogged down, or spinning its wheels).
+    Stuck {
+        /// Simulated time of the event, s.
+        t_s: f64,
+        /// Distance covered in the window, m.
+        moved_m: f64,
+    },
+    /// Tracking error beyond 25 m: the loop has lost the vehicle (runaway).
     Diverged {
         /// Simulated time of the event, s.
         t_s: f64,
@@ -86,6 +99,38 @@ enum EstimatorBlock {
     Truth,
 }
 
+/// Window of the stuck check, s.
+const STUCK_WINDOW_S: f64 = 3.0;
+
+/// Progress of truth and reference over a sliding window of control steps.
+struct StuckDetector {
+    window: usize,
+    history: std::collections::VecDeque<([f64; 2], [f64; 2])>,
+}
+
+impl StuckDetector {
+    fn new(window: usize) -> Self {
+        Self {
+            window: window.max(1),
+            history: std::collections::VecDeque::new(),
+        }
+    }
+
+    /// Records positions (design states 0 and 1); the distance moved when stuck.
+    fn update(&mut self, truth: &DVector<f64>, reference: &DVector<f64>) -> Option<f64> {
+        self.history
+            .push_back(([truth[0], truth[1]], [reference[0], reference[1]]));
+        if self.history.len() <= self.window {
+            return None;
+        }
+        let (t0, r0) = self.history.pop_front()?;
+        let (t1, r1) = *self.history.back()?;
+        let moved = (t1[0] - t0[0]).hypot(t1[1] - t0[1]);
+        let wanted = (r1[0] - r0[0]).hypot(r1[1] - r0[1]);
+        (wanted >= 3.0 && moved < 0.1 * wanted).then_some(moved)
+    }
+}
+
 /// Position error (m) of design-state error `e` for the divergence check.
 fn position_error(e: &DVector<f64>) -> f64 {
     e[0].hypot(e[1])
@@ -115,7 +160,22 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
         .map_err(|e| ScenarioError::Unavailable(format!("controller tuning: {e}")))?;
     let mut plant: Box<dyn Plant> = match scenario.run.plant {
         PlantChoice::Model => Box::new(ModelPlant::new(setup.truth, setup.x0_truth.clone())),
-        PlantChoice::Rapier => Box::new(RapierPlant::new(&scenario.vehicle, &setup.x0_truth, h)),
+        PlantChoice::Rapier => {
+            let world = PlantWorld {
+                ground: w.ground.clone(),
+                actuators: w.actuators.clone(),
+                seed: scenario.run.seed,
+            };
+            // The truck's kinematic state has no speed: it starts rolling at v_d(0).
+            let v0 = setup.reference.at(0).1.get(0).copied().unwrap_or(0.0);
+            Box::new(RapierPlant::with_world(
+                &scenario.vehicle,
+                &world,
+                &setup.x0_truth,
+                v0,
+                h,
+            ))
+        }
     };
     let mut sensors = SensorSuite::new(
         &w.sensors,
@@ -139,6 +199,8 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
     let mut rows = Vec::with_capacity(steps + 1);
     let mut solve_times = Vec::with_capacity(steps);
     let mut outcome = Outcome::Completed;
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let mut stuck = StuckDetector::new((STUCK_WINDOW_S / dt).round() as usize);
 
     for k in 0..=steps {
         #[allow(clippy::cast_precision_loss)]
@@ -213,17 +275,28 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
             break;
         }
         // Plant over one control period, then the estimator's prediction.
-        let mut fault = false;
+        let mut fault = None;
         for _ in 0..sub {
-            if plant.step(actuators.applied(), h).is_err() {
-                fault = true;
+            if let Err(e) = plant.step(actuators.applied(), h) {
+                fault = Some(e);
                 break;
             }
         }
-        if fault {
-            #[allow(clippy::cast_precision_loss)]
-            let t_next = (k + 1) as f64 * dt;
-            outcome = Outcome::NonFiniteState { t_s: t_next };
+        #[allow(clippy::cast_precision_loss)]
+        let t_next = (k + 1) as f64 * dt;
+        match fault {
+            Some(PlantFault::NonFinite) => {
+                outcome = Outcome::NonFiniteState { t_s: t_next };
+                break;
+            }
+            Some(PlantFault::Rollover) => {
+                outcome = Outcome::Rollover { t_s: t_next };
+                break;
+            }
+            None => {}
+        }
+        if let Some(moved_m) = stuck.update(&truth, x_d) {
+            outcome = Outcome::Stuck { t_s: t, moved_m };
             break;
         }
         if let EstimatorBlock::Filter(kf) = &mut estimator {
@@ -258,4 +331,35 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
         input_names,
         rows,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stuck_means_little_progress_while_the_reference_moves() {
+        let v = |x: f64| DVector::from_column_slice(&[x, 0.0, 0.0, 0.0]);
+        // Reference at 2 m/s, vehicle at 0.1 m/s: stuck once the 3 s window is full.
+        let mut d = StuckDetector::new(300);
+        let mut hit = None;
+        for k in 0..400 {
+            let t = f64::from(k) * 0.01;
+            if let Some(m) = d.update(&v(0.1 * t), &v(2.0 * t)) {
+                hit = Some((k, m));
+                break;
+            }
+        }
+        let (k, moved) = hit.expect("stuck");
+        assert_eq!(k, 300);
+        assert!((moved - 0.3).abs() < 1e-9, "{moved}");
+        // Following the reference, or a reference standing still: never stuck.
+        let mut d = StuckDetector::new(300);
+        assert!((0..1000).all(|k| {
+            let t = f64::from(k) * 0.01;
+            d.update(&v(1.9 * t), &v(2.0 * t)).is_none()
+        }));
+        let mut d = StuckDetector::new(300);
+        assert!((0..1000).all(|_| d.update(&v(0.0), &v(1.0)).is_none()));
+    }
 }

@@ -50,7 +50,7 @@ pub enum EstimatorChoice {
 pub enum PlantChoice {
     /// The design model (full form, the file's parameters) integrated by RK4.
     Model,
-    /// The Rapier multibody plant (car and 4WS; the truck–trailer to come).
+    /// The Rapier multibody plant (the default).
     Rapier,
 }
 
@@ -151,12 +151,6 @@ impl Scenario {
         };
         let vehicle_spec = VehicleSpec::load(&vehicle_path)?;
         world.check_vehicle(world_path, vehicle_spec.vehicle.kind)?;
-        if plant == PlantChoice::Rapier && vehicle_spec.vehicle.kind == VehicleKind::TruckTrailer {
-            return Err(ScenarioError::Unavailable(format!(
-                "--plant rapier: the Rapier plant of the {} is not built yet (the car's and the 4WS vehicle's are); use --plant model",
-                vehicle_spec.vehicle.kind.as_str()
-            )));
-        }
         let seed = seed.unwrap_or(world.world.seed);
         Ok(Self {
             run: Choices {

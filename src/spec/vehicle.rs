@@ -7,7 +7,8 @@
 //! [wheels]      radius_m, inertia_kgm2
 //! [steering]    max_steer_deg, max_rate_degps (+ rear for ws4)
 //! [drive]       layout, max_torque_nm | max_traction_n | max_speed_mps, max_yaw_rate_radps
-//! [trailer]     hitch_to_axle_m, mass_kg (truck_trailer)
+//! [trailer]     hitch_to_axle_m, mass_kg, and for the Rapier plant cog_to_axle_m,
+//!               cornering_stiffness_n_per_rad (axle), cog_height_m (truck_trailer)
 //! [hitch]       offset_m (truck_trailer)
 //! [aero]        drag_kg_per_m (ws4)
 //! [model]       form = "affine" | "full", min_speed_mps
@@ -142,6 +143,17 @@ pub struct Trailer {
     pub hitch_to_axle_m: f64,
     /// Trailer mass, kg.
     pub mass_kg: f64,
+    /// Trailer CoG ahead of its axle, m (the tongue carries `mass · g · this / L_i`).
+    #[serde(default = "default_trailer_cog")]
+    pub cog_to_axle_m: f64,
+    /// Trailer axle cornering stiffness, N/rad (default: the truck's rear axle's).
+    pub cornering_stiffness_n_per_rad: Option<f64>,
+    /// Trailer CoG height, m (default: the truck's).
+    pub cog_height_m: Option<f64>,
+}
+
+fn default_trailer_cog() -> f64 {
+    0.4
 }
 
 /// `[hitch]`.
@@ -445,6 +457,19 @@ impl VehicleSpec {
                     Some(t) => {
                         c.positive("trailer", "hitch_to_axle_m", t.hitch_to_axle_m);
                         c.positive("trailer", "mass_kg", t.mass_kg);
+                        c.within(
+                            "trailer",
+                            "cog_to_axle_m",
+                            t.cog_to_axle_m,
+                            0.0,
+                            0.9 * t.hitch_to_axle_m,
+                        );
+                        if let Some(v) = t.cornering_stiffness_n_per_rad {
+                            c.positive("trailer", "cornering_stiffness_n_per_rad", v);
+                        }
+                        if let Some(v) = t.cog_height_m {
+                            c.positive("trailer", "cog_height_m", v);
+                        }
                     }
                     None => c.fail(
                         "vehicle",

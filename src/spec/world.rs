@@ -8,6 +8,11 @@
 //! [initial_offset]  x_m, y_m, heading_rad, speed_mps (truth minus reference at t = 0)
 //! [[sensors]]       kind = velocity | heading | yaw_rate | gnss | hitch, rate_hz, noise_std, bias
 //! [mismatch]        iz_scale, mass_scale, cf_scale, cr_scale (design model = file × scale)
+//! [ground]          the Rapier plant's terrain: roughness_amplitude_m (> 0: a heightfield),
+//!                   roughness_wavelength_m, size_m, cell_m, center_x_m, center_y_m
+//! [[ground.patches]] x_min_m, x_max_m, y_min_m, y_max_m, friction_coefficient,
+//!                   cornering_scale (wet or icy areas)
+//! [actuators]       the Rapier plant's actuator dynamics: lag_s (first order), delay_s
 //! ```
 
 use std::path::Path;
@@ -194,6 +199,102 @@ fn one() -> f64 {
     1.0
 }
 
+/// `[ground]`: the terrain of the Rapier plant (the design-model plant has none).
+///
+/// Flat by default. With `roughness_amplitude_m > 0` a heightfield of `size_m` × `size_m`
+/// centred on (`center_x_m`, `center_y_m`) carries a seeded, band-limited bump profile
+/// (wavelengths from `roughness_wavelength_m` to 4× that, heights from 0 to the
+/// amplitude, tapering to the plane at the edges).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GroundSpec {
+    /// Peak bump height, m (0: flat ground).
+    #[serde(default)]
+    pub roughness_amplitude_m: f64,
+    /// Shortest bump wavelength, m.
+    #[serde(default = "default_wavelength")]
+    pub roughness_wavelength_m: f64,
+    /// Side of the rough square, m.
+    #[serde(default = "default_ground_size")]
+    pub size_m: f64,
+    /// Heightfield cell size, m.
+    #[serde(default = "default_cell")]
+    pub cell_m: f64,
+    /// Centre of the rough square, x, m.
+    #[serde(default)]
+    pub center_x_m: f64,
+    /// Centre of the rough square, y, m.
+    #[serde(default)]
+    pub center_y_m: f64,
+    /// Areas with their own surface (`[[ground.patches]]`); the last listed wins.
+    #[serde(default)]
+    pub patches: Vec<SurfacePatch>,
+}
+
+fn default_wavelength() -> f64 {
+    4.0
+}
+fn default_ground_size() -> f64 {
+    400.0
+}
+fn default_cell() -> f64 {
+    0.5
+}
+
+impl Default for GroundSpec {
+    fn default() -> Self {
+        Self {
+            roughness_amplitude_m: 0.0,
+            roughness_wavelength_m: default_wavelength(),
+            size_m: default_ground_size(),
+            cell_m: default_cell(),
+            center_x_m: 0.0,
+            center_y_m: 0.0,
+            patches: Vec::new(),
+        }
+    }
+}
+
+/// One `[[ground.patches]]` entry: an axis-aligned area with its own tire–road surface.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurfacePatch {
+    /// Lower x bound, m.
+    pub x_min_m: f64,
+    /// Upper x bound, m.
+    pub x_max_m: f64,
+    /// Lower y bound, m.
+    pub y_min_m: f64,
+    /// Upper y bound, m.
+    pub y_max_m: f64,
+    /// Tire–road friction coefficient μ on the patch (replaces the vehicle file's).
+    pub friction_coefficient: f64,
+    /// Factor on every tire's cornering and slip stiffness on the patch.
+    #[serde(default = "one")]
+    pub cornering_scale: f64,
+}
+
+impl SurfacePatch {
+    /// Whether `(x, y)` lies on the patch.
+    #[must_use]
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        (self.x_min_m..=self.x_max_m).contains(&x) && (self.y_min_m..=self.y_max_m).contains(&y)
+    }
+}
+
+/// `[actuators]`: actuator dynamics of the Rapier plant, on every input channel (steer
+/// angles and drive torque or force), unknown to the controllers.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorSpec {
+    /// First-order lag time constant, s (0: none).
+    #[serde(default)]
+    pub lag_s: f64,
+    /// Pure transport delay, s (0: none; rounded to physics steps).
+    #[serde(default)]
+    pub delay_s: f64,
+}
+
 impl Default for Mismatch {
     fn default() -> Self {
         Self {
@@ -223,6 +324,12 @@ pub struct WorldSpec {
     /// `[mismatch]`.
     #[serde(default)]
     pub mismatch: Mismatch,
+    /// `[ground]`.
+    #[serde(default)]
+    pub ground: GroundSpec,
+    /// `[actuators]`.
+    #[serde(default)]
+    pub actuators: ActuatorSpec,
 }
 
 impl WorldSpec {
@@ -432,6 +539,64 @@ impl WorldSpec {
         ] {
             c.within("mismatch", k, v, 0.1, 10.0);
         }
+        let g = &self.ground;
+        c.within(
+            "ground",
+            "roughness_amplitude_m",
+            g.roughness_amplitude_m,
+            0.0,
+            0.5,
+        );
+        c.within(
+            "ground",
+            "roughness_wavelength_m",
+            g.roughness_wavelength_m,
+            0.5,
+            1000.0,
+        );
+        c.within("ground", "size_m", g.size_m, 1.0, 5000.0);
+        c.within("ground", "cell_m", g.cell_m, 0.05, 50.0);
+        if g.roughness_amplitude_m > 0.0 && g.size_m / g.cell_m > 4000.0 {
+            c.fail(
+                "ground",
+                "cell_m",
+                g.cell_m,
+                format!(
+                    "size_m / cell_m = {:.0} cells per side; at most 4000 (memory)",
+                    g.size_m / g.cell_m
+                ),
+            );
+        }
+        c.finite("ground", "center_x_m", g.center_x_m);
+        c.finite("ground", "center_y_m", g.center_y_m);
+        for (i, p) in g.patches.iter().enumerate() {
+            let t = format!("ground.patches[{i}]");
+            for (k, v) in [
+                ("x_min_m", p.x_min_m),
+                ("x_max_m", p.x_max_m),
+                ("y_min_m", p.y_min_m),
+                ("y_max_m", p.y_max_m),
+            ] {
+                c.finite(&t, k, v);
+            }
+            if p.x_max_m <= p.x_min_m {
+                c.fail(&t, "x_max_m", p.x_max_m, "must be > x_min_m");
+            }
+            if p.y_max_m <= p.y_min_m {
+                c.fail(&t, "y_max_m", p.y_max_m, "must be > y_min_m");
+            }
+            c.within(
+                &t,
+                "friction_coefficient",
+                p.friction_coefficient,
+                0.01,
+                2.0,
+            );
+            c.within(&t, "cornering_scale", p.cornering_scale, 0.01, 2.0);
+        }
+        let a = &self.actuators;
+        c.within("actuators", "lag_s", a.lag_s, 0.0, 2.0);
+        c.within("actuators", "delay_s", a.delay_s, 0.0, 1.0);
     }
 
     /// Control steps in the run.

@@ -1,0 +1,186 @@
+//! Plant-side actuation, all of it unknown to the controllers: transport delay and
+//! first-order lag on every channel, the steering servo's rate limit, and the truck's
+//! low-level loops that turn a `(v, ω)` command into drive torque and steer angle.
+
+use std::collections::VecDeque;
+
+use crate::spec::world::ActuatorSpec;
+
+/// Delay then first-order lag, per channel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActuatorDynamics {
+    lag_s: f64,
+    delay: Vec<VecDeque<f64>>,
+    delay_steps: usize,
+    output: Vec<f64>,
+}
+
+impl ActuatorDynamics {
+    /// Dynamics of `spec` at physics step `dt_secs`, at rest at `initial`.
+    #[must_use]
+    pub fn new(spec: &ActuatorSpec, dt_secs: f64, initial: &[f64]) -> Self {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let delay_steps = (spec.delay_s / dt_secs).round() as usize;
+        Self {
+            lag_s: spec.lag_s,
+            delay: initial
+                .iter()
+                .map(|&v| std::iter::repeat_n(v, delay_steps).collect())
+                .collect(),
+            delay_steps,
+            output: initial.to_vec(),
+        }
+    }
+
+    /// Feeds the commands of one physics step; returns what the actuators deliver.
+    pub fn apply(&mut self, cmd: &[f64], dt_secs: f64) -> &[f64] {
+        // Exact discretization of the lag for a held input.
+        let alpha = if self.lag_s > 0.0 {
+            1.0 - (-dt_secs / self.lag_s).exp()
+        } else {
+            1.0
+        };
+        for ((out, queue), &c) in self.output.iter_mut().zip(&mut self.delay).zip(cmd) {
+            let delayed = if self.delay_steps == 0 {
+                c
+            } else {
+                queue.push_back(c);
+                queue.pop_front().unwrap_or(c)
+            };
+            *out += alpha * (delayed - *out);
+        }
+        &self.output
+    }
+}
+
+/// The steering servo's angle target, moving toward the command at a bounded rate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RateLimited {
+    value: f64,
+    max_rate: f64,
+    max_abs: f64,
+}
+
+impl RateLimited {
+    /// A target starting at `value`, rate limit `max_rate` (per s), box `±max_abs`.
+    #[must_use]
+    pub fn new(value: f64, max_rate: f64, max_abs: f64) -> Self {
+        Self {
+            value,
+            max_rate,
+            max_abs,
+        }
+    }
+
+    /// Moves toward `cmd` over `dt_secs`; returns the new target.
+    pub fn track(&mut self, cmd: f64, dt_secs: f64) -> f64 {
+        let goal = cmd.clamp(-self.max_abs, self.max_abs);
+        let step = self.max_rate * dt_secs;
+        self.value += (goal - self.value).clamp(-step, step);
+        self.value
+    }
+
+    /// The current target.
+    #[must_use]
+    pub fn value(&self) -> f64 {
+        self.value
+    }
+}
+
+/// The truck's low-level loops (on the plant side, unmodelled by the controllers):
+/// a PI speed loop on the rear-axle speed giving the drive torque, and the kinematic
+/// steer angle `δ = atan(L_t ω / v)` for the commanded yaw rate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TruckAdapter {
+    wheelbase_m: f64,
+    /// Total moving mass (truck and trailer), kg, and wheel radius, m.
+    mass_kg: f64,
+    radius_m: f64,
+    max_torque_nm: f64,
+    integral: f64,
+}
+
+/// Speed-loop bandwidth (proportional gain on the speed error), 1/s.
+const SPEED_KP: f64 = 2.0;
+/// Speed-loop integral gain, 1/s².
+const SPEED_KI: f64 = 1.0;
+/// Smallest speed in `δ = atan(L_t ω / v)`, m/s.
+const STEER_MIN_SPEED: f64 = 0.3;
+
+impl TruckAdapter {
+    /// The adapter of a truck of wheelbase `wheelbase_m` pulling `mass_kg` in total.
+    #[must_use]
+    pub fn new(wheelbase_m: f64, mass_kg: f64, radius_m: f64, max_torque_nm: f64) -> Self {
+        Self {
+            wheelbase_m,
+            mass_kg,
+            radius_m,
+            max_torque_nm,
+            integral: 0.0,
+        }
+    }
+
+    /// Total drive torque (N·m) and steer angle (rad) for the command `(v, ω)` at the
+    /// measured rear-axle speed `v_meas`.
+    pub fn command(&mut self, v_cmd: f64, omega_cmd: f64, v_meas: f64, dt_secs: f64) -> (f64, f64) {
+        let e = v_cmd - v_meas;
+        let force = self.mass_kg * (SPEED_KP * e + SPEED_KI * self.integral);
+        let torque = force * self.radius_m;
+        let saturated = torque.abs() >= self.max_torque_nm;
+        // Conditional integration: no wind-up while the torque is at its limit.
+        if !saturated || e.signum() != torque.signum() {
+            self.integral += e * dt_secs;
+        }
+        let v = if v_cmd.abs() < STEER_MIN_SPEED {
+            STEER_MIN_SPEED.copysign(v_cmd)
+        } else {
+            v_cmd
+        };
+        let steer = (self.wheelbase_m * omega_cmd / v).atan();
+        (torque.clamp(-self.max_torque_nm, self.max_torque_nm), steer)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn delay_shifts_by_whole_steps_and_lag_reaches_63_percent_at_tau() {
+        let spec = ActuatorSpec {
+            lag_s: 0.0,
+            delay_s: 0.003,
+        };
+        let mut a = ActuatorDynamics::new(&spec, 0.001, &[0.0]);
+        let out: Vec<f64> = (0..5).map(|_| a.apply(&[1.0], 0.001)[0]).collect();
+        assert_eq!(out, vec![0.0, 0.0, 0.0, 1.0, 1.0]);
+
+        let spec = ActuatorSpec {
+            lag_s: 0.05,
+            delay_s: 0.0,
+        };
+        let mut a = ActuatorDynamics::new(&spec, 0.001, &[0.0]);
+        let mut y = 0.0;
+        for _ in 0..50 {
+            y = a.apply(&[1.0], 0.001)[0];
+        }
+        assert!((y - (1.0 - (-1.0f64).exp())).abs() < 1e-12, "{y}");
+    }
+
+    #[test]
+    fn rate_limit_and_box() {
+        let mut s = RateLimited::new(0.0, 1.0, 0.5);
+        assert!((s.track(1.0, 0.1) - 0.1).abs() < 1e-15);
+        for _ in 0..10 {
+            s.track(1.0, 0.1);
+        }
+        assert!((s.value() - 0.5).abs() < 1e-15);
+    }
+
+    #[test]
+    fn truck_steer_is_kinematic() {
+        let mut a = TruckAdapter::new(3.5, 5000.0, 0.38, 3000.0);
+        let (_, delta) = a.command(2.0, 0.2, 2.0, 0.001);
+        assert!((delta - (3.5f64 * 0.2 / 2.0).atan()).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,380 @@
+//! Building a vehicle's multibody from its file: one or two units (chassis with its
+//! corners), joined by a hitch.
+//!
+//! Each corner is reduced coordinates off its unit's chassis:
+//!
+//! ```text
+//! steered:     knuckle  (LinZ suspension + AngZ steering)  └─ wheel (AngY spin)
+//! not steered: wheel    (LinZ suspension + AngY spin)
+//! ```
+//!
+//! The suspension is a joint spring on LinZ (stiffness `k`, rest position preloaded so
+//! the static load leaves the corner at ride height) with a joint damper `c`, both
+//! integrated implicitly by Rapier in generalized coordinates, and bump stops beyond
+//! the travel; the steering servo a joint spring–damper on AngZ whose rest angle is the
+//! rate- and angle-limited steer target. No joint motor or limit constraints: each
+//! would cost a solve with the multibody's mass matrix every step. A trailer chassis
+//! hangs off the truck chassis by a revolute about the vertical (the hitch), with a
+//! jackknife stop.
+//! Merging strut and spin (or strut and steer) into one two-DoF joint keeps the link
+//! count at 7 for the car (9 for the 4WS vehicle) instead of 11 (13): the multibody's
+//! mass matrix dominates the cost of a step and grows with the links.
+
+use rapier3d::prelude::*;
+
+use super::super::tire::{TireForces, TireParams};
+use crate::model::GRAVITY_MPS2;
+use crate::spec::vehicle::Suspension;
+
+/// Strut and knuckle masses, kg (unsprung, with the file's wheel mass).
+pub const STRUT_MASS_KG: f64 = 4.0;
+/// Knuckle mass, kg.
+pub const KNUCKLE_MASS_KG: f64 = 4.0;
+/// Longitudinal slip stiffness as a multiple of the cornering stiffness.
+pub const LONGITUDINAL_OVER_CORNERING: f64 = 1.5;
+/// Steering servo stiffness, N·m/rad.
+pub const STEER_STIFFNESS: f64 = 20_000.0;
+/// Steering servo damping, N·m·s/rad.
+pub const STEER_DAMPING: f64 = 600.0;
+/// Bump-stop stiffness as a multiple of the suspension spring's.
+pub const BUMP_STOP_RATIO: f64 = 10.0;
+/// Index of LinZ in Rapier's spatial joint layout.
+pub const LIN_Z: usize = 2;
+/// Index of AngZ in Rapier's spatial joint layout.
+pub const ANG_Z: usize = 5;
+/// Hitch angle limit (jackknife stop), rad.
+pub const HITCH_LIMIT_RAD: f64 = 1.4;
+
+/// Rapier's scalar from `f64`.
+#[allow(clippy::cast_possible_truncation, clippy::unnecessary_cast)]
+pub fn r(v: f64) -> Real {
+    v as Real
+}
+
+/// Rapier's scalar as `f64`.
+#[allow(clippy::unnecessary_cast)]
+pub fn d(v: Real) -> f64 {
+    v as f64
+}
+
+/// Which steering group a corner belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Steer {
+    /// Not steered.
+    Fixed,
+    /// Front axle steer.
+    Front,
+    /// Rear axle steer (4WS).
+    Rear,
+}
+
+/// One corner as designed: position in its unit's frame, steering, drive, tire.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CornerDef {
+    /// Longitudinal position, m (unit frame, forward +).
+    pub x_m: f64,
+    /// Lateral position, m (left +).
+    pub y_m: f64,
+    /// Steering group.
+    pub steer: Steer,
+    /// Steer limit, rad.
+    pub max_steer_rad: f64,
+    /// Whether the drive torque acts on this wheel.
+    pub driven: bool,
+    /// This tire's cornering stiffness, N/rad.
+    pub cornering_stiffness_n_per_rad: f64,
+    /// Static normal load, N.
+    pub static_load_n: f64,
+}
+
+/// One unit (a chassis and its corners) as designed. The unit frame's origin is its
+/// reference point at ground level, x forward, z up.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UnitDef {
+    /// Total mass including the unsprung corners, kg.
+    pub mass_kg: f64,
+    /// Total yaw inertia about the unit's CoG, kg·m².
+    pub iz_kgm2: f64,
+    /// CoG in the unit frame (z: height above ground), m.
+    pub cog: Vector,
+    /// Body length and width for the roll and pitch inertias, m.
+    pub size_m: (f64, f64),
+    /// The corners.
+    pub corners: Vec<CornerDef>,
+}
+
+/// Where a unit's chassis is and where its reference point sits on it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Unit {
+    /// The chassis body.
+    pub chassis: RigidBodyHandle,
+    /// The chassis CoM in the unit frame, m (body frame origin = CoM).
+    pub com: Vector,
+}
+
+impl Unit {
+    /// World position of a unit-frame point `p` given the chassis body.
+    pub fn point(&self, rb: &RigidBody, p: Vector) -> Vector {
+        rb.translation() + *rb.rotation() * (p - self.com)
+    }
+}
+
+/// A built corner.
+#[derive(Debug, Clone)]
+pub struct Corner {
+    /// Index of the unit it belongs to.
+    pub unit: usize,
+    /// The body the wheel spins on (the knuckle, or the chassis).
+    pub carrier: RigidBodyHandle,
+    /// The wheel body.
+    pub wheel: RigidBodyHandle,
+    /// The knuckle's joint (steering), if steered.
+    pub steer_joint: Option<MultibodyJointHandle>,
+    /// Steering group.
+    pub steer: Steer,
+    /// Drive torque acts here.
+    pub driven: bool,
+    /// Tire parameters on the vehicle file's surface.
+    pub tire: TireParams,
+    /// Rolling radius, m.
+    pub radius_m: f64,
+    /// Tire vertical stiffness, N/m, and damping, N·s/m.
+    pub tire_kz: f64,
+    /// Tire vertical damping, N·s/m.
+    pub tire_cz: f64,
+    /// Generalized-velocity index of the spin DoF.
+    pub spin_dof: usize,
+    /// The body the suspension joint carries (knuckle, or the wheel).
+    pub strut_body: RigidBodyHandle,
+    /// The suspension joint.
+    pub strut_joint: MultibodyJointHandle,
+    /// Suspension travel each way, m, and the bump stops' stiffness, N/m.
+    pub travel_m: f64,
+    /// Bump-stop stiffness, N/m.
+    pub bump_stop_n_per_m: f64,
+    /// Suspension damping, N·s/m (a joint damper, set once the multibody is complete).
+    pub damping_ns_per_m: f64,
+    /// Forces of the last step.
+    pub last: Option<TireForces>,
+    /// Normal load of the last step, N.
+    pub normal_load_n: f64,
+}
+
+/// Wheel and tire data shared by the corners of a vehicle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelDef {
+    /// Rolling radius, m.
+    pub radius_m: f64,
+    /// Spin inertia, kg·m².
+    pub inertia_kgm2: f64,
+    /// Friction coefficient on the vehicle file's surface.
+    pub friction_coefficient: f64,
+}
+
+/// Builds units into a multibody.
+pub struct Builder<'a> {
+    /// The world's bodies.
+    pub bodies: &'a mut RigidBodySet,
+    /// The world's multibody joints.
+    pub joints: &'a mut MultibodyJointSet,
+    /// Suspension data.
+    pub suspension: &'a Suspension,
+    /// Wheel data.
+    pub wheel: WheelDef,
+    /// Corners built so far (with their link handle, for the spin index).
+    pub corners: Vec<(Corner, MultibodyJointHandle, bool)>,
+    /// The hitch joint, once a trailer is added.
+    pub hitch: Option<MultibodyJointHandle>,
+}
+
+fn unsprung_mass(s: &Suspension) -> f64 {
+    s.wheel_mass_kg + STRUT_MASS_KG + KNUCKLE_MASS_KG
+}
+
+impl Builder<'_> {
+    /// Height of a corner's wheel centre above ground at ride height, m.
+    fn wheel_height(&self, c: &CornerDef) -> f64 {
+        self.wheel.radius_m - c.static_load_n / self.suspension.tire_vertical_stiffness_n_per_m
+    }
+
+    /// Adds unit `def` whose frame is `pose` (world). `parent`: the chassis to hang it
+    /// from, with the hitch point in both unit frames (`parent unit`, `this unit`).
+    pub fn add_unit(
+        &mut self,
+        index: usize,
+        def: &UnitDef,
+        pose: Pose,
+        parent: Option<(Unit, Vector, Vector)>,
+    ) -> Unit {
+        let mu = unsprung_mass(self.suspension);
+        let wheel_pos = |c: &CornerDef| Vector::new(r(c.x_m), r(c.y_m), r(self.wheel_height(c)));
+        let m_chassis = def.mass_kg - mu * to_f64_len(def.corners.len());
+        // Chassis CoM so that the whole unit's CoM is at `cog`.
+        let first_moment = def
+            .corners
+            .iter()
+            .fold(Vector::ZERO, |acc, c| acc + wheel_pos(c) * r(mu));
+        let com = (def.cog * r(def.mass_kg) - first_moment) / r(m_chassis);
+        // Yaw inertia: the file's is the whole unit's about its CoG.
+        let planar = |p: Vector| {
+            let q = p - def.cog;
+            d(q.x * q.x + q.y * q.y)
+        };
+        let iz_unsprung: f64 = def.corners.iter().map(|c| mu * planar(wheel_pos(c))).sum();
+        let iz_chassis =
+            (def.iz_kgm2 - iz_unsprung - m_chassis * planar(com)).max(0.1 * def.iz_kgm2);
+        let (len, wid) = def.size_m;
+        let hgt = 2.0 * d(def.cog.z);
+        let ix = m_chassis * (wid * wid + hgt * hgt) / 12.0;
+        let iy = m_chassis * (len * len + hgt * hgt) / 12.0;
+        let chassis = self.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .pose(pose * Pose::from_translation(com))
+                .additional_mass_properties(MassProperties::new(
+                    Vector::ZERO,
+                    r(m_chassis),
+                    Vector::new(r(ix), r(iy), r(iz_chassis)),
+                ))
+                .can_sleep(false),
+        );
+        let unit = Unit { chassis, com };
+        if let Some((p, hitch_parent, hitch_self)) = parent {
+            let hitch = GenericJointBuilder::new(
+                JointAxesMask::LIN_X
+                    | JointAxesMask::LIN_Y
+                    | JointAxesMask::LIN_Z
+                    | JointAxesMask::ANG_X
+                    | JointAxesMask::ANG_Y,
+            )
+            .local_anchor1(hitch_parent - p.com)
+            .local_anchor2(hitch_self - com)
+            .limits(JointAxis::AngZ, [r(-HITCH_LIMIT_RAD), r(HITCH_LIMIT_RAD)]);
+            self.hitch = self.joints.insert(p.chassis, chassis, hitch, true);
+        }
+        for c in &def.corners {
+            self.add_corner(index, unit, c, pose);
+        }
+        unit
+    }
+
+    fn add_corner(&mut self, index: usize, unit: Unit, c: &CornerDef, pose: Pose) {
+        let s = self.suspension;
+        let mu = unsprung_mass(s);
+        let sprung = c.static_load_n / GRAVITY_MPS2 - mu;
+        let omega = std::f64::consts::TAU * s.natural_frequency_hz;
+        let k = sprung * omega * omega;
+        let damp = 2.0 * s.damping_ratio * (sprung * k).sqrt();
+        let centre = Vector::new(r(c.x_m), r(c.y_m), r(self.wheel_height(c)));
+        let anchor = centre - unit.com;
+        let body_pose = pose * Pose::from_translation(centre);
+        // Preload: at coordinate 0 the spring carries the corner's sprung load.
+        let rest = -(c.static_load_n - mu * GRAVITY_MPS2) / k;
+        let suspension = |mask: JointAxesMask| GenericJointBuilder::new(mask).local_anchor1(anchor);
+        let small = |m: f64| MassProperties::new(Vector::ZERO, r(m), Vector::splat(r(0.05 * m)));
+        let iw = self.wheel.inertia_kgm2;
+        let wheel_props = |m: f64| {
+            MassProperties::new(
+                Vector::ZERO,
+                r(m),
+                Vector::new(r(0.5 * iw), r(iw), r(0.5 * iw)),
+            )
+        };
+        let (carrier, wheel, steer_joint, link, spin_second, strut_body, strut_joint) =
+            if c.steer == Steer::Fixed {
+                let wheel = self.bodies.insert(
+                    RigidBodyBuilder::dynamic()
+                        .pose(body_pose)
+                        .additional_mass_properties(wheel_props(mu))
+                        .allow_fast_rotation(true)
+                        .can_sleep(false),
+                );
+                let joint = suspension(
+                    JointAxesMask::LIN_X
+                        | JointAxesMask::LIN_Y
+                        | JointAxesMask::ANG_X
+                        | JointAxesMask::ANG_Z,
+                );
+                let h = self.joints.insert(unit.chassis, wheel, joint, true);
+                (unit.chassis, wheel, None, h, true, wheel, h)
+            } else {
+                let knuckle = self.bodies.insert(
+                    RigidBodyBuilder::dynamic()
+                        .pose(body_pose)
+                        .additional_mass_properties(small(STRUT_MASS_KG + KNUCKLE_MASS_KG))
+                        .can_sleep(false),
+                );
+                let joint = suspension(
+                    JointAxesMask::LIN_X
+                        | JointAxesMask::LIN_Y
+                        | JointAxesMask::ANG_X
+                        | JointAxesMask::ANG_Y,
+                );
+                let steer = self.joints.insert(unit.chassis, knuckle, joint, true);
+                let wheel = self.bodies.insert(
+                    RigidBodyBuilder::dynamic()
+                        .pose(body_pose)
+                        .additional_mass_properties(wheel_props(s.wheel_mass_kg))
+                        .allow_fast_rotation(true)
+                        .can_sleep(false),
+                );
+                let spin = GenericJointBuilder::new(
+                    JointAxesMask::LIN_X
+                        | JointAxesMask::LIN_Y
+                        | JointAxesMask::LIN_Z
+                        | JointAxesMask::ANG_X
+                        | JointAxesMask::ANG_Z,
+                );
+                let h = self.joints.insert(knuckle, wheel, spin, true);
+                (knuckle, wheel, steer, h, false, knuckle, steer)
+            };
+        let (Some(link), Some(strut_joint)) = (link, strut_joint) else {
+            return;
+        };
+        // Spring and damper in generalized coordinates (LinZ is the first free DoF of
+        // both corner joints); the steering servo on the knuckle's AngZ.
+        if let Some((mb, id)) = self.joints.get_mut(strut_joint)
+            && let Some(l) = mb.link_mut(id)
+        {
+            l.joint.set_spring(LIN_Z, r(k), r(rest));
+            if c.steer != Steer::Fixed {
+                l.joint.set_spring(ANG_Z, r(STEER_STIFFNESS), 0.0);
+            }
+        }
+        let ca = c.cornering_stiffness_n_per_rad;
+        self.corners.push((
+            Corner {
+                unit: index,
+                carrier,
+                wheel,
+                steer_joint,
+                steer: c.steer,
+                driven: c.driven,
+                tire: TireParams {
+                    cornering_stiffness_n_per_rad: ca,
+                    longitudinal_stiffness_n: LONGITUDINAL_OVER_CORNERING * ca,
+                    friction_coefficient: self.wheel.friction_coefficient,
+                    min_speed_mps: 0.5,
+                },
+                radius_m: self.wheel.radius_m,
+                tire_kz: s.tire_vertical_stiffness_n_per_m,
+                tire_cz: s.tire_vertical_damping_ns_per_m,
+                spin_dof: 0,
+                strut_body,
+                strut_joint,
+                travel_m: s.travel_m,
+                bump_stop_n_per_m: BUMP_STOP_RATIO * k,
+                damping_ns_per_m: damp,
+                last: None,
+                normal_load_n: c.static_load_n,
+            },
+            link,
+            spin_second,
+        ));
+    }
+}
+
+/// `n` as `f64`.
+#[allow(clippy::cast_precision_loss)]
+fn to_f64_len(n: usize) -> f64 {
+    n as f64
+}

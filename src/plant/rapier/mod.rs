@@ -1,0 +1,811 @@
+//! The Rapier truth plant: car, 4WS vehicle and truck–trailer as Rapier multibodies.
+//!
+//! Z up, gravity −Z, f64 (`rapier3d-f64`: in f32 the position rounding at every step
+//! drifts by millimetres per second a few hundred metres from the origin). One
+//! multibody (reduced coordinates, `MultibodyJointSet`) per vehicle:
+//!
+//! ```text
+//! chassis (free root; mass, CoG height, inertia from the vehicle file minus the corners)
+//!  ├─ per corner (see [`assembly`]): suspension LinZ (spring–damper motor, travel limits),
+//!  │   steering AngZ (position motor, angle and rate limits) where steered, wheel spin AngY
+//!  └─ trailer chassis (truck only): hitch revolute about the vertical, its own axle
+//! ```
+//!
+//! Wheels have no colliders (so no Coulomb friction of Rapier's own): each physics step a
+//! ray from each wheel centre finds the ground ([`ground`]: plane, heightfield, surface
+//! patches), the tire's vertical spring–damper gives the normal load `F_z`,
+//! [`super::tire`] the longitudinal and lateral forces from the contact-point slips, and
+//! all three act at the contact point on the wheel body, so load transfer, the spin
+//! reaction and roll and pitch are real. Drive torque acts between wheel and carrier.
+//! The inputs pass through the plant's own actuators first ([`actuation`]: delay, lag,
+//! steering rate limit; for the truck the `(v, ω)` adapter).
+
+pub mod actuation;
+pub mod assembly;
+pub mod ground;
+
+use nalgebra::DVector;
+use rapier3d::prelude::*;
+
+use super::tire::{ContactState, TireForces, TireParams, tire_forces};
+use super::{Plant, PlantFault};
+use crate::math::angle::wrap_pi;
+use crate::model::GRAVITY_MPS2;
+use crate::spec::vehicle::{VehicleKind, VehicleSpec};
+use crate::spec::world::{ActuatorSpec, GroundSpec};
+use actuation::{ActuatorDynamics, RateLimited, TruckAdapter};
+use assembly::{Builder, Corner, CornerDef, Steer, Unit, UnitDef, WheelDef, d, r};
+use ground::Ground;
+
+/// TGS substeps per physics step. The joints are reduced coordinates (exact by
+/// construction) and there are no contacts, so one substep at 1 kHz suffices; it is
+/// 3.6× faster than the default 4 and leaves the validation figures unchanged to the
+/// digits quoted in the README.
+const SOLVER_ITERATIONS: usize = 1;
+/// A chassis tilted further than this from upright has rolled over (cos 60°).
+const ROLLOVER_UP_Z: f64 = 0.5;
+/// Default total drive-torque limit of the truck adapter: this fraction of `m g R`.
+const TRUCK_TORQUE_FRACTION: f64 = 0.3;
+
+/// What the world file adds to the plant: terrain, actuator dynamics and the seed of
+/// the terrain's random profile.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PlantWorld {
+    /// The ground.
+    pub ground: GroundSpec,
+    /// Actuator lag and delay.
+    pub actuators: ActuatorSpec,
+    /// Seed of the terrain profile.
+    pub seed: u64,
+}
+
+/// Pose of one plant body for telemetry: translation and rotation (unit quaternion
+/// `[x, y, z, w]`) in the world frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyPose {
+    /// Position, m.
+    pub translation: [f64; 3],
+    /// Orientation quaternion `[x, y, z, w]`.
+    pub rotation: [f64; 4],
+}
+
+/// Where the design states are read on the bodies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Readout {
+    /// Car and 4WS: `[X, Y, V_x, V_y, ψ, r]` of the CoG (unit-frame point).
+    Planar { cog: Vector },
+    /// Truck–trailer: `[x_t, y_t, θ, x_i, y_i, ψ]`, truck rear-axle centre and trailer
+    /// axle centre (unit-frame points of units 0 and 1).
+    Truck {
+        rear_axle: Vector,
+        trailer_axle: Vector,
+    },
+}
+
+/// The Rapier plant of one vehicle.
+pub struct RapierPlant {
+    gravity: Vector,
+    params: IntegrationParameters,
+    pipeline: PhysicsPipeline,
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    narrow_phase: NarrowPhase,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    soft_bodies: SoftBodySet,
+    ccd: CCDSolver,
+    ground: Ground,
+    units: Vec<Unit>,
+    corners: Vec<Corner>,
+    readout: Readout,
+    kind: VehicleKind,
+    dynamics: ActuatorDynamics,
+    steer_front: RateLimited,
+    steer_rear: RateLimited,
+    steer_set: (f64, f64),
+    adapter: Option<TruckAdapter>,
+    drag_kg_per_m: f64,
+    truth: DVector<f64>,
+    prev_truth: DVector<f64>,
+    last_dt: f64,
+}
+
+impl std::fmt::Debug for RapierPlant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RapierPlant")
+            .field("kind", &self.kind)
+            .field("truth", &self.truth)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The vehicle file as units: for car and 4WS one, for the truck two (truck, trailer),
+/// with the hitch point in each unit's frame; and the state readout.
+fn units_of(spec: &VehicleSpec) -> (Vec<UnitDef>, Option<(Vector, Vector)>, Readout) {
+    let ch = &spec.chassis;
+    let l = ch.lf_m + ch.lr_m;
+    let g = GRAVITY_MPS2;
+    let ws4 = spec.vehicle.kind == VehicleKind::Ws4;
+    let truck = spec.vehicle.kind == VehicleKind::TruckTrailer;
+    let front_rear_tire = if ws4 {
+        let p = spec.ws4_params();
+        (
+            p.front_axle_stiffness_n_per_rad() / 2.0,
+            p.rear_axle_stiffness_n_per_rad() / 2.0,
+        )
+    } else {
+        (
+            spec.tires
+                .front_cornering_stiffness_n_per_rad
+                .unwrap_or(0.0)
+                / 2.0,
+            spec.tires.rear_cornering_stiffness_n_per_rad.unwrap_or(0.0) / 2.0,
+        )
+    };
+    // The trailer's tongue load rests on the hitch, behind the truck's rear axle.
+    let (tongue_n, hitch_offset) = match (&spec.trailer, truck) {
+        (Some(t), true) => (
+            t.mass_kg * g * t.cog_to_axle_m / t.hitch_to_axle_m,
+            spec.hitch.as_ref().map_or(0.0, |h| h.offset_m),
+        ),
+        _ => (0.0, 0.0),
+    };
+    let front_load = ch.mass_kg * g * ch.lr_m / l - tongue_n * hitch_offset / l;
+    let rear_load = ch.mass_kg * g * ch.lf_m / l + tongue_n * (l + hitch_offset) / l;
+    let driven_front = spec.drive.layout != "rwd";
+    let driven_rear = spec.drive.layout != "fwd";
+    let max_front = spec.steering.max_steer_deg.to_radians();
+    let max_rear = spec.steering.max_rear_steer_deg.unwrap_or(0.0).to_radians();
+    let half = 0.5 * ch.track_m;
+    let corner = |front: bool, left: bool| CornerDef {
+        x_m: if front { ch.lf_m } else { -ch.lr_m },
+        y_m: if left { half } else { -half },
+        steer: match (front, ws4) {
+            (true, _) => Steer::Front,
+            (false, true) => Steer::Rear,
+            (false, false) => Steer::Fixed,
+        },
+        max_steer_rad: if front { max_front } else { max_rear },
+        driven: if front { driven_front } else { driven_rear },
+        cornering_stiffness_n_per_rad: if front {
+            front_rear_tire.0
+        } else {
+            front_rear_tire.1
+        },
+        static_load_n: 0.5 * if front { front_load } else { rear_load },
+    };
+    let mut units = vec![UnitDef {
+        mass_kg: ch.mass_kg,
+        iz_kgm2: ch.iz_kgm2,
+        cog: Vector::new(0.0, 0.0, r(ch.cog_height_m)),
+        size_m: (l + 1.2, ch.track_m),
+        corners: vec![
+            corner(true, true),
+            corner(true, false),
+            corner(false, true),
+            corner(false, false),
+        ],
+    }];
+    let radius = spec.wheels.radius_m;
+    match (&spec.trailer, truck) {
+        (Some(t), true) => {
+            let li = t.hitch_to_axle_m;
+            let axle_load = t.mass_kg * g - tongue_n;
+            let ca = t
+                .cornering_stiffness_n_per_rad
+                .or(spec.tires.rear_cornering_stiffness_n_per_rad)
+                .unwrap_or(0.0);
+            let tcorner = |left: bool| CornerDef {
+                x_m: -li,
+                y_m: if left { half } else { -half },
+                steer: Steer::Fixed,
+                max_steer_rad: 0.0,
+                driven: false,
+                cornering_stiffness_n_per_rad: ca / 2.0,
+                static_load_n: 0.5 * axle_load,
+            };
+            let len = li + 1.0;
+            units.push(UnitDef {
+                mass_kg: t.mass_kg,
+                iz_kgm2: t.mass_kg * (len * len + ch.track_m * ch.track_m) / 12.0,
+                cog: Vector::new(
+                    r(-(li - t.cog_to_axle_m)),
+                    0.0,
+                    r(t.cog_height_m.unwrap_or(ch.cog_height_m)),
+                ),
+                size_m: (len, ch.track_m),
+                corners: vec![tcorner(true), tcorner(false)],
+            });
+            let hitch_truck = Vector::new(r(-ch.lr_m - hitch_offset), 0.0, r(radius));
+            let hitch_trailer = Vector::new(0.0, 0.0, r(radius));
+            (
+                units,
+                Some((hitch_truck, hitch_trailer)),
+                Readout::Truck {
+                    rear_axle: Vector::new(r(-ch.lr_m), 0.0, r(radius)),
+                    trailer_axle: Vector::new(r(-li), 0.0, r(radius)),
+                },
+            )
+        }
+        _ => (
+            units,
+            None,
+            Readout::Planar {
+                cog: Vector::new(0.0, 0.0, r(ch.cog_height_m)),
+            },
+        ),
+    }
+}
+
+fn yaw_pose(x: f64, y: f64, yaw: f64) -> Pose {
+    Pose::from_parts(
+        Vector::new(r(x), r(y), 0.0),
+        Rotation::from_rotation_z(r(yaw)),
+    )
+}
+
+impl RapierPlant {
+    /// The vehicle of `spec` on flat ground with ideal actuators, at design state `x0`
+    /// (car, 4WS: `[X, Y, V_x, V_y, ψ, r]`, V_y and r started at zero; truck:
+    /// `[x_t, y_t, θ, x_i, y_i, ψ]` at the speed `v0_mps`... see [`Self::with_world`]).
+    #[must_use]
+    pub fn new(spec: &VehicleSpec, x0: &DVector<f64>, dt_secs: f64) -> Self {
+        Self::with_world(spec, &PlantWorld::default(), x0, 0.0, dt_secs)
+    }
+
+    /// The vehicle of `spec` in `world` at design state `x0`, physics step `dt_secs`.
+    ///
+    /// Car and 4WS: `x0 = [X, Y, V_x, V_y, ψ, r]` (V_y and r start at zero).
+    /// Truck: `x0 = [x_t, y_t, θ, x_i, y_i, ψ]` (the trailer is placed on the hitch at
+    /// heading ψ; `x_i, y_i` follow) rolling forward at `truck_speed_mps`.
+    #[must_use]
+    #[allow(clippy::too_many_lines)]
+    pub fn with_world(
+        spec: &VehicleSpec,
+        world: &PlantWorld,
+        x0: &DVector<f64>,
+        truck_speed_mps: f64,
+        dt_secs: f64,
+    ) -> Self {
+        let kind = spec.vehicle.kind;
+        let (defs, hitch, readout) = units_of(spec);
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        let mut multibody_joints = MultibodyJointSet::new();
+        let ground = Ground::build(&world.ground, world.seed, &mut colliders);
+        let suspension = spec.suspension.clone();
+        let mut builder = Builder {
+            bodies: &mut bodies,
+            joints: &mut multibody_joints,
+            suspension: &suspension,
+            wheel: WheelDef {
+                radius_m: spec.wheels.radius_m,
+                inertia_kgm2: spec.wheels.inertia_kgm2,
+                friction_coefficient: spec.tires.friction_coefficient,
+            },
+            corners: Vec::new(),
+            hitch: None,
+        };
+        let (heading, speed, hitch_angle) = match readout {
+            Readout::Planar { .. } => (x0[4], x0[2], 0.0),
+            Readout::Truck { .. } => (x0[2], truck_speed_mps, wrap_pi(x0[5] - x0[2])),
+        };
+        let mut units = Vec::new();
+        if let Some(first) = defs.first() {
+            let origin = match readout {
+                Readout::Planar { .. } => yaw_pose(x0[0], x0[1], heading),
+                // The truck's unit origin is its CoG, lr ahead of the rear axle.
+                Readout::Truck { .. } => {
+                    let lr = spec.chassis.lr_m;
+                    yaw_pose(
+                        x0[0] + lr * heading.cos(),
+                        x0[1] + lr * heading.sin(),
+                        heading,
+                    )
+                }
+            };
+            let truck = builder.add_unit(0, first, origin, None);
+            units.push(truck);
+            if let (Some(def), Some((h_truck, h_trailer))) = (defs.get(1), hitch) {
+                // Built in line with the truck; the hitch angle is applied below.
+                let at = origin * Pose::from_translation(h_truck - h_trailer);
+                units.push(builder.add_unit(1, def, at, Some((truck, h_truck, h_trailer))));
+            }
+        }
+        let hitch_joint = builder.hitch;
+        let built = std::mem::take(&mut builder.corners);
+        let mut corners = Vec::with_capacity(built.len());
+        for (mut c, link, spin_second) in built {
+            if let Some((mb, id)) = multibody_joints.get(link)
+                && let Some(l) = mb.link(id)
+            {
+                c.spin_dof = l.assembly_id() + usize::from(spin_second);
+            }
+            corners.push(c);
+        }
+        // Exact dynamics: no default joint damping. Initial hitch angle and velocities.
+        if let Some(root) = units.first()
+            && let Some(link) = multibody_joints.rigid_body_link(root.chassis).copied()
+            && let Some(mb) = multibody_joints.get_multibody_mut(link.multibody)
+        {
+            mb.damping_mut().fill(0.0);
+            // Suspension dampers (LinZ, the first DoF of the strut joint) and steering
+            // servo dampers (AngZ, the second of a knuckle's).
+            for c in &corners {
+                let strut = mb
+                    .links()
+                    .find(|l| l.rigid_body_handle() == c.strut_body)
+                    .map(|l| l.assembly_id());
+                if let Some(dof) = strut {
+                    mb.damping_mut()[dof] = r(c.damping_ns_per_m);
+                    if c.steer != Steer::Fixed {
+                        mb.damping_mut()[dof + 1] = r(assembly::STEER_DAMPING);
+                    }
+                }
+            }
+            let hitch_dof = hitch_joint.and(units.get(1)).and_then(|u| {
+                mb.links()
+                    .find(|l| l.rigid_body_handle() == u.chassis)
+                    .map(|l| l.assembly_id())
+            });
+            if let Some(dof) = hitch_dof {
+                let mut disp = vec![0.0; mb.ndofs()];
+                disp[dof] = r(hitch_angle);
+                mb.apply_displacements(&disp);
+                mb.forward_kinematics(&bodies, true);
+                mb.update_rigid_bodies(&mut bodies, true);
+            }
+            let radius = spec.wheels.radius_m;
+            let v_world = Rotation::from_rotation_z(r(heading)) * Vector::new(r(speed), 0.0, 0.0);
+            let mut gv = mb.generalized_velocity_mut();
+            gv[0] = v_world.x;
+            gv[1] = v_world.y;
+            gv[2] = v_world.z;
+            for c in &corners {
+                gv[c.spin_dof] = r(speed / radius);
+            }
+            if let (Some(dof), Some(t)) = (hitch_dof, &spec.trailer) {
+                // ψ̇ − θ̇ of (8.70) with θ̇ = 0.
+                gv[dof] = r(-(speed / t.hitch_to_axle_m) * hitch_angle.sin());
+            }
+        }
+        let n_inputs = match kind {
+            VehicleKind::Ws4 => 3,
+            VehicleKind::Car | VehicleKind::TruckTrailer => 2,
+        };
+        let rate = spec.steering.max_rate_degps.to_radians();
+        let max_front = spec.steering.max_steer_deg.to_radians();
+        let max_rear = spec.steering.max_rear_steer_deg.unwrap_or(0.0).to_radians();
+        let adapter = (kind == VehicleKind::TruckTrailer).then(|| {
+            let mass = spec.chassis.mass_kg + spec.trailer.as_ref().map_or(0.0, |t| t.mass_kg);
+            let radius = spec.wheels.radius_m;
+            TruckAdapter::new(
+                spec.chassis.lf_m + spec.chassis.lr_m,
+                mass,
+                radius,
+                spec.drive
+                    .max_torque_nm
+                    .unwrap_or(TRUCK_TORQUE_FRACTION * mass * GRAVITY_MPS2 * radius),
+            )
+        });
+        let params = IntegrationParameters {
+            dt: r(dt_secs),
+            num_solver_iterations: SOLVER_ITERATIONS,
+            ..IntegrationParameters::default()
+        };
+        let mut plant = Self {
+            gravity: Vector::new(0.0, 0.0, r(-GRAVITY_MPS2)),
+            params,
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad_phase: BroadPhaseBvh::new(),
+            narrow_phase: NarrowPhase::new(),
+            bodies,
+            colliders,
+            impulse_joints: ImpulseJointSet::new(),
+            multibody_joints,
+            soft_bodies: SoftBodySet::new(),
+            ccd: CCDSolver::new(),
+            ground,
+            units,
+            corners,
+            readout,
+            kind,
+            dynamics: ActuatorDynamics::new(&world.actuators, dt_secs, &vec![0.0; n_inputs]),
+            steer_front: RateLimited::new(0.0, rate, max_front),
+            steer_rear: RateLimited::new(0.0, rate, max_rear),
+            steer_set: (0.0, 0.0),
+            adapter,
+            drag_kg_per_m: spec.aero.as_ref().map_or(0.0, |a| a.drag_kg_per_m),
+            truth: x0.clone(),
+            prev_truth: x0.clone(),
+            last_dt: dt_secs,
+        };
+        // A zero-length step makes the rigid bodies follow the multibody.
+        let saved = plant.params.dt;
+        plant.params.dt = 0.0;
+        plant.raw_step();
+        plant.params.dt = saved;
+        // Rigid-body velocities follow the multibody's only after a step: the initial
+        // truth is the requested state (its positions are where the bodies were placed).
+        let mut truth = plant.read_truth();
+        if matches!(plant.readout, Readout::Planar { .. }) {
+            truth[2] = speed;
+            truth[3] = 0.0;
+            truth[5] = 0.0;
+        }
+        plant.truth = truth.clone();
+        plant.prev_truth = truth;
+        plant
+    }
+
+    fn raw_step(&mut self) {
+        self.pipeline.step(
+            self.gravity,
+            &self.params,
+            &mut self.islands,
+            &mut self.broad_phase,
+            &mut self.narrow_phase,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft_bodies,
+            &mut self.ccd,
+            &(),
+            &(),
+        );
+    }
+
+    fn unit_body(&self, i: usize) -> Option<(&Unit, &RigidBody)> {
+        let u = self.units.get(i)?;
+        Some((u, self.bodies.get(u.chassis)?))
+    }
+
+    /// The design-coordinate truth.
+    fn read_truth(&self) -> DVector<f64> {
+        let heading = |rb: &RigidBody| {
+            let fwd = *rb.rotation() * Vector::X;
+            d(fwd.y).atan2(d(fwd.x))
+        };
+        match self.readout {
+            Readout::Planar { cog } => {
+                let Some((u, rb)) = self.unit_body(0) else {
+                    return DVector::from_element(6, f64::NAN);
+                };
+                let p = u.point(rb, cog);
+                let v = rb.velocity_at_point(p);
+                let psi = heading(rb);
+                let (s, c) = psi.sin_cos();
+                let (vxw, vyw) = (d(v.x), d(v.y));
+                DVector::from_column_slice(&[
+                    d(p.x),
+                    d(p.y),
+                    c * vxw + s * vyw,
+                    -s * vxw + c * vyw,
+                    psi,
+                    d(rb.angvel().z),
+                ])
+            }
+            Readout::Truck {
+                rear_axle,
+                trailer_axle,
+            } => {
+                let (Some((ut, rt)), Some((ui, ri))) = (self.unit_body(0), self.unit_body(1))
+                else {
+                    return DVector::from_element(6, f64::NAN);
+                };
+                let pt = ut.point(rt, rear_axle);
+                let pi = ui.point(ri, trailer_axle);
+                DVector::from_column_slice(&[
+                    d(pt.x),
+                    d(pt.y),
+                    heading(rt),
+                    d(pi.x),
+                    d(pi.y),
+                    heading(ri),
+                ])
+            }
+        }
+    }
+
+    /// The truck's rear-axle speed along its heading (car, 4WS: `V_x`), m/s.
+    fn forward_speed(&self) -> f64 {
+        match self.readout {
+            Readout::Planar { .. } => self.truth[2],
+            Readout::Truck { rear_axle, .. } => self.unit_body(0).map_or(0.0, |(u, rb)| {
+                let v = rb.velocity_at_point(u.point(rb, rear_axle));
+                d(v.dot(*rb.rotation() * Vector::X))
+            }),
+        }
+    }
+
+    /// Tire forces of the last step, one per corner (truck: the trailer's last).
+    #[must_use]
+    pub fn tire_forces(&self) -> Vec<Option<TireForces>> {
+        self.corners.iter().map(|c| c.last).collect()
+    }
+
+    /// Normal loads of the last step, N (same order).
+    #[must_use]
+    pub fn normal_loads(&self) -> Vec<f64> {
+        self.corners.iter().map(|c| c.normal_load_n).collect()
+    }
+
+    /// Height of the first unit's CoG point (the whole unit's CoG at ride height)
+    /// above the plane z = 0, m.
+    #[must_use]
+    pub fn cog_height(&self) -> f64 {
+        let cog = match self.readout {
+            Readout::Planar { cog } => cog,
+            Readout::Truck { .. } => self.units.first().map_or(Vector::ZERO, |u| u.com),
+        };
+        self.unit_body(0)
+            .map_or(f64::NAN, |(u, rb)| d(u.point(rb, cog).z))
+    }
+
+    /// The steer angles the servos are holding now (front, rear), rad.
+    #[must_use]
+    pub fn steer_targets(&self) -> (f64, f64) {
+        (self.steer_front.value(), self.steer_rear.value())
+    }
+
+    /// World poses of the chassis bodies (truck first), then of every wheel.
+    #[must_use]
+    pub fn body_poses(&self) -> (Vec<BodyPose>, Vec<BodyPose>) {
+        let pose = |h: RigidBodyHandle| {
+            self.bodies.get(h).map(|rb| {
+                let t = rb.translation();
+                let q = *rb.rotation();
+                BodyPose {
+                    translation: [d(t.x), d(t.y), d(t.z)],
+                    rotation: [d(q.x), d(q.y), d(q.z), d(q.w)],
+                }
+            })
+        };
+        (
+            self.units.iter().filter_map(|u| pose(u.chassis)).collect(),
+            self.corners.iter().filter_map(|c| pose(c.wheel)).collect(),
+        )
+    }
+
+    /// The ground.
+    #[must_use]
+    pub fn ground(&self) -> &Ground {
+        &self.ground
+    }
+
+    /// Resets the user forces of every body of the vehicle.
+    fn clear_forces(&mut self) {
+        let handles = self
+            .units
+            .iter()
+            .map(|u| u.chassis)
+            .chain(self.corners.iter().flat_map(|c| [c.carrier, c.wheel]));
+        for h in handles {
+            if let Some(rb) = self.bodies.get_mut(h) {
+                rb.reset_forces(false);
+                rb.reset_torques(false);
+            }
+        }
+    }
+
+    /// Tire forces and drive torques; `torque_nm(corner)` is each driven wheel's torque.
+    fn apply_tires_and_drive(&mut self, torque_nm: impl Fn(&Corner) -> f64) {
+        for i in 0..self.corners.len() {
+            let c = &self.corners[i];
+            let (Some(wheel), Some(carrier)) =
+                (self.bodies.get(c.wheel), self.bodies.get(c.carrier))
+            else {
+                continue;
+            };
+            let center = wheel.translation();
+            let axle = *carrier.rotation() * Vector::Y;
+            let torque = axle * r(if c.driven { torque_nm(c) } else { 0.0 });
+            let mut applied = (Vector::ZERO, center, None, 0.0);
+            if let Some((dist, n)) =
+                self.ground
+                    .cast_down(&self.colliders, center, 2.0 * c.radius_m)
+            {
+                let pen = c.radius_m - dist;
+                // Forces act at the rolling radius R below the centre along the normal,
+                // the R of the design models' F_x = T/R.
+                let contact = center - n * r(c.radius_m);
+                let v_center = wheel.linvel();
+                let fz = (c.tire_kz * pen - c.tire_cz * d(v_center.dot(n))).max(0.0);
+                if pen > 0.0 && fz > 0.0 {
+                    // Wheel heading on the ground plane (from the carrier: it steers, not spins).
+                    let heading = *carrier.rotation() * Vector::X;
+                    let fwd = (heading - n * heading.dot(n)).normalize_or_zero();
+                    let lat = n.cross(fwd);
+                    let spin = d((wheel.angvel() - carrier.angvel()).dot(axle));
+                    let surface = self.ground.surface(d(contact.x), d(contact.y));
+                    let tire = TireParams {
+                        cornering_stiffness_n_per_rad: c.tire.cornering_stiffness_n_per_rad
+                            * surface.stiffness_scale,
+                        longitudinal_stiffness_n: c.tire.longitudinal_stiffness_n
+                            * surface.stiffness_scale,
+                        friction_coefficient: surface
+                            .friction_coefficient
+                            .unwrap_or(c.tire.friction_coefficient),
+                        ..c.tire
+                    };
+                    let state = ContactState {
+                        v_long_mps: d(v_center.dot(fwd)),
+                        v_lat_mps: d(v_center.dot(lat)),
+                        spin_speed_mps: spin * c.radius_m,
+                        normal_load_n: fz,
+                    };
+                    let tf = tire_forces(&tire, &state);
+                    let force = fwd * r(tf.fx_n) + lat * r(tf.fy_n) + n * r(fz);
+                    applied = (force, contact, Some(tf), fz);
+                }
+            }
+            let (wheel_h, carrier_h) = (c.wheel, c.carrier);
+            let (force, point, tf, fz) = applied;
+            if let Some(rb) = self.bodies.get_mut(wheel_h) {
+                rb.add_force_at_point(force, point, false);
+                rb.add_torque(torque, false);
+            }
+            if let Some(rb) = self.bodies.get_mut(carrier_h) {
+                rb.add_torque(-torque, false);
+            }
+            let c = &mut self.corners[i];
+            c.last = tf;
+            c.normal_load_n = fz;
+        }
+    }
+
+    fn set_steering(&mut self, front_rad: f64, rear_rad: f64) {
+        if (front_rad - self.steer_set.0).abs() < 1e-12
+            && (rear_rad - self.steer_set.1).abs() < 1e-12
+        {
+            return;
+        }
+        self.steer_set = (front_rad, rear_rad);
+        for c in &self.corners {
+            let target = match c.steer {
+                Steer::Front => front_rad,
+                Steer::Rear => rear_rad,
+                Steer::Fixed => continue,
+            };
+            if let Some(h) = c.steer_joint
+                && let Some((mb, link)) = self.multibody_joints.get_mut(h)
+                && let Some(l) = mb.link_mut(link)
+            {
+                l.joint
+                    .set_spring(assembly::ANG_Z, r(assembly::STEER_STIFFNESS), r(target));
+            }
+        }
+    }
+
+    /// Bump stops: beyond the travel, a stiff spring between chassis and strut body.
+    fn apply_bump_stops(&mut self) {
+        for c in &self.corners {
+            let Some((mb, id)) = self.multibody_joints.get(c.strut_joint) else {
+                continue;
+            };
+            let Some(q) = mb.link(id).map(|l| d(l.joint.coords()[assembly::LIN_Z])) else {
+                continue;
+            };
+            let over = q - q.clamp(-c.travel_m, c.travel_m);
+            if over == 0.0 {
+                continue;
+            }
+            let Some(chassis) = self.units.get(c.unit).map(|u| u.chassis) else {
+                continue;
+            };
+            let (Some(axis), Some(at)) = (
+                self.bodies.get(chassis).map(|b| *b.rotation() * Vector::Z),
+                self.bodies.get(c.strut_body).map(|b| b.translation()),
+            ) else {
+                continue;
+            };
+            let force = axis * r(-c.bump_stop_n_per_m * over);
+            if let Some(rb) = self.bodies.get_mut(c.strut_body) {
+                rb.add_force(force, false);
+            }
+            if let Some(rb) = self.bodies.get_mut(chassis) {
+                rb.add_force_at_point(-force, at, false);
+            }
+        }
+    }
+
+    /// Aerodynamic drag `−c_a V|V|` along the first chassis' heading, at its CoM.
+    fn apply_drag(&mut self) {
+        if self.drag_kg_per_m == 0.0 {
+            return;
+        }
+        let drag = self.drag_kg_per_m;
+        if let Some(h) = self.units.first().map(|u| u.chassis)
+            && let Some(rb) = self.bodies.get_mut(h)
+        {
+            let fwd = *rb.rotation() * Vector::X;
+            let v = d(rb.linvel().dot(fwd));
+            rb.add_force(fwd * r(-drag * v * v.abs()), false);
+        }
+    }
+
+    /// Whether a chassis has tilted past 60°.
+    fn rolled_over(&self) -> bool {
+        self.units.iter().any(|u| {
+            self.bodies
+                .get(u.chassis)
+                .is_some_and(|rb| d((*rb.rotation() * Vector::Z).z) < ROLLOVER_UP_Z)
+        })
+    }
+}
+
+impl Plant for RapierPlant {
+    fn truth(&self) -> &DVector<f64> {
+        &self.truth
+    }
+
+    fn step(&mut self, u: &DVector<f64>, dt_secs: f64) -> Result<(), PlantFault> {
+        self.params.dt = r(dt_secs);
+        // Controller command → actuator command [drive, front steer, (rear steer)].
+        let cmd: Vec<f64> = match self.kind {
+            VehicleKind::Car => vec![u[0], u[1]],
+            VehicleKind::Ws4 => vec![u[0], u[1], u[2]],
+            VehicleKind::TruckTrailer => {
+                let v_meas = self.forward_speed();
+                let (torque, steer) = match &mut self.adapter {
+                    Some(a) => a.command(u[0], u[1], v_meas, dt_secs),
+                    None => (0.0, 0.0),
+                };
+                vec![torque, steer]
+            }
+        };
+        let act = self.dynamics.apply(&cmd, dt_secs).to_vec();
+        let front = self.steer_front.track(act[1], dt_secs);
+        let rear = self
+            .steer_rear
+            .track(act.get(2).copied().unwrap_or(0.0), dt_secs);
+        self.set_steering(front, rear);
+        self.clear_forces();
+        let radius = self.corners.first().map_or(0.0, |c| c.radius_m);
+        match self.kind {
+            // Car and truck: the total drive torque split over the driven wheels.
+            VehicleKind::Car | VehicleKind::TruckTrailer => {
+                #[allow(clippy::cast_precision_loss)]
+                let per_wheel =
+                    act[0] / self.corners.iter().filter(|c| c.driven).count().max(1) as f64;
+                self.apply_tires_and_drive(|_| per_wheel);
+            }
+            // 4WS: act[0] = F_l is the traction force of each axle.
+            VehicleKind::Ws4 => self.apply_tires_and_drive(|_| 0.5 * act[0] * radius),
+        }
+        self.apply_bump_stops();
+        self.apply_drag();
+        self.raw_step();
+        let next = self.read_truth();
+        if !next.iter().all(|v| v.is_finite()) {
+            return Err(PlantFault::NonFinite);
+        }
+        self.prev_truth = std::mem::replace(&mut self.truth, next);
+        self.last_dt = dt_secs;
+        if self.rolled_over() {
+            return Err(PlantFault::Rollover);
+        }
+        Ok(())
+    }
+
+    fn derivative(&self, _u: &DVector<f64>) -> DVector<f64> {
+        // The plant's own rate of change over the last physics step (headings wrapped).
+        let mut rate = &self.truth - &self.prev_truth;
+        let angles: &[usize] = match self.readout {
+            Readout::Planar { .. } => &[4],
+            Readout::Truck { .. } => &[2, 5],
+        };
+        for &i in angles {
+            rate[i] = wrap_pi(rate[i]);
+        }
+        rate / self.last_dt
+    }
+
+    fn name(&self) -> &'static str {
+        "rapier"
+    }
+}

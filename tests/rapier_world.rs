@@ -1,0 +1,243 @@
+//! Contract (issue 4, world features and failures): what the world file adds to the
+//! Rapier plant acts like the physics says — an icy patch caps the lateral acceleration at
+//! its own μ g, rough ground (a heightfield) modulates the tire loads and the loop still
+//! tracks, actuator delay and lag hold back the response, a vehicle that rolls over ends
+//! its run with a classified `rollover` outcome and its files written.
+
+use std::path::{Path, PathBuf};
+
+use agvlab::model::GRAVITY_MPS2;
+use agvlab::plant::rapier::{PlantWorld, RapierPlant};
+use agvlab::plant::{Plant, PlantFault};
+use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::{self, Outcome};
+use agvlab::spec::vehicle::VehicleSpec;
+use agvlab::spec::world::{ActuatorSpec, GroundSpec, SurfacePatch};
+use nalgebra::DVector;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn car() -> VehicleSpec {
+    VehicleSpec::load(&root().join("vehicles/car.toml")).expect("car.toml")
+}
+
+/// Drives the car from `v0` with constant torque `torque` and steer `steer` (after
+/// 0.2 s) for `secs`; the truths, or the fault.
+fn drive(
+    spec: &VehicleSpec,
+    world: &PlantWorld,
+    v0: f64,
+    torque: f64,
+    steer: f64,
+    secs: f64,
+) -> (Vec<DVector<f64>>, Option<PlantFault>) {
+    let x0 = DVector::from_column_slice(&[0.0, 0.0, v0, 0.0, 0.0, 0.0]);
+    let mut p = RapierPlant::with_world(spec, world, &x0, 0.0, 0.001);
+    let mut out = Vec::new();
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let n = (secs / 0.001) as usize;
+    for k in 0..n {
+        #[allow(clippy::cast_precision_loss)]
+        let d = if k as f64 * 0.001 > 0.2 { steer } else { 0.0 };
+        if let Err(e) = p.step(&DVector::from_column_slice(&[torque, d]), 0.001) {
+            return (out, Some(e));
+        }
+        out.push(p.truth().clone());
+    }
+    (out, None)
+}
+
+fn patch(mu: f64, x: (f64, f64)) -> SurfacePatch {
+    SurfacePatch {
+        x_min_m: x.0,
+        x_max_m: x.1,
+        y_min_m: -1000.0,
+        y_max_m: 1000.0,
+        friction_coefficient: mu,
+        cornering_scale: 1.0,
+    }
+}
+
+/// Largest lateral acceleration `V̇_y + V_x r` in a 1 kHz history (`V̇_y` over 10 ms),
+/// m/s².
+fn max_lateral(h: &[DVector<f64>]) -> f64 {
+    h.windows(11)
+        .map(|w| ((w[10][3] - w[0][3]) / 0.01 + w[5][2] * w[5][5]).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn an_icy_patch_caps_lateral_acceleration_at_its_own_friction() {
+    let spec = car();
+    let icy = PlantWorld {
+        ground: GroundSpec {
+            patches: vec![patch(0.3, (-1000.0, 1000.0))],
+            ..GroundSpec::default()
+        },
+        ..PlantWorld::default()
+    };
+    let far = PlantWorld {
+        ground: GroundSpec {
+            patches: vec![patch(0.3, (5000.0, 6000.0))],
+            ..GroundSpec::default()
+        },
+        ..PlantWorld::default()
+    };
+    let (on_ice, f1) = drive(&spec, &icy, 15.0, 0.0, 0.2, 3.0);
+    let (dry, f2) = drive(&spec, &far, 15.0, 0.0, 0.2, 3.0);
+    assert_eq!((f1, f2), (None, None));
+    let (a_ice, a_dry) = (max_lateral(&on_ice), max_lateral(&dry));
+    eprintln!("max lateral acceleration: icy {a_ice:.3}, dry {a_dry:.3} m/s²");
+    assert!(a_ice <= 1.05 * 0.3 * GRAVITY_MPS2, "{a_ice}");
+    assert!(
+        a_ice >= 0.9 * 0.3 * GRAVITY_MPS2,
+        "saturated on ice: {a_ice}"
+    );
+    assert!(
+        a_dry > 0.6 * GRAVITY_MPS2,
+        "a patch elsewhere changes nothing: {a_dry}"
+    );
+}
+
+#[test]
+fn rough_ground_modulates_the_tire_loads() {
+    let spec = car();
+    let rough = PlantWorld {
+        ground: GroundSpec {
+            roughness_amplitude_m: 0.04,
+            size_m: 200.0,
+            center_x_m: 90.0,
+            ..GroundSpec::default()
+        },
+        seed: 5,
+        ..PlantWorld::default()
+    };
+    let load_spread = |world: &PlantWorld| {
+        let x0 = DVector::from_column_slice(&[0.0, 0.0, 10.0, 0.0, 0.0, 0.0]);
+        let mut p = RapierPlant::with_world(&spec, world, &x0, 0.0, 0.001);
+        let mut loads = Vec::new();
+        for _ in 0..8000 {
+            p.step(&DVector::from_column_slice(&[150.0, 0.0]), 0.001)
+                .expect("no fault");
+            loads.push(p.normal_loads()[0]);
+        }
+        let tail = &loads[2000..];
+        #[allow(clippy::cast_precision_loss)]
+        let n = tail.len() as f64;
+        let mean = tail.iter().sum::<f64>() / n;
+        let var = tail.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / n;
+        (var.sqrt() / mean, p.truth()[1])
+    };
+    let (flat, _) = load_spread(&PlantWorld::default());
+    let (bumpy, drift) = load_spread(&rough);
+    eprintln!("front-left load variation: flat {flat:.4}, rough {bumpy:.4}; drift {drift:.3} m");
+    assert!(flat < 1e-3, "{flat}");
+    assert!(bumpy > 0.01 && bumpy > 10.0 * flat, "{bumpy}");
+}
+
+#[test]
+fn the_loop_still_tracks_on_rough_ground_with_actuator_lag() {
+    let world = root().join("worlds/car_path_3.toml");
+    let mut s = Scenario::load(
+        &world,
+        None,
+        ControllerChoice::Hinf,
+        EstimatorChoice::HinfKf,
+        PlantChoice::Rapier,
+        None,
+    )
+    .expect("car_path_3");
+    let base = sim::run(&s).expect("runs").summary;
+    s.world.ground.roughness_amplitude_m = 0.03;
+    s.world.ground.size_m = 600.0;
+    // (With lag 50 ms and delay 20 ms together this loop diverges: its delay margin.)
+    s.world.actuators = ActuatorSpec {
+        lag_s: 0.03,
+        delay_s: 0.02,
+    };
+    let r = sim::run(&s).expect("runs").summary;
+    eprintln!(
+        "car_path_3: flat/ideal {:?}\n  rough + lag {:?}",
+        base.rmse, r.rmse
+    );
+    assert_eq!(r.outcome, Outcome::Completed);
+    assert!(r.rmse.x_m <= 0.10 && r.rmse.y_m <= 0.10 && r.rmse.heading_rad <= 0.03);
+    // The unmodelled dynamics cost accuracy.
+    assert!(
+        r.rmse.y_m > base.rmse.y_m,
+        "{:?} vs {:?}",
+        r.rmse,
+        base.rmse
+    );
+}
+
+#[test]
+fn actuator_delay_and_lag_hold_back_the_steering_response() {
+    let spec = car();
+    let with = |lag_s: f64, delay_s: f64| PlantWorld {
+        actuators: ActuatorSpec { lag_s, delay_s },
+        ..PlantWorld::default()
+    };
+    let (ideal, _) = drive(&spec, &with(0.0, 0.0), 15.0, 0.0, 0.02, 0.6);
+    let (delayed, _) = drive(&spec, &with(0.0, 0.1), 15.0, 0.0, 0.02, 0.6);
+    let (lagged, _) = drive(&spec, &with(0.1, 0.0), 15.0, 0.0, 0.02, 0.6);
+    // 0.25 s: 50 ms after the step; 0.35 s: the delayed command has been on for 50 ms.
+    let r = |h: &[DVector<f64>], t: f64| {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let i = (t / 0.001) as usize;
+        h[i][5]
+    };
+    eprintln!(
+        "yaw rate at 0.25 s: ideal {:.4}, delayed {:.4}, lagged {:.4}",
+        r(&ideal, 0.25),
+        r(&delayed, 0.25),
+        r(&lagged, 0.25)
+    );
+    assert!(r(&ideal, 0.25) > 0.005);
+    assert!(r(&delayed, 0.25).abs() < 1e-3, "nothing before the delay");
+    assert!((r(&delayed, 0.35) - r(&ideal, 0.25)).abs() < 0.1 * r(&ideal, 0.25));
+    assert!(r(&lagged, 0.25) < 0.7 * r(&ideal, 0.25));
+}
+
+#[test]
+fn a_top_heavy_car_rolls_over_and_the_run_says_so() {
+    let dir = std::env::temp_dir().join(format!("agvlab-rollover-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    // CoG at 2 m on a 1.56 m track: static rollover threshold t/(2h) = 0.39 g < μ = 1.
+    let text = std::fs::read_to_string(root().join("vehicles/car.toml")).expect("car.toml");
+    let tall = text.replace("cog_height_m = 0.55", "cog_height_m = 2.0");
+    assert_ne!(tall, text);
+    let vehicle = dir.join("tall_car.toml");
+    std::fs::write(&vehicle, tall).expect("write");
+    let spec = VehicleSpec::load(&vehicle).expect("tall car");
+    let (_, fault) = drive(&spec, &PlantWorld::default(), 15.0, 0.0, 0.15, 4.0);
+    assert_eq!(fault, Some(PlantFault::Rollover));
+
+    // Through the CLI on a tight circle (R = 15 m at 14 m/s asks for 1.3 g): outcome
+    // rollover, exit code 3, files written.
+    let world = std::fs::read_to_string(root().join("worlds/car_path_2.toml"))
+        .expect("world")
+        .replace("radius_m = 40.0", "radius_m = 15.0")
+        .replace("speed_mps = 10.0", "speed_mps = 14.0");
+    let world_path = dir.join("tight.toml");
+    std::fs::write(&world_path, world).expect("write");
+    let out_dir = dir.join("run");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_agvlab"))
+        .args(["run"])
+        .arg(&world_path)
+        .arg("--vehicle")
+        .arg(&vehicle)
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .expect("runs");
+    let summary = std::fs::read_to_string(out_dir.join("summary.json")).expect("summary.json");
+    eprintln!("{}", String::from_utf8_lossy(&out.stderr));
+    assert!(Path::new(&out_dir.join("series.csv")).exists());
+    assert!(summary.contains("\"rollover\""), "{summary}");
+    assert_eq!(out.status.code(), Some(3));
+    let _ = std::fs::remove_dir_all(&dir);
+}
