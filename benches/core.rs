@@ -18,7 +18,7 @@ use agvlab::model::truck_trailer::{TrailerAxleModel, TruckTrailerParams};
 use agvlab::model::ws4::{Ws4Model, Ws4Params};
 use agvlab::model::{DynamicModel, ModelForm};
 use agvlab::plant::Plant;
-use agvlab::plant::rapier::RapierPlant;
+use agvlab::plant::rapier::{PlantWorld, RapierPlant};
 use agvlab::presets;
 use agvlab::sim;
 use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
@@ -126,14 +126,32 @@ fn controller_and_filter(c: &mut Criterion) {
 
 fn truth_plant(c: &mut Criterion) {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    for (name, file, u) in [
-        ("car", "vehicles/car.toml", vec![100.0, 0.02]),
-        ("ws4", "vehicles/ws4.toml", vec![200.0, 0.02, -0.01]),
+    for (name, file, u, x0) in [
+        (
+            "car",
+            "vehicles/car.toml",
+            vec![100.0, 0.02],
+            [0.0, 0.0, 10.0, 0.0, 0.0, 0.0],
+        ),
+        (
+            "ws4",
+            "vehicles/ws4.toml",
+            vec![200.0, 0.02, -0.01],
+            [0.0, 0.0, 10.0, 0.0, 0.0, 0.0],
+        ),
+        (
+            "truck_trailer",
+            "vehicles/truck_trailer.toml",
+            vec![4.0, 0.05],
+            [0.0, 0.0, 0.0, -4.0, 0.0, 0.0],
+        ),
     ] {
         let spec = VehicleSpec::load(&root.join(file)).expect("vehicle file");
-        let mut plant = RapierPlant::new(
+        let mut plant = RapierPlant::with_world(
             &spec,
-            &DVector::from_column_slice(&[0.0, 0.0, 10.0, 0.0, 0.0, 0.0]),
+            &PlantWorld::default(),
+            &DVector::from_column_slice(&x0),
+            4.0,
             0.001,
         );
         let u = DVector::from_column_slice(&u);
@@ -160,6 +178,12 @@ fn truth_plant(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("car 20 s on rapier (1 kHz physics, 100 Hz control)", |b| {
         b.iter(|| sim::run(black_box(&scenario)).expect("runs"))
+    });
+    // Baseline in the same run: the same loop on the design-model plant (RK4).
+    let mut model = scenario.clone();
+    model.run.plant = PlantChoice::Model;
+    group.bench_function("car 20 s on the model plant (baseline)", |b| {
+        b.iter(|| sim::run(black_box(&model)).expect("runs"))
     });
     group.finish();
 }

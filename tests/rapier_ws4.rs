@@ -2,7 +2,8 @@
 //! all-wheel drive, aerodynamic drag) against kinematics — counter-phase rear steer
 //! halves the turning radius for equal angles, in-phase steer crabs sideways with no
 //! yaw — and the H∞ controller with the H∞ KF tracks every 4WS path on it within
-//! RMSE X, Y ≤ 0.10 m and heading ≤ 0.03 rad.
+//! RMSE X, Y ≤ 0.10 m and heading ≤ 0.03 rad, with a smooth longitudinal response
+//! (model–plant gap of V̇_x under 1 m/s² RMS).
 
 use std::path::Path;
 
@@ -64,5 +65,10 @@ fn ws4_paths_on_the_rapier_plant() {
             "{world}: {:?}",
             r.rmse
         );
+        // The plant's own longitudinal dynamics are smooth: an explicit tire force on
+        // the light wheels' spin chattered here (gap V̇_x 3.8–7.8 m/s² RMS) before the
+        // implicit solve; what is left is the real model–plant difference.
+        let gap = r.model_plant_gap_rms["vx_mps"];
+        assert!(gap < 1.0, "{world}: V̇_x gap {gap}");
     }
 }

@@ -39,6 +39,12 @@ pub struct ContactState {
     pub v_lat_mps: f64,
     /// Wheel spin rate times rolling radius, m/s.
     pub spin_speed_mps: f64,
+    /// How much the spin speed falls per newton of `F_x` over the coming step, m/(N·s)·s
+    /// (`dt R² / I_w`). With it the longitudinal force is solved implicitly (backward
+    /// Euler on the wheel's spin): the slip of a light wheel relaxes in
+    /// `τ = I_w v / (C_κ R²)`, about a millisecond at town speeds, which an explicit
+    /// force at a 1 ms step turns into a slip chatter. 0: explicit.
+    pub spin_compliance_m_per_n: f64,
     /// Normal load, N (0 when the wheel is off the ground).
     pub normal_load_n: f64,
 }
@@ -64,8 +70,10 @@ pub fn tire_forces(p: &TireParams, c: &ContactState) -> TireForces {
     let fz = c.normal_load_n.max(0.0);
     let speed = c.v_long_mps.abs().max(p.min_speed_mps);
     let slip_angle = c.v_lat_mps.atan2(speed);
-    let slip_ratio = (c.spin_speed_mps - c.v_long_mps) / speed;
-    let mut fx = p.longitudinal_stiffness_n * slip_ratio;
+    // F_x = C_κ (s − c F_x − v) / V  ⇒  F_x = C_κ (s − v) / (V + C_κ c).
+    let ck = p.longitudinal_stiffness_n;
+    let mut fx = ck * (c.spin_speed_mps - c.v_long_mps) / (speed + ck * c.spin_compliance_m_per_n);
+    let slip_ratio = if ck > 0.0 { fx / ck } else { 0.0 };
     let mut fy = -p.cornering_stiffness_n_per_rad * slip_angle;
     let limit = p.friction_coefficient * fz;
     let norm = fx.hypot(fy);
@@ -101,6 +109,7 @@ mod tests {
             v_lat_mps: vy,
             spin_speed_mps: spin,
             normal_load_n: fz,
+            spin_compliance_m_per_n: 0.0,
         }
     }
 
@@ -130,6 +139,18 @@ mod tests {
         assert!((f.fx_n - 100_000.0 * 0.02).abs() < 1e-9);
         let f = tire_forces(&P, &contact(10.0, 1.0, 12.0, 0.0));
         assert_eq!((f.fx_n, f.fy_n), (0.0, 0.0));
+    }
+
+    #[test]
+    fn implicit_force_is_the_end_of_step_slip_force() {
+        // With compliance c the force equals C_κ times the slip after the spin has
+        // given way by c F_x.
+        let mut k = contact(5.0, 0.0, 5.5, 4000.0);
+        k.spin_compliance_m_per_n = 1e-4;
+        let f = tire_forces(&P, &k);
+        let slip_after = (5.5 - 1e-4 * f.fx_n - 5.0) / 5.0;
+        assert!((f.fx_n - 100_000.0 * slip_after).abs() < 1e-9, "{f:?}");
+        assert!(f.fx_n > 0.0 && f.fx_n < 100_000.0 * 0.1);
     }
 
     #[test]

@@ -138,6 +138,8 @@ pub struct Corner {
     pub tire: TireParams,
     /// Rolling radius, m.
     pub radius_m: f64,
+    /// Spin inertia of the wheel, kg·m².
+    pub spin_inertia_kgm2: f64,
     /// Tire vertical stiffness, N/m, and damping, N·s/m.
     pub tire_kz: f64,
     /// Tire vertical damping, N·s/m.
@@ -356,6 +358,7 @@ impl Builder<'_> {
                     min_speed_mps: 0.5,
                 },
                 radius_m: self.wheel.radius_m,
+                spin_inertia_kgm2: self.wheel.inertia_kgm2,
                 tire_kz: s.tire_vertical_stiffness_n_per_m,
                 tire_cz: s.tire_vertical_damping_ns_per_m,
                 spin_dof: 0,

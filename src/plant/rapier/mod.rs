@@ -632,11 +632,16 @@ impl RapierPlant {
                             .unwrap_or(c.tire.friction_coefficient),
                         ..c.tire
                     };
+                    // Spin speed at the end of the step under the drive torque alone;
+                    // the tire force's share is solved implicitly.
+                    let dt = d(self.params.dt);
+                    let drive = if c.driven { torque_nm(c) } else { 0.0 };
                     let state = ContactState {
                         v_long_mps: d(v_center.dot(fwd)),
                         v_lat_mps: d(v_center.dot(lat)),
-                        spin_speed_mps: spin * c.radius_m,
+                        spin_speed_mps: (spin + dt * drive / c.spin_inertia_kgm2) * c.radius_m,
                         normal_load_n: fz,
+                        spin_compliance_m_per_n: dt * c.radius_m * c.radius_m / c.spin_inertia_kgm2,
                     };
                     let tf = tire_forces(&tire, &state);
                     let force = fwd * r(tf.fx_n) + lat * r(tf.fy_n) + n * r(fz);
