@@ -23,6 +23,7 @@ use agvlab::presets;
 use agvlab::sim;
 use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::spec::vehicle::VehicleSpec;
+use agvlab::telemetry::{self, RerunRecorder};
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::DVector;
 
@@ -179,6 +180,19 @@ fn truth_plant(c: &mut Criterion) {
     group.bench_function("car 20 s on rapier (1 kHz physics, 100 Hz control)", |b| {
         b.iter(|| sim::run(black_box(&scenario)).expect("runs"))
     });
+    // The same run recorded to an .rrd file (poses at 30 Hz, every series): the cost of
+    // telemetry against the plain run above.
+    let rrd = std::env::temp_dir().join(format!("agvlab-bench-{}.rrd", std::process::id()));
+    group.bench_function("car 20 s on rapier, saving an .rrd", |b| {
+        b.iter(|| {
+            let rec = telemetry::open(&telemetry::Sink::Save(rrd.clone()), "bench").expect("sink");
+            let mut recorder = RerunRecorder::new(rec, &scenario, 30.0).expect("recorder");
+            let r = sim::run_observed(black_box(&scenario), &mut recorder).expect("runs");
+            recorder.finish(&r).expect("finish");
+            r
+        })
+    });
+    let _ = std::fs::remove_file(&rrd);
     // Baseline in the same run: the same loop on the design-model plant (RK4).
     let mut model = scenario.clone();
     model.run.plant = PlantChoice::Model;

@@ -19,6 +19,7 @@ use crate::sim::scenario::{
 };
 use crate::sim::{self, Outcome, output, output::OutputError};
 use crate::spec::{self, vehicle::VehicleSpec, world::WorldSpec};
+use crate::telemetry::{self, RerunRecorder, Sink, TelemetryError};
 use std::path::{Path, PathBuf};
 
 /// agvlab: model-based control of autonomous ground vehicles (nonlinear H∞ control,
@@ -30,6 +31,47 @@ pub struct Cli {
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
+}
+
+/// rerun sinks of `run` and `reproduce` (no sink by default).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct RerunArgs {
+    /// Save the recording to this .rrd file (reproduce: a directory, one .rrd per case).
+    #[arg(long, value_name = "FILE")]
+    pub rerun_save: Option<PathBuf>,
+    /// Start a rerun viewer (the `rerun` binary on PATH) and stream to it.
+    #[arg(long, conflicts_with = "rerun_save")]
+    pub rerun_spawn: bool,
+    /// Stream to a running viewer [default address: rerun+http://127.0.0.1:9876/proxy].
+    #[arg(
+        long,
+        value_name = "ADDR",
+        num_args = 0..=1,
+        default_missing_value = telemetry::DEFAULT_CONNECT_URL,
+        conflicts_with_all = ["rerun_save", "rerun_spawn"]
+    )]
+    pub rerun_connect: Option<String>,
+    /// Rate of the 3D poses in the recording, Hz (at most the control rate).
+    #[arg(long, default_value_t = 30.0)]
+    pub rerun_hz: f64,
+}
+
+impl RerunArgs {
+    /// The sink, if any; `case` names the file of one case inside a `--rerun-save`
+    /// directory (reproduce).
+    #[must_use]
+    pub fn sink(&self, case: Option<&str>) -> Option<Sink> {
+        if let Some(p) = &self.rerun_save {
+            return Some(Sink::Save(match case {
+                Some(c) => p.join(format!("{c}.rrd")),
+                None => p.clone(),
+            }));
+        }
+        if self.rerun_spawn {
+            return Some(Sink::Spawn);
+        }
+        self.rerun_connect.clone().map(Sink::Connect)
+    }
 }
 
 /// Subcommands.
@@ -67,6 +109,18 @@ pub enum Command {
         /// choices all come from it; --seed and --out still apply).
         #[arg(long, conflicts_with_all = ["world", "vehicle"])]
         resolved: Option<PathBuf>,
+        /// Also write the static figures (as `agvlab plot`).
+        #[arg(long)]
+        plots: bool,
+        /// rerun sinks.
+        #[command(flatten)]
+        rerun: RerunArgs,
+    },
+    /// Write a run directory's static SVG figures (XY path, states, inputs, estimation
+    /// errors; the chapter's figure kinds) into it, from its series.csv.
+    Plot {
+        /// A run directory (holding series.csv).
+        dir: PathBuf,
     },
     /// Regenerate the chapter's Tables 8.1–8.4 (H∞ control, H∞ KF, the chapter's
     /// sensor sets) and print them beside the chapter's values. One run directory per
@@ -84,6 +138,12 @@ pub enum Command {
         /// Output root.
         #[arg(long, default_value = "out/reproduce")]
         out: PathBuf,
+        /// Also write each case's static figures.
+        #[arg(long)]
+        plots: bool,
+        /// rerun sinks (one recording per case).
+        #[command(flatten)]
+        rerun: RerunArgs,
     },
     /// Linearize a vehicle's design model at a point, solve the H∞ Riccati equation and
     /// print one JSON object: A, B, Q, L, r, rho, P, K (row-major nested arrays) and the
@@ -226,6 +286,10 @@ pub enum CliError {
         /// The run directory.
         dir: String,
     },
+    /// Telemetry could not be recorded or figures drawn (exit code 1; the run's own
+    /// files were written).
+    #[error(transparent)]
+    Telemetry(#[from] TelemetryError),
     /// Bad user input (exit code 2).
     #[error("invalid {what}: {value} ({why})")]
     Input {
@@ -244,7 +308,10 @@ impl CliError {
     pub fn exit_code(&self) -> i32 {
         match self {
             Self::Input { .. } | Self::Scenario(_) => 2,
-            Self::Output(_) | Self::NoSolution { .. } | Self::Validation { .. } => 1,
+            Self::Output(_)
+            | Self::NoSolution { .. }
+            | Self::Validation { .. }
+            | Self::Telemetry(_) => 1,
             Self::Incomplete { .. } => 3,
         }
     }
@@ -270,6 +337,8 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
             seed,
             out,
             resolved,
+            plots,
+            rerun,
         } => {
             let scenario = match resolved {
                 Some(path) => load_resolved(path, *seed)?,
@@ -288,14 +357,20 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
             let dir = out
                 .clone()
                 .unwrap_or_else(|| PathBuf::from("out").join(&scenario.world.world.name));
-            run_one(&scenario, &dir)
+            run_one_with(&scenario, &dir, rerun, *plots)
+        }
+        Command::Plot { dir } => {
+            let files = telemetry::plots::plot_run(dir)?;
+            Ok(format!("wrote {} in {}\n", files.join(", "), dir.display()))
         }
         Command::Reproduce {
             table,
             plant,
             worlds,
             out,
-        } => reproduce(*table, *plant, worlds, out),
+            plots,
+            rerun,
+        } => reproduce(*table, *plant, worlds, out, rerun, *plots),
         Command::Linearize {
             vehicle,
             state,
@@ -365,6 +440,21 @@ pub fn reproduce_tables(
     worlds: &Path,
     out: &Path,
 ) -> Result<Vec<ReproducedTable>, CliError> {
+    reproduce_tables_with(table, plant, worlds, out, &RerunArgs::default(), false)
+}
+
+/// [`reproduce_tables`] with rerun sinks (one recording per case) and figures.
+///
+/// # Errors
+/// As [`reproduce_tables`], and [`CliError::Telemetry`].
+pub fn reproduce_tables_with(
+    table: TableChoice,
+    plant: PlantChoice,
+    worlds: &Path,
+    out: &Path,
+    rerun: &RerunArgs,
+    plots: bool,
+) -> Result<Vec<ReproducedTable>, CliError> {
     let mut tables = Vec::new();
     let want = |t: TableChoice| table == t || table == TableChoice::All;
     let case = |world: &str, iz_scale: f64, dir: PathBuf| -> Result<[f64; 3], CliError> {
@@ -377,8 +467,11 @@ pub fn reproduce_tables(
             None,
         )?;
         s.world.mismatch.iz_scale = iz_scale;
-        let result = sim::run(&s)?;
-        output::write_run(&dir, &s, &result)?;
+        let case = dir
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let result = execute(&s, &dir, rerun.sink(Some(&case)), rerun.rerun_hz, plots)?;
         if result.summary.outcome != Outcome::Completed {
             return Err(CliError::Incomplete {
                 outcome: format!("{:?}", result.summary.outcome),
@@ -459,8 +552,16 @@ fn reproduce(
     plant: PlantChoice,
     worlds: &Path,
     out: &Path,
+    rerun: &RerunArgs,
+    plots: bool,
 ) -> Result<String, CliError> {
-    let tables = reproduce_tables(table, plant, worlds, out)?;
+    if let Some(dir) = &rerun.rerun_save {
+        std::fs::create_dir_all(dir).map_err(|source| OutputError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+    }
+    let tables = reproduce_tables_with(table, plant, worlds, out, rerun, plots)?;
     let mut s = String::new();
     for t in &tables {
         let title = if t.name == "truck" {
@@ -704,8 +805,57 @@ fn list(vehicles: &Path, worlds: &Path) -> Result<String, CliError> {
 /// # Errors
 /// [`CliError`].
 pub fn run_one(scenario: &Scenario, dir: &Path) -> Result<String, CliError> {
-    let result = sim::run(scenario)?;
-    output::write_run(dir, scenario, &result)?;
+    run_one_with(scenario, dir, &RerunArgs::default(), false)
+}
+
+/// Runs `scenario`, recording it to the rerun sink if one is given; writes its outputs
+/// into `dir` (then the recording, then the figures if `plots`).
+///
+/// # Errors
+/// [`CliError`]: bad scenario, unwritable outputs, a sink that cannot be opened.
+pub fn execute(
+    scenario: &Scenario,
+    dir: &Path,
+    sink: Option<Sink>,
+    poses_hz: f64,
+    plots: bool,
+) -> Result<sim::RunResult, CliError> {
+    let result = match sink {
+        None => {
+            let r = sim::run(scenario)?;
+            output::write_run(dir, scenario, &r)?;
+            r
+        }
+        Some(sink) => {
+            let name = dir.file_name().map_or_else(
+                || scenario.world.world.name.clone(),
+                |n| n.to_string_lossy().into_owned(),
+            );
+            let rec = telemetry::open(&sink, &name)?;
+            let mut recorder = RerunRecorder::new(rec, scenario, poses_hz)?;
+            let r = sim::run_observed(scenario, &mut recorder)?;
+            output::write_run(dir, scenario, &r)?;
+            recorder.finish(&r)?;
+            r
+        }
+    };
+    if plots {
+        telemetry::plots::plot_run(dir)?;
+    }
+    Ok(result)
+}
+
+/// [`run_one`] with rerun sinks and figures.
+///
+/// # Errors
+/// As [`run_one`], and [`CliError::Telemetry`].
+pub fn run_one_with(
+    scenario: &Scenario,
+    dir: &Path,
+    rerun: &RerunArgs,
+    plots: bool,
+) -> Result<String, CliError> {
+    let result = execute(scenario, dir, rerun.sink(None), rerun.rerun_hz, plots)?;
     let s = &result.summary;
     if s.outcome != Outcome::Completed {
         return Err(CliError::Incomplete {

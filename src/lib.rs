@@ -37,3 +37,4 @@ pub mod reference;
 pub mod sensors;
 pub mod sim;
 pub mod spec;
+pub mod telemetry;

@@ -25,6 +25,39 @@ pub enum PlantFault {
     Rollover,
 }
 
+/// Pose of one plant body in the world frame, for telemetry.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyPose {
+    /// Position, m.
+    pub translation: [f64; 3],
+    /// Orientation quaternion `[x, y, z, w]`.
+    pub rotation: [f64; 4],
+}
+
+impl BodyPose {
+    /// A pose on the ground plane: position `(x, y, z)` and heading `yaw` (rad).
+    #[must_use]
+    pub fn planar(x: f64, y: f64, z: f64, yaw: f64) -> Self {
+        let (s, c) = (0.5 * yaw).sin_cos();
+        Self {
+            translation: [x, y, z],
+            rotation: [0.0, 0.0, s, c],
+        }
+    }
+}
+
+/// What a plant shows of itself: its bodies' poses and its tire forces (telemetry only;
+/// nothing in the loop reads it).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PlantVisual {
+    /// Chassis bodies (the truck first, then the trailer), at their CoM.
+    pub chassis: Vec<BodyPose>,
+    /// Wheel bodies (spinning and steering), in corner order.
+    pub wheels: Vec<BodyPose>,
+    /// Tire forces: contact point and force vector (world), N.
+    pub tire_forces: Vec<([f64; 3], [f64; 3])>,
+}
+
 /// A truth plant.
 pub trait Plant {
     /// The truth state in the plant's own coordinates.
@@ -38,6 +71,8 @@ pub trait Plant {
     fn derivative(&self, u: &DVector<f64>) -> DVector<f64>;
     /// A short name for outputs (`"model"`, `"rapier"`).
     fn name(&self) -> &'static str;
+    /// Poses and forces for telemetry.
+    fn visual(&self) -> PlantVisual;
 }
 
 /// The design model (full form, the vehicle file's true parameters) integrated by RK4.
@@ -76,5 +111,24 @@ impl Plant for ModelPlant {
 
     fn name(&self) -> &'static str {
         "model"
+    }
+
+    fn visual(&self) -> PlantVisual {
+        // The design model has a point and a heading per body: one box each, on the
+        // ground plane (truck: at the rear axle and the trailer axle).
+        let x = &self.x;
+        let chassis = match &self.model {
+            AnyModel::TruckTrailer(_) => vec![
+                BodyPose::planar(x[0], x[1], 0.5, x[2]),
+                BodyPose::planar(x[3], x[4], 0.5, x[5]),
+            ],
+            AnyModel::TrailerAxle(_) => vec![BodyPose::planar(x[0], x[1], 0.5, x[2])],
+            AnyModel::Car(_) | AnyModel::Ws4(_) => vec![BodyPose::planar(x[0], x[1], 0.5, x[4])],
+            AnyModel::Velocity3(_) => Vec::new(),
+        };
+        PlantVisual {
+            chassis,
+            ..PlantVisual::default()
+        }
     }
 }

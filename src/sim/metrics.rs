@@ -223,6 +223,18 @@ impl Metrics {
         self.prev = Some((a * e + b * u_tilde, e.clone()));
     }
 
+    /// The two sides of the H∞ inequality (8.63) so far, `(2V(t) + ∫eᵀQe,
+    /// 2V(0) + ρ²∫‖d̃‖²)`; `None` for LQR (ρ = ∞).
+    #[must_use]
+    pub fn hinf_terms(&self) -> Option<(f64, f64)> {
+        self.rho.is_finite().then(|| {
+            (
+                2.0 * self.v_last + self.int_eqe,
+                2.0 * self.v0.unwrap_or(0.0) + self.rho * self.rho * self.int_d2,
+            )
+        })
+    }
+
     /// Records one sample of the model–plant gap `ẋ_truth − f_design(x_truth, u)`.
     pub fn record_gap(&mut self, gap: &DVector<f64>) {
         for (s, g) in self.gap_sq.iter_mut().zip(gap.iter()) {
@@ -272,14 +284,10 @@ impl Metrics {
             heading_rad: self.max[pose_idx[2]],
             hitch_rad: hitch.then_some(self.hitch_max),
         };
-        let hinf_bound = self.rho.is_finite().then(|| {
-            let lhs = 2.0 * self.v_last + self.int_eqe;
-            let rhs = 2.0 * self.v0.unwrap_or(0.0) + self.rho * self.rho * self.int_d2;
-            HinfBound {
-                lhs,
-                rhs,
-                holds: lhs <= rhs,
-            }
+        let hinf_bound = self.hinf_terms().map(|(lhs, rhs)| HinfBound {
+            lhs,
+            rhs,
+            holds: lhs <= rhs,
         });
         Summary {
             vehicle: s.vehicle.vehicle.name.clone(),

@@ -77,6 +77,25 @@ pub struct Row {
     pub lyapunov_v: f64,
     /// Riccati residual of this step (NaN on failure).
     pub riccati_residual: f64,
+    /// The H∞ inequality's left side so far, `2V(t) + ∫eᵀQe` (NaN for LQR).
+    pub hinf_lhs: f64,
+    /// Its right side so far, `2V(0) + ρ²∫‖d̃‖²` (NaN for LQR).
+    pub hinf_rhs: f64,
+}
+
+/// A read-only observer of the loop (telemetry): it sees each control step's row and
+/// the plant, and cannot change either.
+pub trait Observer {
+    /// Called once per control step, after the row is recorded.
+    fn step(&mut self, row: &Row, plant: &dyn Plant);
+}
+
+/// The observer that observes nothing.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoObserver;
+
+impl Observer for NoObserver {
+    fn step(&mut self, _row: &Row, _plant: &dyn Plant) {}
 }
 
 /// Everything a run produced.
@@ -92,6 +111,9 @@ pub struct RunResult {
     pub input_names: Vec<String>,
     /// The time series.
     pub rows: Vec<Row>,
+    /// Wall-clock time of each controller step, s (telemetry; not in the deterministic
+    /// outputs).
+    pub solve_times_s: Vec<f64>,
 }
 
 enum EstimatorBlock {
@@ -136,13 +158,24 @@ fn position_error(e: &DVector<f64>) -> f64 {
     e[0].hypot(e[1])
 }
 
-/// Runs a scenario on the model plant.
+/// Runs a scenario.
 ///
 /// # Errors
 /// [`ScenarioError::Unavailable`] when the vehicle's tuning does not fit its design
 /// model (validated files never do this).
-#[allow(clippy::too_many_lines)]
 pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
+    run_observed(scenario, &mut NoObserver)
+}
+
+/// Runs a scenario with `observer` watching every control step.
+///
+/// # Errors
+/// As [`run`].
+#[allow(clippy::too_many_lines)]
+pub fn run_observed(
+    scenario: &Scenario,
+    observer: &mut dyn Observer,
+) -> Result<RunResult, ScenarioError> {
     let wall = Instant::now();
     let setup = Setup::new(scenario);
     let w = &scenario.world;
@@ -262,6 +295,7 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
             &b,
             dt,
         );
+        let (hinf_lhs, hinf_rhs) = metrics.hinf_terms().unwrap_or((f64::NAN, f64::NAN));
         rows.push(Row {
             t_s: t,
             truth: truth.clone(),
@@ -270,7 +304,12 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
             input: u,
             lyapunov_v: step.lyapunov_v,
             riccati_residual: step.residual,
+            hinf_lhs,
+            hinf_rhs,
         });
+        if let Some(row) = rows.last() {
+            observer.step(row, plant.as_ref());
+        }
         if k == steps {
             break;
         }
@@ -330,6 +369,7 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
         state_names,
         input_names,
         rows,
+        solve_times_s: solve_times,
     })
 }
 

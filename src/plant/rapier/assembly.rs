@@ -160,6 +160,8 @@ pub struct Corner {
     pub last: Option<TireForces>,
     /// Normal load of the last step, N.
     pub normal_load_n: f64,
+    /// The last step's tire force: contact point and force (world), for telemetry.
+    pub last_force: ([f64; 3], [f64; 3]),
 }
 
 /// Wheel and tire data shared by the corners of a vehicle.
@@ -369,6 +371,7 @@ impl Builder<'_> {
                 damping_ns_per_m: damp,
                 last: None,
                 normal_load_n: c.static_load_n,
+                last_force: ([0.0; 3], [0.0; 3]),
             },
             link,
             spin_second,

@@ -28,7 +28,7 @@ use nalgebra::DVector;
 use rapier3d::prelude::*;
 
 use super::tire::{ContactState, TireForces, TireParams, tire_forces};
-use super::{Plant, PlantFault};
+use super::{BodyPose, Plant, PlantFault, PlantVisual};
 use crate::math::angle::wrap_pi;
 use crate::model::GRAVITY_MPS2;
 use crate::spec::vehicle::{VehicleKind, VehicleSpec};
@@ -57,16 +57,6 @@ pub struct PlantWorld {
     pub actuators: ActuatorSpec,
     /// Seed of the terrain profile.
     pub seed: u64,
-}
-
-/// Pose of one plant body for telemetry: translation and rotation (unit quaternion
-/// `[x, y, z, w]`) in the world frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BodyPose {
-    /// Position, m.
-    pub translation: [f64; 3],
-    /// Orientation quaternion `[x, y, z, w]`.
-    pub rotation: [f64; 4],
 }
 
 /// Where the design states are read on the bodies.
@@ -660,6 +650,10 @@ impl RapierPlant {
             let c = &mut self.corners[i];
             c.last = tf;
             c.normal_load_n = fz;
+            c.last_force = (
+                [d(point.x), d(point.y), d(point.z)],
+                [d(force.x), d(force.y), d(force.z)],
+            );
         }
     }
 
@@ -812,5 +806,14 @@ impl Plant for RapierPlant {
 
     fn name(&self) -> &'static str {
         "rapier"
+    }
+
+    fn visual(&self) -> PlantVisual {
+        let (chassis, wheels) = self.body_poses();
+        PlantVisual {
+            chassis,
+            wheels,
+            tire_forces: self.corners.iter().map(|c| c.last_force).collect(),
+        }
     }
 }

@@ -1,0 +1,365 @@
+//! Static SVG figures of a run, the chapter's figure kinds (Figs. 8.4–8.13, 8.22–8.33):
+//! the XY path (reference, actual, estimate), every state against its reference and
+//! estimate, the control inputs, and the estimation errors.
+//!
+//! [`plot_run`] reads a run directory's `series.csv` (and `summary.json` for the title),
+//! so it works on any run after the fact: `agvlab plot RUN_DIR`.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use super::TelemetryError;
+use crate::sim::output::write_atomic;
+
+/// The figures [`plot_run`] writes.
+pub const FIGURES: [&str; 4] = [
+    "fig_xy.svg",
+    "fig_states.svg",
+    "fig_inputs.svg",
+    "fig_estimation_error.svg",
+];
+
+/// A run's `series.csv` by column.
+#[derive(Debug, Clone, Default)]
+pub struct Series {
+    /// Column names in file order.
+    pub names: Vec<String>,
+    columns: HashMap<String, Vec<f64>>,
+}
+
+impl Series {
+    /// Parses `series.csv` text.
+    ///
+    /// # Errors
+    /// A message naming the line when a row does not fit the header.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let mut lines = text.lines();
+        let header = lines.next().ok_or("empty file")?;
+        let names: Vec<String> = header.split(',').map(str::to_owned).collect();
+        let mut cols: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+        for (i, line) in lines.enumerate() {
+            let fields: Vec<&str> = line.split(',').collect();
+            if fields.len() != names.len() {
+                return Err(format!(
+                    "line {}: {} fields, header has {}",
+                    i + 2,
+                    fields.len(),
+                    names.len()
+                ));
+            }
+            for (c, f) in cols.iter_mut().zip(fields) {
+                c.push(f.trim().parse::<f64>().unwrap_or(f64::NAN));
+            }
+        }
+        Ok(Self {
+            columns: names.iter().cloned().zip(cols).collect(),
+            names,
+        })
+    }
+
+    /// A column.
+    #[must_use]
+    pub fn get(&self, name: &str) -> Option<&[f64]> {
+        self.columns.get(name).map(Vec::as_slice)
+    }
+
+    /// The names after `prefix` (e.g. the states from `truth_`).
+    #[must_use]
+    pub fn with_prefix(&self, prefix: &str) -> Vec<String> {
+        self.names
+            .iter()
+            .filter_map(|n| n.strip_prefix(prefix).map(str::to_owned))
+            .collect()
+    }
+}
+
+/// One curve: label, colour, points.
+type Curve = (String, RGBColor, Vec<(f64, f64)>);
+
+const TRUTH: RGBColor = RGBColor(200, 40, 40);
+const REFERENCE: RGBColor = RGBColor(30, 30, 30);
+const ESTIMATE: RGBColor = RGBColor(40, 110, 220);
+
+/// Unit of a design-state or input name from its suffix.
+fn unit(name: &str) -> &'static str {
+    for (suffix, unit) in [
+        ("_mps", "m/s"),
+        ("_radps", "rad/s"),
+        ("_rad", "rad"),
+        ("_m", "m"),
+        ("_nm", "N·m"),
+        ("_n", "N"),
+    ] {
+        if name.ends_with(suffix) {
+            return unit;
+        }
+    }
+    ""
+}
+
+fn range(curves: &[Curve], axis: usize, square: bool) -> (f64, f64) {
+    let vals = curves
+        .iter()
+        .flat_map(|c| c.2.iter().map(move |p| if axis == 0 { p.0 } else { p.1 }))
+        .filter(|v| v.is_finite());
+    let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let span = (hi - lo).max(if square { 1.0 } else { 1e-6 });
+    let pad = 0.05 * span;
+    (lo - pad, hi + pad)
+}
+
+/// Draws `curves` in `area` with axis labels.
+fn panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    curves: &[Curve],
+    equal_axes: bool,
+) -> Result<(), String> {
+    let (mut x0, mut x1) = range(curves, 0, equal_axes);
+    let (mut y0, mut y1) = range(curves, 1, equal_axes);
+    if equal_axes {
+        // Same metres per pixel on both axes (roughly: the panels are near-square).
+        let half = 0.5 * (x1 - x0).max(y1 - y0);
+        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        (x0, x1, y0, y1) = (cx - half, cx + half, cy - half, cy + half);
+    }
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 16))
+        .margin(10)
+        .x_label_area_size(36)
+        .y_label_area_size(64)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (label, color, points) in curves {
+        let color = *color;
+        chart
+            .draw_series(LineSeries::new(
+                points
+                    .iter()
+                    .copied()
+                    .filter(|p| p.0.is_finite() && p.1.is_finite()),
+                color.stroke_width(2),
+            ))
+            .map_err(|e| e.to_string())?
+            .label(label.as_str())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
+    }
+    if curves.len() > 1 {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(160, 160, 160))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// A figure of `panels` (title, y label, curves), laid out in a grid of `cols` columns.
+fn grid_figure(
+    title: &str,
+    panels: &[(String, String, Vec<Curve>)],
+    cols: usize,
+    x_label: &str,
+) -> Result<String, String> {
+    let rows = panels.len().div_ceil(cols).max(1);
+    let (w, h) = (480 * cols, 300 * rows + 40);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(
+            &mut svg,
+            (
+                u32::try_from(w).unwrap_or(1920),
+                u32::try_from(h).unwrap_or(1200),
+            ),
+        )
+        .into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let root = root
+            .titled(title, ("sans-serif", 20))
+            .map_err(|e| e.to_string())?;
+        let areas = root.split_evenly((rows, cols));
+        for (area, (name, ylab, curves)) in areas.iter().zip(panels) {
+            panel(area, name, x_label, ylab, curves, false)?;
+        }
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
+}
+
+/// Writes the figures of the run in `dir` into `dir`; returns their file names.
+///
+/// # Errors
+/// [`TelemetryError::Plot`] naming the file when `series.csv` is missing or malformed
+/// or a figure cannot be written.
+#[allow(clippy::too_many_lines)]
+pub fn plot_run(dir: &Path) -> Result<Vec<String>, TelemetryError> {
+    let csv_path = dir.join("series.csv");
+    let fail = |file: &Path, message: String| TelemetryError::Plot {
+        file: file.display().to_string(),
+        message,
+    };
+    let text = std::fs::read_to_string(&csv_path).map_err(|e| fail(&csv_path, e.to_string()))?;
+    let s = Series::parse(&text).map_err(|m| fail(&csv_path, m))?;
+    let title = std::fs::read_to_string(dir.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .map_or_else(
+            || dir.display().to_string(),
+            |v| {
+                format!(
+                    "{} / {} / {} / plant {}",
+                    v["world"].as_str().unwrap_or("?"),
+                    v["controller"].as_str().unwrap_or("?"),
+                    v["estimator"].as_str().unwrap_or("?"),
+                    v["plant"].as_str().unwrap_or("?")
+                )
+            },
+        );
+    let t = s
+        .get("t_s")
+        .ok_or_else(|| fail(&csv_path, "no t_s column".to_owned()))?;
+    let states = s.with_prefix("truth_");
+    let inputs = s.with_prefix("u_");
+    let xy = |prefix: &str| -> Vec<(f64, f64)> {
+        match (
+            s.get(&format!(
+                "{prefix}_{}",
+                states.first().map_or("", String::as_str)
+            )),
+            s.get(&format!(
+                "{prefix}_{}",
+                states.get(1).map_or("", String::as_str)
+            )),
+        ) {
+            (Some(x), Some(y)) => x.iter().copied().zip(y.iter().copied()).collect(),
+            _ => Vec::new(),
+        }
+    };
+    let vs_t = |col: &str| -> Vec<(f64, f64)> {
+        s.get(col)
+            .map(|v| t.iter().copied().zip(v.iter().copied()).collect())
+            .unwrap_or_default()
+    };
+    let mut written = Vec::new();
+    let mut write = |name: &str, svg: Result<String, String>| -> Result<(), TelemetryError> {
+        let path = dir.join(name);
+        let svg = svg.map_err(|m| fail(&path, m))?;
+        write_atomic(dir, name, svg.as_bytes()).map_err(|e| fail(&path, e.to_string()))?;
+        written.push(name.to_owned());
+        Ok(())
+    };
+
+    // XY path.
+    let xy_curves: Vec<Curve> = vec![
+        ("estimate".to_owned(), ESTIMATE, xy("est")),
+        ("actual".to_owned(), TRUTH, xy("truth")),
+        ("reference".to_owned(), REFERENCE, xy("ref")),
+    ];
+    // Equal scales unless the path is long and thin (a lane change on 300 m).
+    let (xr, yr) = (range(&xy_curves, 0, false), range(&xy_curves, 1, false));
+    let aspect = (xr.1 - xr.0) / (yr.1 - yr.0).max(1e-9);
+    let equal = (0.25..=4.0).contains(&aspect);
+    let svg = (|| {
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, (720, 720)).into_drawing_area();
+            root.fill(&WHITE).map_err(|e| e.to_string())?;
+            let (xn, yn) = (
+                states.first().cloned().unwrap_or_default(),
+                states.get(1).cloned().unwrap_or_default(),
+            );
+            panel(
+                &root,
+                &format!("XY path — {title}"),
+                &format!("{xn} ({})", unit(&xn)),
+                &format!("{yn} ({})", unit(&yn)),
+                &xy_curves,
+                equal,
+            )?;
+            root.present().map_err(|e| e.to_string())?;
+        }
+        Ok(svg)
+    })();
+    write(FIGURES[0], svg)?;
+
+    // States against reference and estimate.
+    let panels: Vec<(String, String, Vec<Curve>)> = states
+        .iter()
+        .map(|n| {
+            (
+                n.clone(),
+                format!("{n} ({})", unit(n)),
+                vec![
+                    ("estimate".to_owned(), ESTIMATE, vs_t(&format!("est_{n}"))),
+                    ("actual".to_owned(), TRUTH, vs_t(&format!("truth_{n}"))),
+                    ("reference".to_owned(), REFERENCE, vs_t(&format!("ref_{n}"))),
+                ],
+            )
+        })
+        .collect();
+    write(
+        FIGURES[1],
+        grid_figure(&format!("States — {title}"), &panels, 2, "t (s)"),
+    )?;
+
+    // Inputs.
+    let panels: Vec<(String, String, Vec<Curve>)> = inputs
+        .iter()
+        .map(|n| {
+            (
+                n.clone(),
+                format!("{n} ({})", unit(n)),
+                vec![("applied".to_owned(), TRUTH, vs_t(&format!("u_{n}")))],
+            )
+        })
+        .collect();
+    write(
+        FIGURES[2],
+        grid_figure(&format!("Control inputs — {title}"), &panels, 1, "t (s)"),
+    )?;
+
+    // Estimation errors.
+    let panels: Vec<(String, String, Vec<Curve>)> = states
+        .iter()
+        .map(|n| {
+            let err = match (s.get(&format!("est_{n}")), s.get(&format!("truth_{n}"))) {
+                (Some(e), Some(x)) => t
+                    .iter()
+                    .zip(e.iter().zip(x))
+                    .map(|(t, (e, x))| (*t, e - x))
+                    .collect(),
+                _ => Vec::new(),
+            };
+            (
+                n.clone(),
+                format!("estimate − truth ({})", unit(n)),
+                vec![("error".to_owned(), ESTIMATE, err)],
+            )
+        })
+        .collect();
+    write(
+        FIGURES[3],
+        grid_figure(&format!("Estimation error — {title}"), &panels, 2, "t (s)"),
+    )?;
+    Ok(written)
+}

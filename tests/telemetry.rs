@@ -1,0 +1,203 @@
+//! Contract (issue 5): telemetry observes and never changes a run; a recording holds the
+//! documented entity tree with the expected rows per entity on the `sim_time` timeline;
+//! a saved `.rrd` is non-empty and, where the `rerun` CLI is installed, verifies; the
+//! static figures are written with real content; `--rerun-spawn` without a viewer fails
+//! with an install hint.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::{self, output};
+use agvlab::telemetry::{self, RerunRecorder, plots};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scenario(world: &str, secs: f64) -> Scenario {
+    let mut s = Scenario::load(
+        &root().join("worlds").join(format!("{world}.toml")),
+        None,
+        ControllerChoice::Hinf,
+        EstimatorChoice::HinfKf,
+        PlantChoice::Rapier,
+        None,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    s.world.world.duration_s = secs;
+    s
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("agvlab-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+/// Rows per entity of the recording store: (static rows, rows on `sim_time`).
+fn rows_per_entity(msgs: &[rerun::log::LogMsg]) -> BTreeMap<String, (usize, usize)> {
+    let mut out: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+    for msg in msgs {
+        if let rerun::log::LogMsg::ArrowMsg(store, arrow) = msg {
+            if store.kind() != rerun::StoreKind::Recording {
+                continue;
+            }
+            let chunk = rerun::log::Chunk::from_arrow_msg(arrow).expect("chunk");
+            let e = out.entry(chunk.entity_path().to_string()).or_default();
+            if chunk.is_static() {
+                e.0 += chunk.num_rows();
+            } else {
+                assert!(
+                    chunk.timelines().keys().any(|t| t.as_str() == "sim_time"),
+                    "{} is on sim_time",
+                    chunk.entity_path()
+                );
+                e.1 += chunk.num_rows();
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn telemetry_is_a_read_only_observer_and_logs_the_documented_tree() {
+    let s = scenario("car_path_3", 3.0);
+    let plain = sim::run(&s).expect("runs");
+    let (rec, storage) = rerun::RecordingStreamBuilder::new("agvlab-test")
+        .memory()
+        .expect("memory sink");
+    let mut recorder = RerunRecorder::new(rec, &s, 20.0).expect("recorder");
+    let observed = sim::run_observed(&s, &mut recorder).expect("runs");
+    recorder.finish(&observed).expect("finish");
+    // Same numbers with and without a sink.
+    assert_eq!(output::series_csv(&plain), output::series_csv(&observed));
+    assert_eq!(
+        serde_json::to_string(&plain.summary).ok(),
+        serde_json::to_string(&observed.summary).ok()
+    );
+
+    let rows = rows_per_entity(&storage.take());
+    let steps = observed.rows.len(); // 301 control steps at 100 Hz
+    assert_eq!(steps, 301);
+    for name in &observed.state_names {
+        for leaf in ["truth", "reference", "estimate"] {
+            let p = format!("/plots/state/{name}/{leaf}");
+            assert_eq!(rows.get(&p), Some(&(0, steps)), "{p}: {rows:?}");
+        }
+        let p = format!("/plots/estimation_error/{name}");
+        assert_eq!(rows.get(&p), Some(&(0, steps)), "{p}");
+    }
+    for name in &observed.input_names {
+        let p = format!("/plots/input/{name}");
+        assert_eq!(rows.get(&p), Some(&(0, steps)), "{p}");
+    }
+    for p in [
+        "/plots/lyapunov_v",
+        "/plots/hinf/lhs",
+        "/plots/hinf/rhs",
+        "/plots/riccati/residual",
+        "/plots/riccati/failure",
+        "/plots/riccati/solve_time_us",
+    ] {
+        assert_eq!(rows.get(p), Some(&(0, steps)), "{p}");
+    }
+    // Poses at 20 Hz of a 100 Hz loop: every 5th step, 61 frames, for the chassis and
+    // four wheels (the Rapier plant's own bodies), and the tire-force arrows.
+    let frames = steps.div_ceil(5);
+    for p in [
+        "/world/vehicle/chassis",
+        "/world/vehicle/wheel_fl",
+        "/world/vehicle/wheel_fr",
+        "/world/vehicle/wheel_rl",
+        "/world/vehicle/wheel_rr",
+    ] {
+        // A static shape and a transform per frame.
+        assert_eq!(rows.get(p), Some(&(1, frames)), "{p}");
+    }
+    assert_eq!(rows.get("/world/forces/tires"), Some(&(0, frames)));
+    for p in [
+        "/world",
+        "/world/ground",
+        "/world/reference",
+        "/world/trajectory/truth",
+        "/world/trajectory/estimate",
+    ] {
+        assert!(
+            rows.get(p).is_some_and(|r| r.0 > 0 && r.1 == 0),
+            "{p} is static: {rows:?}"
+        );
+    }
+}
+
+#[test]
+fn a_saved_recording_is_non_empty_and_verifies() {
+    let dir = temp_dir("rrd");
+    let file = dir.join("run.rrd");
+    let s = scenario("truck_setpoint_2", 2.0);
+    let rec = telemetry::open(&telemetry::Sink::Save(file.clone()), "truck").expect("save sink");
+    let mut recorder = RerunRecorder::new(rec, &s, 30.0).expect("recorder");
+    let r = sim::run_observed(&s, &mut recorder).expect("runs");
+    recorder.finish(&r).expect("finish");
+    let size = std::fs::metadata(&file).expect("written").len();
+    assert!(size > 10_000, "{size} bytes");
+    if telemetry::on_path("rerun") {
+        let out = std::process::Command::new("rerun")
+            .args(["rrd", "verify"])
+            .arg(&file)
+            .output()
+            .expect("rerun runs");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    } else {
+        eprintln!(
+            "note: no `rerun` CLI on PATH; skipped `rerun rrd verify` (pip install rerun-sdk==0.36.3)"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn plot_writes_the_chapter_figure_kinds() {
+    let dir = temp_dir("plots");
+    let s = scenario("car_path_2", 4.0);
+    let r = sim::run(&s).expect("runs");
+    output::write_run(&dir, &s, &r).expect("outputs");
+    let files = plots::plot_run(&dir).expect("figures");
+    assert_eq!(files, plots::FIGURES.to_vec());
+    for f in plots::FIGURES {
+        let svg = std::fs::read_to_string(dir.join(f)).expect("figure");
+        assert!(svg.starts_with("<svg") || svg.contains("<svg"), "{f}");
+        // Curves are polylines with hundreds of points, axes carry their labels.
+        let points = svg.matches(',').count();
+        assert!(points > 500, "{f}: {points}");
+        assert!(svg.contains("t (s)") || f == "fig_xy.svg", "{f}");
+    }
+    let xy = std::fs::read_to_string(dir.join("fig_xy.svg")).expect("xy");
+    assert!(xy.contains("reference") && xy.contains("actual") && xy.contains("estimate"));
+    // A directory without a series names the missing file.
+    let err = plots::plot_run(&dir.join("nothing")).expect_err("no series");
+    assert!(err.to_string().contains("series.csv"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn spawn_without_a_viewer_says_how_to_install_one() {
+    let dir = temp_dir("spawn");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_agvlab"))
+        .env("PATH", "")
+        .arg("run")
+        .arg(root().join("worlds/car_path_1.toml"))
+        .args(["--rerun-spawn", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("pip install rerun-sdk"), "{err}");
+    let _ = std::fs::remove_dir_all(Path::new(&dir));
+}
