@@ -241,3 +241,67 @@ fn a_top_heavy_car_rolls_over_and_the_run_says_so() {
     assert_eq!(out.status.code(), Some(3));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_disturbance_force_pushes_the_chassis_as_newton_says() {
+    use agvlab::spec::world::{DisturbanceChannel, DisturbanceKind, DisturbanceSpec};
+    let spec = car();
+    let push = |fx: f64| PlantWorld {
+        disturbances: vec![DisturbanceSpec {
+            kind: DisturbanceKind::Step,
+            channel: DisturbanceChannel::Fx,
+            magnitude: fx,
+            start_s: 0.5,
+            end_s: None,
+            period_s: None,
+            ramp_s: None,
+            bandwidth_hz: None,
+        }],
+        ..PlantWorld::default()
+    };
+    let (free, _) = drive(&spec, &push(0.0), 10.0, 0.0, 0.0, 1.5);
+    let (pushed, _) = drive(&spec, &push(1000.0), 10.0, 0.0, 0.0, 1.5);
+    let gain = |h: &[DVector<f64>]| h[1499][2] - h[499][2];
+    let dv = gain(&pushed) - gain(&free);
+    // Δv = F t / (m + ΣI_w/R²) over the second after the step.
+    let (m, r, iw) = (
+        spec.chassis.mass_kg,
+        spec.wheels.radius_m,
+        spec.wheels.inertia_kgm2,
+    );
+    let expected = 1000.0 * 1.0 / (m + 4.0 * iw / (r * r));
+    eprintln!("Δv {dv:.4} vs {expected:.4} m/s");
+    assert!(
+        (dv - expected).abs() < 0.05 * expected,
+        "{dv} vs {expected}"
+    );
+}
+
+#[test]
+fn band_limited_noise_has_its_standard_deviation_and_window() {
+    use agvlab::spec::world::{DisturbanceChannel, DisturbanceKind, DisturbanceSpec};
+    let d = DisturbanceSpec {
+        kind: DisturbanceKind::Noise,
+        channel: DisturbanceChannel::Mz,
+        magnitude: 300.0,
+        start_s: 1.0,
+        end_s: Some(201.0),
+        period_s: None,
+        ramp_s: None,
+        bandwidth_hz: Some(2.0),
+    };
+    let samples: Vec<f64> = (0..20_000)
+        .map(|k| d.value(1.0 + f64::from(k) * 0.01, 7, 0))
+        .collect();
+    #[allow(clippy::cast_precision_loss)]
+    let n = samples.len() as f64;
+    let mean = samples.iter().sum::<f64>() / n;
+    let std = (samples.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
+    eprintln!("noise mean {mean:.2}, std {std:.2}");
+    assert!((std - 300.0).abs() < 0.15 * 300.0, "{std}");
+    assert_eq!(d.value(0.5, 7, 0), 0.0);
+    assert_eq!(d.value(202.0, 7, 0), 0.0);
+    // Same seed, same values; another seed, others.
+    assert_eq!(d.value(3.3, 7, 0), d.value(3.3, 7, 0));
+    assert_ne!(d.value(3.3, 7, 0), d.value(3.3, 8, 0));
+}

@@ -201,3 +201,27 @@ fn spawn_without_a_viewer_says_how_to_install_one() {
     assert!(err.contains("pip install rerun-sdk"), "{err}");
     let _ = std::fs::remove_dir_all(Path::new(&dir));
 }
+
+#[test]
+fn the_truck_recording_has_its_trailer_hitch_and_six_wheels() {
+    let s = scenario("truck_setpoint_2", 1.0);
+    let (rec, storage) = rerun::RecordingStreamBuilder::new("agvlab-test")
+        .memory()
+        .expect("memory sink");
+    let mut recorder = RerunRecorder::new(rec, &s, 100.0).expect("recorder");
+    let r = sim::run_observed(&s, &mut recorder).expect("runs");
+    recorder.finish(&r).expect("finish");
+    let rows = rows_per_entity(&storage.take());
+    let frames = r.rows.len(); // poses at the control rate
+    for p in [
+        "/world/vehicle/chassis",
+        "/world/vehicle/trailer",
+        "/world/vehicle/wheel_tl",
+        "/world/vehicle/wheel_tr",
+    ] {
+        assert_eq!(rows.get(p), Some(&(1, frames)), "{p}: {rows:?}");
+    }
+    assert_eq!(rows.get("/world/vehicle/hitch"), Some(&(0, frames)));
+    // The truck's design states are the trailer axle's.
+    assert!(rows.contains_key("/plots/state/psi_rad/truth"), "{rows:?}");
+}

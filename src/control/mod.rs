@@ -4,7 +4,10 @@
 //! - [`hinf::HinfController`]: the chapter's nonlinear H∞ controller (Jacobian
 //!   linearization at `(x̂, u_prev)` and a Riccati solve at every step); with
 //!   `ρ = ∞` it is the LQR baseline ([`hinf::HinfTuning::lqr`]).
+//! - [`flatness::FlatnessController`]: flatness-based velocity control of the 3-DOF
+//!   model (§8.5.3), with the disturbance observer's compensation.
 
+pub mod flatness;
 pub mod hinf;
 
 use nalgebra::DVector;

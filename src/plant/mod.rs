@@ -56,6 +56,10 @@ pub struct PlantVisual {
     pub wheels: Vec<BodyPose>,
     /// Tire forces: contact point and force vector (world), N.
     pub tire_forces: Vec<([f64; 3], [f64; 3])>,
+    /// The hitch point (truck), world, m.
+    pub hitch: Option<[f64; 3]>,
+    /// The applied disturbance force: point and vector (world), N.
+    pub disturbance: Option<([f64; 3], [f64; 3])>,
 }
 
 /// A truth plant.
@@ -117,6 +121,7 @@ impl Plant for ModelPlant {
         // The design model has a point and a heading per body: one box each, on the
         // ground plane (truck: at the rear axle and the trailer axle).
         let x = &self.x;
+        let hitch = matches!(self.model, AnyModel::TruckTrailer(_)).then(|| [x[0], x[1], 0.5]);
         let chassis = match &self.model {
             AnyModel::TruckTrailer(_) => vec![
                 BodyPose::planar(x[0], x[1], 0.5, x[2]),
@@ -128,6 +133,7 @@ impl Plant for ModelPlant {
         };
         PlantVisual {
             chassis,
+            hitch,
             ..PlantVisual::default()
         }
     }

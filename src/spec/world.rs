@@ -13,6 +13,9 @@
 //! [[ground.patches]] x_min_m, x_max_m, y_min_m, y_max_m, friction_coefficient,
 //!                   cornering_scale (wet or icy areas)
 //! [actuators]       the Rapier plant's actuator dynamics: lag_s (first order), delay_s
+//! [[disturbances]]  unmodelled forces on the Rapier chassis: kind = step | sine | ramp |
+//!                   noise, channel = fx | fy | mz (body frame), magnitude, start_s, end_s,
+//!                   period_s (sine), ramp_s (ramp), bandwidth_hz (noise)
 //! ```
 
 use std::path::Path;
@@ -282,6 +285,100 @@ impl SurfacePatch {
     }
 }
 
+/// Shape of a disturbance in time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DisturbanceKind {
+    /// `magnitude` from `start_s` to `end_s`.
+    Step,
+    /// `magnitude · sin(2π (t − start_s) / period_s)`.
+    Sine,
+    /// From 0 at `start_s` to `magnitude` over `ramp_s`, then held.
+    Ramp,
+    /// Seeded band-limited noise (flat spectrum up to `bandwidth_hz`), standard
+    /// deviation `magnitude`.
+    Noise,
+}
+
+/// Where a disturbance acts on the (first) chassis, body frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DisturbanceChannel {
+    /// Longitudinal force, N.
+    Fx,
+    /// Lateral force, N.
+    Fy,
+    /// Yaw torque, N·m.
+    Mz,
+}
+
+/// One `[[disturbances]]` entry.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbanceSpec {
+    /// Time shape.
+    pub kind: DisturbanceKind,
+    /// Force or torque channel.
+    pub channel: DisturbanceChannel,
+    /// Level, amplitude, final value or standard deviation (N or N·m).
+    pub magnitude: f64,
+    /// Start, s.
+    #[serde(default)]
+    pub start_s: f64,
+    /// End, s (default: the end of the run).
+    pub end_s: Option<f64>,
+    /// Sine period, s.
+    pub period_s: Option<f64>,
+    /// Ramp duration, s.
+    pub ramp_s: Option<f64>,
+    /// Noise bandwidth, Hz.
+    pub bandwidth_hz: Option<f64>,
+}
+
+/// Sinusoids in the band-limited noise.
+const NOISE_COMPONENTS: usize = 24;
+
+impl DisturbanceSpec {
+    /// The value at time `t` (the noise phases and frequencies come from `seed` and the
+    /// entry's index `index`, so a run is reproducible).
+    #[must_use]
+    pub fn value(&self, t: f64, seed: u64, index: usize) -> f64 {
+        if t < self.start_s || self.end_s.is_some_and(|e| t > e) {
+            return 0.0;
+        }
+        let tau = t - self.start_s;
+        match self.kind {
+            DisturbanceKind::Step => self.magnitude,
+            DisturbanceKind::Sine => {
+                let p = self.period_s.unwrap_or(1.0);
+                self.magnitude * (std::f64::consts::TAU * tau / p).sin()
+            }
+            DisturbanceKind::Ramp => {
+                let r = self.ramp_s.unwrap_or(1.0);
+                self.magnitude * (tau / r).min(1.0)
+            }
+            DisturbanceKind::Noise => {
+                use rand::{Rng, SeedableRng};
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
+                    seed ^ 0xd157_0c4b_a5e1_u64.wrapping_mul(index as u64 + 1),
+                );
+                let band = self.bandwidth_hz.unwrap_or(1.0);
+                // Equal-power sinusoids at random frequencies in (0, band]: the sum has
+                // standard deviation `magnitude`.
+                #[allow(clippy::cast_precision_loss)]
+                let amp = self.magnitude * (2.0 / NOISE_COMPONENTS as f64).sqrt();
+                (0..NOISE_COMPONENTS)
+                    .map(|_| {
+                        let f = band * (1.0 - rng.random::<f64>());
+                        let ph = std::f64::consts::TAU * rng.random::<f64>();
+                        amp * (std::f64::consts::TAU * f * tau + ph).sin()
+                    })
+                    .sum()
+            }
+        }
+    }
+}
+
 /// `[actuators]`: actuator dynamics of the Rapier plant, on every input channel (steer
 /// angles and drive torque or force), unknown to the controllers.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -330,6 +427,9 @@ pub struct WorldSpec {
     /// `[actuators]`.
     #[serde(default)]
     pub actuators: ActuatorSpec,
+    /// `[[disturbances]]`.
+    #[serde(default)]
+    pub disturbances: Vec<DisturbanceSpec>,
 }
 
 impl WorldSpec {
@@ -597,6 +697,26 @@ impl WorldSpec {
         let a = &self.actuators;
         c.within("actuators", "lag_s", a.lag_s, 0.0, 2.0);
         c.within("actuators", "delay_s", a.delay_s, 0.0, 1.0);
+        for (i, d) in self.disturbances.iter().enumerate() {
+            let t = format!("disturbances[{i}]");
+            c.within(&t, "magnitude", d.magnitude, -1e6, 1e6);
+            c.non_negative(&t, "start_s", d.start_s);
+            if let Some(e) = d.end_s
+                && !(e > d.start_s)
+            {
+                c.fail(&t, "end_s", e, "must be > start_s");
+            }
+            let need = |c: &mut Check<'_>, key: &str, v: Option<f64>, what: &str| match v {
+                Some(v) => c.positive(&t, key, v),
+                None => c.fail(&t, key, "", format!("required for kind = \"{what}\"")),
+            };
+            match d.kind {
+                DisturbanceKind::Step => {}
+                DisturbanceKind::Sine => need(c, "period_s", d.period_s, "sine"),
+                DisturbanceKind::Ramp => need(c, "ramp_s", d.ramp_s, "ramp"),
+                DisturbanceKind::Noise => need(c, "bandwidth_hz", d.bandwidth_hz, "noise"),
+            }
+        }
     }
 
     /// Control steps in the run.

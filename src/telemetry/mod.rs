@@ -14,8 +14,10 @@
 //! world/trajectory/{truth,estimate}   driven and estimated paths (static, whole run)
 //! world/vehicle/chassis               box, pose per frame (truck: the truck)
 //! world/vehicle/trailer               box, pose per frame (truck)
+//! world/vehicle/hitch                 the hitch point per frame (truck)
 //! world/vehicle/wheel_{fl,fr,rl,rr,tl,tr}  cylinders that spin and steer (Rapier plant)
 //! world/forces/tires                  tire force arrows at the contact points
+//! world/forces/disturbance            the world's disturbance force on the chassis
 //! plots/state/<state>/{truth,reference,estimate}
 //! plots/input/<input>
 //! plots/estimation_error/<state>
@@ -130,6 +132,8 @@ struct Frames {
     chassis: Vec<Vec<BodyPose>>,
     wheels: Vec<Vec<BodyPose>>,
     forces: Vec<Vec<([f64; 3], [f64; 3])>>,
+    hitch: Vec<[f64; 3]>,
+    disturbance: Vec<([f64; 3], [f64; 3])>,
 }
 
 /// Records a run to rerun: an [`Observer`] during the run, [`Self::finish`] after it.
@@ -430,6 +434,33 @@ impl RerunRecorder {
             )
             .map_err(rr)?;
         }
+        if !f.disturbance.is_empty() && f.disturbance.len() == f.times.len() {
+            let arrows = rerun::Arrows3D::update_fields()
+                .with_vectors(
+                    f.disturbance
+                        .iter()
+                        .map(|(_, v)| f32s(v.map(|x| x * FORCE_SCALE_M_PER_N))),
+                )
+                .with_origins(f.disturbance.iter().map(|(o, _)| f32s(*o)))
+                .with_colors([rerun::Color::from_rgb(230, 120, 20)].repeat(f.disturbance.len()));
+            rec.send_columns(
+                "world/forces/disturbance",
+                [ftime()],
+                arrows.columns_of_unit_batches().map_err(rr)?,
+            )
+            .map_err(rr)?;
+        }
+        if !f.hitch.is_empty() && f.hitch.len() == f.times.len() {
+            let points = rerun::Points3D::update_fields()
+                .with_positions(f.hitch.iter().map(|p| f32s(*p)))
+                .with_radii([0.12f32].repeat(f.hitch.len()));
+            rec.send_columns(
+                "world/vehicle/hitch",
+                [ftime()],
+                points.columns_of_unit_batches().map_err(rr)?,
+            )
+            .map_err(rr)?;
+        }
         self.blueprint(result)?;
         rec.flush_blocking().map_err(rr)?;
         Ok(())
@@ -491,6 +522,12 @@ impl Observer for RerunRecorder {
         self.frames.chassis.push(v.chassis);
         self.frames.wheels.push(v.wheels);
         self.frames.forces.push(v.tire_forces);
+        if let Some(h) = v.hitch {
+            self.frames.hitch.push(h);
+        }
+        if let Some(d) = v.disturbance {
+            self.frames.disturbance.push(d);
+        }
     }
 }
 

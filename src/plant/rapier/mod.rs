@@ -32,7 +32,7 @@ use super::{BodyPose, Plant, PlantFault, PlantVisual};
 use crate::math::angle::wrap_pi;
 use crate::model::GRAVITY_MPS2;
 use crate::spec::vehicle::{VehicleKind, VehicleSpec};
-use crate::spec::world::{ActuatorSpec, GroundSpec};
+use crate::spec::world::{ActuatorSpec, DisturbanceChannel, DisturbanceSpec, GroundSpec};
 use actuation::{ActuatorDynamics, RateLimited, TruckAdapter};
 use assembly::{Builder, Corner, CornerDef, Steer, Unit, UnitDef, WheelDef, d, r};
 use ground::Ground;
@@ -55,8 +55,10 @@ pub struct PlantWorld {
     pub ground: GroundSpec,
     /// Actuator lag and delay.
     pub actuators: ActuatorSpec,
-    /// Seed of the terrain profile.
+    /// Seed of the terrain profile and the disturbance noise.
     pub seed: u64,
+    /// Unmodelled forces and torques on the (first) chassis.
+    pub disturbances: Vec<DisturbanceSpec>,
 }
 
 /// Where the design states are read on the bodies.
@@ -96,6 +98,14 @@ pub struct RapierPlant {
     steer_rear: RateLimited,
     steer_set: (f64, f64),
     adapter: Option<TruckAdapter>,
+    /// The hitch point in the trailer's unit frame (truck).
+    hitch_local: Option<Vector>,
+    disturbances: Vec<DisturbanceSpec>,
+    seed: u64,
+    /// Simulated time, s.
+    t_s: f64,
+    /// The disturbance applied in the last step, body frame `[F_x, F_y, M_z]`.
+    last_disturbance: [f64; 3],
     drag_kg_per_m: f64,
     truth: DVector<f64>,
     prev_truth: DVector<f64>,
@@ -408,6 +418,11 @@ impl RapierPlant {
             steer_rear: RateLimited::new(0.0, rate, max_rear),
             steer_set: (0.0, 0.0),
             adapter,
+            hitch_local: hitch.map(|h| h.1),
+            disturbances: world.disturbances.clone(),
+            seed: world.seed,
+            t_s: 0.0,
+            last_disturbance: [0.0; 3],
             drag_kg_per_m: spec.aero.as_ref().map_or(0.0, |a| a.drag_kg_per_m),
             truth: x0.clone(),
             prev_truth: x0.clone(),
@@ -712,6 +727,37 @@ impl RapierPlant {
         }
     }
 
+    /// The world's disturbances at the current time, on the first chassis' CoM (forces
+    /// in its body frame, the torque about the vertical).
+    fn apply_disturbances(&mut self) {
+        if self.disturbances.is_empty() {
+            return;
+        }
+        let mut d = [0.0; 3];
+        for (i, spec) in self.disturbances.iter().enumerate() {
+            let v = spec.value(self.t_s, self.seed, i);
+            match spec.channel {
+                DisturbanceChannel::Fx => d[0] += v,
+                DisturbanceChannel::Fy => d[1] += v,
+                DisturbanceChannel::Mz => d[2] += v,
+            }
+        }
+        self.last_disturbance = d;
+        if let Some(h) = self.units.first().map(|u| u.chassis)
+            && let Some(rb) = self.bodies.get_mut(h)
+        {
+            let f = *rb.rotation() * Vector::new(r(d[0]), r(d[1]), 0.0);
+            rb.add_force(f, false);
+            rb.add_torque(Vector::new(0.0, 0.0, r(d[2])), false);
+        }
+    }
+
+    /// The disturbance of the last step, body frame `[F_x (N), F_y (N), M_z (N·m)]`.
+    #[must_use]
+    pub fn disturbance(&self) -> [f64; 3] {
+        self.last_disturbance
+    }
+
     /// Aerodynamic drag `−c_a V|V|` along the first chassis' heading, at its CoM.
     fn apply_drag(&mut self) {
         if self.drag_kg_per_m == 0.0 {
@@ -778,7 +824,9 @@ impl Plant for RapierPlant {
         }
         self.apply_bump_stops();
         self.apply_drag();
+        self.apply_disturbances();
         self.raw_step();
+        self.t_s += dt_secs;
         let next = self.read_truth();
         if !next.iter().all(|v| v.is_finite()) {
             return Err(PlantFault::NonFinite);
@@ -810,10 +858,27 @@ impl Plant for RapierPlant {
 
     fn visual(&self) -> PlantVisual {
         let (chassis, wheels) = self.body_poses();
+        let hitch = self.hitch_local.and_then(|h| {
+            self.unit_body(1).map(|(u, rb)| {
+                let p = u.point(rb, h);
+                [d(p.x), d(p.y), d(p.z)]
+            })
+        });
+        let disturbance = (!self.disturbances.is_empty())
+            .then(|| self.unit_body(0))
+            .flatten()
+            .map(|(_, rb)| {
+                let dist = self.last_disturbance;
+                let f = *rb.rotation() * Vector::new(r(dist[0]), r(dist[1]), 0.0);
+                let o = rb.translation();
+                ([d(o.x), d(o.y), d(o.z)], [d(f.x), d(f.y), d(f.z)])
+            });
         PlantVisual {
             chassis,
             wheels,
             tire_forces: self.corners.iter().map(|c| c.last_force).collect(),
+            hitch,
+            disturbance,
         }
     }
 }
