@@ -33,6 +33,15 @@ pub struct Cli {
     pub command: Command,
 }
 
+/// A switch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum OnOff {
+    /// On.
+    On,
+    /// Off.
+    Off,
+}
+
 /// rerun sinks of `run` and `reproduce` (no sink by default).
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct RerunArgs {
@@ -112,6 +121,9 @@ pub enum Command {
         /// Also write the static figures (as `agvlab plot`).
         #[arg(long)]
         plots: bool,
+        /// Flatness control: compensate the observer's disturbance estimate.
+        #[arg(long, value_enum, default_value_t = OnOff::On)]
+        compensate: OnOff,
         /// rerun sinks.
         #[command(flatten)]
         rerun: RerunArgs,
@@ -338,9 +350,10 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
             out,
             resolved,
             plots,
+            compensate,
             rerun,
         } => {
-            let scenario = match resolved {
+            let mut scenario = match resolved {
                 Some(path) => load_resolved(path, *seed)?,
                 None => {
                     let world = world.as_deref().unwrap_or_else(|| Path::new(""));
@@ -354,9 +367,15 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
                     )?
                 }
             };
+            if resolved.is_none() {
+                scenario.run.compensate = *compensate == OnOff::On;
+            }
             let dir = out
                 .clone()
                 .unwrap_or_else(|| PathBuf::from("out").join(&scenario.world.world.name));
+            if scenario.run.controller == ControllerChoice::Flatness {
+                return run_velocity(&scenario, &dir);
+            }
             run_one_with(&scenario, &dir, rerun, *plots)
         }
         Command::Plot { dir } => {
@@ -843,6 +862,47 @@ pub fn execute(
         telemetry::plots::plot_run(dir)?;
     }
     Ok(result)
+}
+
+/// Runs a velocity scenario (flatness + DFKF), writes its outputs into `dir`, and
+/// returns the report.
+///
+/// # Errors
+/// [`CliError`]; an incomplete run is [`CliError::Incomplete`] after its files are
+/// written.
+pub fn run_velocity(scenario: &Scenario, dir: &Path) -> Result<String, CliError> {
+    let r = sim::velocity::run(scenario)?;
+    sim::velocity::write(dir, scenario, &r)?;
+    let s = &r.summary;
+    if s.outcome != Outcome::Completed {
+        return Err(CliError::Incomplete {
+            outcome: format!("{:?}", s.outcome),
+            dir: dir.display().to_string(),
+        });
+    }
+    Ok(format!(
+        "{} / {} / flatness + dfkf / compensate {} / plant {} / seed {}\n\
+         RMSE  V_x {:.4} m/s  V_y {:.4} m/s  r {:.5} rad/s\n\
+         disturbance f_a: RMS {:.4}, estimation RMSE {:.4} ({:.1} %)\n\
+         disturbance f_b: RMS {:.1}, estimation RMSE {:.1} ({:.1} %)\n\
+         outputs in {} ({:.2} s wall)\n",
+        s.world,
+        s.vehicle,
+        if s.compensate { "on" } else { "off" },
+        s.plant,
+        s.seed,
+        s.rmse.vx_mps,
+        s.rmse.vy_mps,
+        s.rmse.yaw_rate_radps,
+        s.disturbance_rms.f_a,
+        s.disturbance_rmse.f_a,
+        100.0 * s.disturbance_rmse.f_a / s.disturbance_rms.f_a,
+        s.disturbance_rms.f_b,
+        s.disturbance_rmse.f_b,
+        100.0 * s.disturbance_rmse.f_b / s.disturbance_rms.f_b,
+        dir.display(),
+        r.wall_s
+    ))
 }
 
 /// [`run_one`] with rerun sinks and figures.

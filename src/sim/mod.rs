@@ -9,6 +9,7 @@
 pub mod metrics;
 pub mod output;
 pub mod scenario;
+pub mod velocity;
 
 use std::time::Instant;
 
@@ -50,6 +51,12 @@ pub enum Outcome {
         t_s: f64,
         /// Distance covered in the window, m.
         moved_m: f64,
+    },
+    /// The flatness law could not be evaluated (`V_x` below the model's minimum, or
+    /// `det Δ ≈ 0`).
+    FlatnessSingular {
+        /// Simulated time of the event, s.
+        t_s: f64,
     },
     /// Tracking error beyond 25 m: the loop has lost the vehicle (runaway).
     Diverged {
@@ -220,6 +227,11 @@ pub fn run_observed(
     let x0_design = setup.design_state(plant.truth());
     let mut estimator = match scenario.run.estimator {
         EstimatorChoice::Truth => EstimatorBlock::Truth,
+        EstimatorChoice::Dfkf => {
+            return Err(ScenarioError::Unavailable(
+                "the dfkf observer runs in the velocity loop (--controller flatness)".to_owned(),
+            ));
+        }
         EstimatorChoice::HinfKf | EstimatorChoice::Ekf => EstimatorBlock::Filter(Box::new(
             HinfKalmanFilter::new(design, x0_design, scenario.filter_config()),
         )),

@@ -30,6 +30,8 @@ pub enum ControllerChoice {
     HinfLiteral,
     /// LQR: the same block with ρ = ∞.
     Lqr,
+    /// Flatness-based velocity control (§8.5; worlds with `path = "velocity"`, car).
+    Flatness,
 }
 
 /// Which estimator runs.
@@ -42,6 +44,8 @@ pub enum EstimatorChoice {
     Ekf,
     /// Perfect state feedback (the estimator is bypassed; for diagnosis only).
     Truth,
+    /// The derivative-free Kalman filter disturbance observer (with `flatness`).
+    Dfkf,
 }
 
 /// Which truth plant runs.
@@ -62,6 +66,7 @@ impl ControllerChoice {
             Self::Hinf => "hinf",
             Self::HinfLiteral => "hinf-literal",
             Self::Lqr => "lqr",
+            Self::Flatness => "flatness",
         }
     }
 }
@@ -74,6 +79,7 @@ impl EstimatorChoice {
             Self::HinfKf => "hinf-kf",
             Self::Ekf => "ekf",
             Self::Truth => "truth",
+            Self::Dfkf => "dfkf",
         }
     }
 }
@@ -100,6 +106,13 @@ pub struct Choices {
     pub plant: PlantChoice,
     /// Seed of every random stream (the world's unless overridden).
     pub seed: u64,
+    /// Flatness control: subtract the observer's disturbance estimate (`--compensate`).
+    #[serde(default = "yes")]
+    pub compensate: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// Everything a run needs, fully resolved (this is what `scenario.resolved.toml` holds).
@@ -152,12 +165,28 @@ impl Scenario {
         let vehicle_spec = VehicleSpec::load(&vehicle_path)?;
         world.check_vehicle(world_path, vehicle_spec.vehicle.kind)?;
         let seed = seed.unwrap_or(world.world.seed);
+        let velocity = world.reference.path == crate::spec::world::PathKind::Velocity;
+        let flatness = controller == ControllerChoice::Flatness;
+        if flatness != (estimator == EstimatorChoice::Dfkf) {
+            return Err(ScenarioError::Unavailable(
+                "--controller flatness runs with --estimator dfkf (and dfkf only with flatness)"
+                    .to_owned(),
+            ));
+        }
+        if flatness && !velocity {
+            return Err(ScenarioError::Unavailable(format!(
+                "--controller flatness needs velocity setpoints: {} has path = \"{}\", not \"velocity\"",
+                world_path.display(),
+                world.reference.path.as_str()
+            )));
+        }
         Ok(Self {
             run: Choices {
                 controller,
                 estimator,
                 plant,
                 seed,
+                compensate: true,
             },
             vehicle_file: vehicle_path.display().to_string(),
             world_file: world_path.display().to_string(),
@@ -174,6 +203,7 @@ impl Scenario {
             ControllerChoice::Hinf => {}
             ControllerChoice::HinfLiteral => t.law = ControlLaw::Literal,
             ControllerChoice::Lqr => t = t.lqr(),
+            ControllerChoice::Flatness => {}
         }
         t
     }

@@ -249,6 +249,35 @@ pub struct EstimatorTable {
     pub theta: f64,
 }
 
+/// `[flatness]`: the flatness controller and its disturbance observer (car, §8.5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlatnessTable {
+    /// Error poles: `y₁` at `−poles[0]`, a double `y₂` pole at `−poles[1]`, 1/s.
+    #[serde(default = "default_flat_poles")]
+    pub poles: [f64; 2],
+    /// Observer white-noise density on `f̈_a` ((m/s³)²·s) and on `f̈_b` per unit
+    /// `(L_f m)² + I_z²`.
+    #[serde(default = "default_flat_jerk")]
+    pub disturbance_jerk_density: [f64; 2],
+}
+
+fn default_flat_poles() -> [f64; 2] {
+    [2.0, 3.0]
+}
+fn default_flat_jerk() -> [f64; 2] {
+    [1.0, 1e4]
+}
+
+impl Default for FlatnessTable {
+    fn default() -> Self {
+        Self {
+            poles: default_flat_poles(),
+            disturbance_jerk_density: default_flat_jerk(),
+        }
+    }
+}
+
 /// A whole vehicle file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -280,6 +309,9 @@ pub struct VehicleSpec {
     pub controller: ControllerTable,
     /// `[estimator]`.
     pub estimator: EstimatorTable,
+    /// `[flatness]` (optional; car).
+    #[serde(default)]
+    pub flatness: FlatnessTable,
 }
 
 impl VehicleSpec {
@@ -510,6 +542,18 @@ impl VehicleSpec {
             true,
         );
         c.non_negative("estimator", "theta", self.estimator.theta);
+        for (i, p) in self.flatness.poles.iter().enumerate() {
+            c.within("flatness", &format!("poles[{i}]"), *p, 1e-3, 100.0);
+        }
+        for (i, q) in self.flatness.disturbance_jerk_density.iter().enumerate() {
+            c.within(
+                "flatness",
+                &format!("disturbance_jerk_density[{i}]"),
+                *q,
+                1e-9,
+                1e9,
+            );
+        }
     }
 
     /// The design-model form.

@@ -69,6 +69,9 @@ pub enum PathKind {
     ParallelShift,
     /// Turn onto a new heading (truck setpoint 2).
     Turn,
+    /// Velocity setpoints `V_x`, `r` for the flatness controller (§8.5): piecewise
+    /// constant at `setpoint_times_s`, smoothed by a third-order filter.
+    Velocity,
 }
 
 impl PathKind {
@@ -83,6 +86,7 @@ impl PathKind {
             Self::FigureEight => "figure_eight",
             Self::ParallelShift => "parallel_shift",
             Self::Turn => "turn",
+            Self::Velocity => "velocity",
         }
     }
 }
@@ -119,6 +123,19 @@ pub struct ReferenceSpec {
     /// Curvature ramp duration (circle, figure-eight, turn), s.
     #[serde(default = "default_ramp")]
     pub ramp_s: f64,
+    /// Velocity: times at which the setpoints below take effect, s (first 0).
+    pub setpoint_times_s: Option<Vec<f64>>,
+    /// Velocity: `V_x` setpoints, m/s.
+    pub setpoint_vx_mps: Option<Vec<f64>>,
+    /// Velocity: yaw-rate setpoints, rad/s (`V_y` follows from the steady state).
+    pub setpoint_r_radps: Option<Vec<f64>>,
+    /// Velocity: time constant of each of the setpoint filter's three stages, s.
+    #[serde(default = "default_setpoint_filter")]
+    pub setpoint_filter_s: f64,
+}
+
+fn default_setpoint_filter() -> f64 {
+    0.3
 }
 
 fn default_accel() -> f64 {
@@ -464,6 +481,7 @@ impl WorldSpec {
         let r = &self.reference;
         let allowed: &[PathKind] = match kind {
             VehicleKind::Car => &[
+                PathKind::Velocity,
                 PathKind::Straight,
                 PathKind::Circle,
                 PathKind::LaneChange,
@@ -560,6 +578,57 @@ impl WorldSpec {
         };
         match r.path {
             PathKind::Straight => {}
+            PathKind::Velocity => {
+                c.positive("reference", "setpoint_filter_s", r.setpoint_filter_s);
+                let lists = [
+                    ("setpoint_times_s", &r.setpoint_times_s),
+                    ("setpoint_vx_mps", &r.setpoint_vx_mps),
+                    ("setpoint_r_radps", &r.setpoint_r_radps),
+                ];
+                let mut len = None;
+                for (key, v) in lists {
+                    match v {
+                        None => c.fail("reference", key, "", "required for path = \"velocity\""),
+                        Some(v) if v.is_empty() || v.iter().any(|x| !x.is_finite()) => c.fail(
+                            "reference",
+                            key,
+                            format!("{v:?}"),
+                            "must be a non-empty list of finite numbers",
+                        ),
+                        Some(v) => match len {
+                            None => len = Some(v.len()),
+                            Some(n) if n != v.len() => c.fail(
+                                "reference",
+                                key,
+                                format!("{v:?}"),
+                                format!("must have as many entries as setpoint_times_s ({n})"),
+                            ),
+                            Some(_) => {}
+                        },
+                    }
+                }
+                if let Some(t) = &r.setpoint_times_s
+                    && (t.first().is_some_and(|t0| *t0 != 0.0)
+                        || t.windows(2).any(|w| w[1] <= w[0]))
+                {
+                    c.fail(
+                        "reference",
+                        "setpoint_times_s",
+                        format!("{t:?}"),
+                        "must start at 0 and increase",
+                    );
+                }
+                if let Some(v) = &r.setpoint_vx_mps
+                    && v.iter().any(|x| *x < 1.0)
+                {
+                    c.fail(
+                        "reference",
+                        "setpoint_vx_mps",
+                        format!("{v:?}"),
+                        "every V_x setpoint must be >= 1 m/s (flatness is singular at standstill)",
+                    );
+                }
+            }
             PathKind::Circle | PathKind::FigureEight => need(c, "radius_m", r.radius_m),
             PathKind::LaneChange | PathKind::ParallelShift => {
                 match r.lateral_offset_m {

@@ -9,6 +9,8 @@
 //! design model's response to `u_d` under zero-order hold: the reference is dynamically
 //! consistent by construction, not just a geometric curve.
 
+pub mod flat;
+
 use std::f64::consts::PI;
 
 use nalgebra::DVector;
@@ -103,7 +105,9 @@ impl Profiles {
             vy_dot: 0.0,
         };
         match s.path {
-            PathKind::Straight => {}
+            // Velocity setpoints are for the flatness controller; as a path (for the
+            // other controllers) they are a straight line at the initial speed.
+            PathKind::Straight | PathKind::Velocity => {}
             PathKind::Circle => {
                 out.kappa = ramp(t, t0, s.ramp_s).0 / s.radius_m.unwrap_or(f64::INFINITY);
             }

@@ -1,0 +1,89 @@
+//! Contract (issue 6, in progress): flatness-based velocity control with the DFKF
+//! disturbance observer on the Rapier plant, under the four disturbance profiles
+//! (real forces and torques on the chassis, unknown to the controller). What holds
+//! today, asserted: every run completes; compensating the observer's estimate cuts the
+//! `V_x` tracking RMSE at least 3× on every profile; the `f_a` estimate is within 25 %
+//! RMS of the truth measured from the plant on the deterministic profiles; the runs are
+//! byte-identical for a seed. (The issue's full acceptance — 3× on `V_y` and `r`, `f_a`
+//! within 10 % — is not met yet; see the README.)
+
+use std::path::PathBuf;
+
+use agvlab::sim::Outcome;
+use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::velocity;
+
+fn scenario(profile: u32, compensate: bool) -> Scenario {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("worlds")
+        .join(format!("disturbance_profile_{profile}.toml"));
+    let mut s = Scenario::load(
+        &path,
+        None,
+        ControllerChoice::Flatness,
+        EstimatorChoice::Dfkf,
+        PlantChoice::Rapier,
+        None,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    s.run.compensate = compensate;
+    s
+}
+
+#[test]
+fn compensation_cuts_the_speed_error_on_every_profile() {
+    for profile in 1..=4 {
+        let on = velocity::run(&scenario(profile, true))
+            .expect("runs")
+            .summary;
+        let off = velocity::run(&scenario(profile, false))
+            .expect("runs")
+            .summary;
+        eprintln!(
+            "profile {profile}: RMSE V_x {:.4}/{:.4}, V_y {:.4}/{:.4}, r {:.4}/{:.4} (on/off); f_a RMS {:.3}, est. RMSE {:.3}",
+            on.rmse.vx_mps,
+            off.rmse.vx_mps,
+            on.rmse.vy_mps,
+            off.rmse.vy_mps,
+            on.rmse.yaw_rate_radps,
+            off.rmse.yaw_rate_radps,
+            on.disturbance_rms.f_a,
+            on.disturbance_rmse.f_a
+        );
+        assert_eq!(on.outcome, Outcome::Completed, "profile {profile}");
+        assert_eq!(off.outcome, Outcome::Completed, "profile {profile}");
+        assert!(
+            3.0 * on.rmse.vx_mps < off.rmse.vx_mps,
+            "profile {profile}: {} vs {}",
+            on.rmse.vx_mps,
+            off.rmse.vx_mps
+        );
+        if profile < 4 {
+            assert!(
+                on.disturbance_rmse.f_a < 0.25 * on.disturbance_rms.f_a,
+                "profile {profile}: {:?} vs {:?}",
+                on.disturbance_rmse,
+                on.disturbance_rms
+            );
+        }
+    }
+}
+
+#[test]
+fn velocity_runs_are_deterministic_and_refuse_path_worlds() {
+    let s = scenario(4, true);
+    let a = velocity::run(&s).expect("runs");
+    let b = velocity::run(&s).expect("runs");
+    assert_eq!(velocity::series_csv(&a), velocity::series_csv(&b));
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("worlds/car_path_1.toml");
+    let err = Scenario::load(
+        &path,
+        None,
+        ControllerChoice::Flatness,
+        EstimatorChoice::Dfkf,
+        PlantChoice::Rapier,
+        None,
+    )
+    .expect_err("a path world");
+    assert!(err.to_string().contains("velocity"), "{err}");
+}
