@@ -305,3 +305,48 @@ fn band_limited_noise_has_its_standard_deviation_and_window() {
     assert_eq!(d.value(3.3, 7, 0), d.value(3.3, 7, 0));
     assert_ne!(d.value(3.3, 7, 0), d.value(3.3, 8, 0));
 }
+
+#[test]
+fn payload_and_stiffness_events_change_the_plant_as_the_physics_says() {
+    use agvlab::spec::world::PlantEvent;
+    let spec = car();
+    let event = |payload: Option<f64>, scale: Option<f64>| PlantWorld {
+        events: vec![PlantEvent {
+            t_s: 0.5,
+            payload_kg: payload,
+            cornering_scale: scale,
+        }],
+        ..PlantWorld::default()
+    };
+    // Payload: the same torque accelerates 500 kg more by T/(R(m + Δm + ΣI_w/R²)).
+    let accel = |w: &PlantWorld| {
+        let (h, _) = drive(&spec, w, 10.0, 1000.0, 0.0, 3.0);
+        (h[2999][2] - h[1499][2]) / 1.5
+    };
+    let (m, r, iw) = (
+        spec.chassis.mass_kg,
+        spec.wheels.radius_m,
+        spec.wheels.inertia_kgm2,
+    );
+    let eff = m + 4.0 * iw / (r * r);
+    let (a0, a1) = (
+        accel(&PlantWorld::default()),
+        accel(&event(Some(500.0), None)),
+    );
+    eprintln!(
+        "acceleration {a0:.4} -> {a1:.4} m/s² (ratio {:.4} vs {:.4})",
+        a1 / a0,
+        eff / (eff + 500.0)
+    );
+    assert!((a1 / a0 - eff / (eff + 500.0)).abs() < 0.01, "{a0} {a1}");
+    // Stiffness halved: steady yaw-rate gain V/(l + K V²) with K doubled (V the speed
+    // reached: the car coasts).
+    let (h, _) = drive(&spec, &event(None, Some(0.5)), 15.0, 0.0, 0.01, 6.0);
+    let last = &h[h.len() - 1];
+    let (v, g) = (last[2], last[5] / 0.01);
+    let p = spec.car_params();
+    let (l, k) = (p.wheelbase_m(), p.understeer_gradient());
+    let expected = v / (l + 2.0 * k * v * v);
+    eprintln!("yaw gain with half stiffness {g:.4} vs {expected:.4}");
+    assert!((g - expected).abs() < 0.03 * expected, "{g} vs {expected}");
+}

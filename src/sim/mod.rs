@@ -206,6 +206,7 @@ pub fn run_observed(
                 actuators: w.actuators.clone(),
                 seed: scenario.run.seed,
                 disturbances: w.disturbances.clone(),
+                events: w.events.clone(),
             };
             // The truck's kinematic state has no speed: it starts rolling at v_d(0).
             let v0 = setup.reference.at(0).1.get(0).copied().unwrap_or(0.0);

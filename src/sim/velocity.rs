@@ -215,6 +215,7 @@ pub fn run(scenario: &Scenario) -> Result<VelocityResult, ScenarioError> {
                 actuators: w.actuators.clone(),
                 seed: scenario.run.seed,
                 disturbances: w.disturbances.clone(),
+                events: w.events.clone(),
             },
             &x0,
             0.0,

@@ -16,6 +16,8 @@
 //! [[disturbances]]  unmodelled forces on the Rapier chassis: kind = step | sine | ramp |
 //!                   noise, channel = fx | fy | mz (body frame), magnitude, start_s, end_s,
 //!                   period_s (sine), ramp_s (ramp), bandwidth_hz (noise)
+//! [[events]]        changes of the Rapier plant mid-run: t_s, payload_kg (mass added at
+//!                   the chassis CoM), cornering_scale (all tires' slip stiffness from then)
 //! ```
 
 use std::path::Path;
@@ -352,6 +354,18 @@ pub struct DisturbanceSpec {
     pub bandwidth_hz: Option<f64>,
 }
 
+/// One `[[events]]` entry: the plant changes at `t_s`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantEvent {
+    /// When, s.
+    pub t_s: f64,
+    /// Payload added to the (first) chassis at its CoM, kg (inertia grows in proportion).
+    pub payload_kg: Option<f64>,
+    /// Factor on every tire's cornering and slip stiffness from `t_s` on.
+    pub cornering_scale: Option<f64>,
+}
+
 /// Sinusoids in the band-limited noise.
 const NOISE_COMPONENTS: usize = 24;
 
@@ -447,6 +461,9 @@ pub struct WorldSpec {
     /// `[[disturbances]]`.
     #[serde(default)]
     pub disturbances: Vec<DisturbanceSpec>,
+    /// `[[events]]`.
+    #[serde(default)]
+    pub events: Vec<PlantEvent>,
 }
 
 impl WorldSpec {
@@ -766,6 +783,24 @@ impl WorldSpec {
         let a = &self.actuators;
         c.within("actuators", "lag_s", a.lag_s, 0.0, 2.0);
         c.within("actuators", "delay_s", a.delay_s, 0.0, 1.0);
+        for (i, e) in self.events.iter().enumerate() {
+            let t = format!("events[{i}]");
+            c.within(&t, "t_s", e.t_s, 0.0, 3600.0);
+            if let Some(p) = e.payload_kg {
+                c.within(&t, "payload_kg", p, 0.0, 5000.0);
+            }
+            if let Some(k) = e.cornering_scale {
+                c.within(&t, "cornering_scale", k, 0.05, 2.0);
+            }
+            if e.payload_kg.is_none() && e.cornering_scale.is_none() {
+                c.fail(
+                    &t,
+                    "t_s",
+                    e.t_s,
+                    "an event needs payload_kg or cornering_scale",
+                );
+            }
+        }
         for (i, d) in self.disturbances.iter().enumerate() {
             let t = format!("disturbances[{i}]");
             c.within(&t, "magnitude", d.magnitude, -1e6, 1e6);

@@ -110,6 +110,10 @@ pub struct Unit {
     pub chassis: RigidBodyHandle,
     /// The chassis CoM in the unit frame, m (body frame origin = CoM).
     pub com: Vector,
+    /// The chassis' own mass, kg, and principal inertias, kg·m².
+    pub mass_kg: f64,
+    /// Principal inertias (roll, pitch, yaw), kg·m².
+    pub inertia: [f64; 3],
 }
 
 impl Unit {
@@ -241,7 +245,12 @@ impl Builder<'_> {
                 ))
                 .can_sleep(false),
         );
-        let unit = Unit { chassis, com };
+        let unit = Unit {
+            chassis,
+            com,
+            mass_kg: m_chassis,
+            inertia: [ix, iy, iz_chassis],
+        };
         if let Some((p, hitch_parent, hitch_self)) = parent {
             let hitch = GenericJointBuilder::new(
                 JointAxesMask::LIN_X

@@ -32,7 +32,9 @@ use super::{BodyPose, Plant, PlantFault, PlantVisual};
 use crate::math::angle::wrap_pi;
 use crate::model::GRAVITY_MPS2;
 use crate::spec::vehicle::{VehicleKind, VehicleSpec};
-use crate::spec::world::{ActuatorSpec, DisturbanceChannel, DisturbanceSpec, GroundSpec};
+use crate::spec::world::{
+    ActuatorSpec, DisturbanceChannel, DisturbanceSpec, GroundSpec, PlantEvent,
+};
 use actuation::{ActuatorDynamics, RateLimited, TruckAdapter};
 use assembly::{Builder, Corner, CornerDef, Steer, Unit, UnitDef, WheelDef, d, r};
 use ground::Ground;
@@ -59,6 +61,8 @@ pub struct PlantWorld {
     pub seed: u64,
     /// Unmodelled forces and torques on the (first) chassis.
     pub disturbances: Vec<DisturbanceSpec>,
+    /// Changes of the plant mid-run (payload, tire stiffness).
+    pub events: Vec<PlantEvent>,
 }
 
 /// Where the design states are read on the bodies.
@@ -106,6 +110,10 @@ pub struct RapierPlant {
     t_s: f64,
     /// The disturbance applied in the last step, body frame `[F_x, F_y, M_z]`.
     last_disturbance: [f64; 3],
+    /// Events not yet applied, in time order.
+    pending_events: Vec<PlantEvent>,
+    /// Factor on every tire's slip stiffness (events).
+    stiffness_scale: f64,
     drag_kg_per_m: f64,
     truth: DVector<f64>,
     prev_truth: DVector<f64>,
@@ -423,6 +431,12 @@ impl RapierPlant {
             seed: world.seed,
             t_s: 0.0,
             last_disturbance: [0.0; 3],
+            pending_events: {
+                let mut e = world.events.clone();
+                e.sort_by(|a, b| b.t_s.total_cmp(&a.t_s));
+                e
+            },
+            stiffness_scale: 1.0,
             drag_kg_per_m: spec.aero.as_ref().map_or(0.0, |a| a.drag_kg_per_m),
             truth: x0.clone(),
             prev_truth: x0.clone(),
@@ -629,9 +643,11 @@ impl RapierPlant {
                     let surface = self.ground.surface(d(contact.x), d(contact.y));
                     let tire = TireParams {
                         cornering_stiffness_n_per_rad: c.tire.cornering_stiffness_n_per_rad
-                            * surface.stiffness_scale,
+                            * surface.stiffness_scale
+                            * self.stiffness_scale,
                         longitudinal_stiffness_n: c.tire.longitudinal_stiffness_n
-                            * surface.stiffness_scale,
+                            * surface.stiffness_scale
+                            * self.stiffness_scale,
                         friction_coefficient: surface
                             .friction_coefficient
                             .unwrap_or(c.tire.friction_coefficient),
@@ -727,6 +743,37 @@ impl RapierPlant {
         }
     }
 
+    /// Applies the events that are due (payload on the first chassis, tire stiffness).
+    fn apply_events(&mut self) {
+        while self
+            .pending_events
+            .last()
+            .is_some_and(|e| e.t_s <= self.t_s + 1e-12)
+        {
+            let Some(e) = self.pending_events.pop() else {
+                break;
+            };
+            if let Some(k) = e.cornering_scale {
+                self.stiffness_scale = k;
+            }
+            if let Some(payload) = e.payload_kg
+                && let Some(u) = self.units.first_mut()
+            {
+                let m = u.mass_kg + payload;
+                let s = m / u.mass_kg;
+                let [ix, iy, iz] = u.inertia.map(|i| i * s);
+                u.mass_kg = m;
+                u.inertia = [ix, iy, iz];
+                if let Some(rb) = self.bodies.get_mut(u.chassis) {
+                    rb.set_additional_mass_properties(
+                        MassProperties::new(Vector::ZERO, r(m), Vector::new(r(ix), r(iy), r(iz))),
+                        false,
+                    );
+                }
+            }
+        }
+    }
+
     /// The world's disturbances at the current time, on the first chassis' CoM (forces
     /// in its body frame, the torque about the vertical).
     fn apply_disturbances(&mut self) {
@@ -790,6 +837,7 @@ impl Plant for RapierPlant {
 
     fn step(&mut self, u: &DVector<f64>, dt_secs: f64) -> Result<(), PlantFault> {
         self.params.dt = r(dt_secs);
+        self.apply_events();
         // Controller command → actuator command [drive, front steer, (rear steer)].
         let cmd: Vec<f64> = match self.kind {
             VehicleKind::Car => vec![u[0], u[1]],
