@@ -87,3 +87,43 @@ fn velocity_runs_are_deterministic_and_refuse_path_worlds() {
     .expect_err("a path world");
     assert!(err.to_string().contains("velocity"), "{err}");
 }
+
+#[test]
+fn hinf_on_the_same_profiles_tracks_the_path_built_from_the_setpoints() {
+    use agvlab::sim;
+    for profile in 1..=4 {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("worlds")
+            .join(format!("disturbance_profile_{profile}.toml"));
+        let s = Scenario::load(
+            &path,
+            None,
+            ControllerChoice::Hinf,
+            EstimatorChoice::HinfKf,
+            PlantChoice::Rapier,
+            None,
+        )
+        .expect("scenario");
+        let r = sim::run(&s).expect("runs");
+        assert_eq!(r.summary.outcome, Outcome::Completed, "profile {profile}");
+        #[allow(clippy::cast_precision_loss)]
+        let n = r.rows.len() as f64;
+        let rms = |i: usize| {
+            (r.rows
+                .iter()
+                .map(|row| (row.truth[i] - row.reference[i]).powi(2))
+                .sum::<f64>()
+                / n)
+                .sqrt()
+        };
+        let (vx, vy, yaw) = (rms(2), rms(3), rms(5));
+        eprintln!("profile {profile}: H∞ velocity RMSE V_x {vx:.4} V_y {vy:.4} r {yaw:.4}");
+        // The reference is consistent (the design model under the flatness law), so the
+        // path-tracking loop follows the setpoints' velocities too.
+        assert!(
+            vx < 0.05 && vy < 0.1 && yaw < 0.03,
+            "profile {profile}: {vx} {vy} {yaw}"
+        );
+        assert!(r.summary.rmse.x_m < 0.1 && r.summary.rmse.y_m < 0.1);
+    }
+}

@@ -237,6 +237,56 @@ fn default_vehicle_path(world_path: &Path, stem: &str) -> PathBuf {
     PathBuf::from("vehicles").join(file)
 }
 
+/// The path reference of a `velocity` world for the car: the design model under the
+/// flatness law (no disturbance) along the flat reference of the setpoints.
+fn velocity_reference(
+    s: &Scenario,
+    design: &CarModel,
+    x0: &DVector<f64>,
+    dt: f64,
+    steps: usize,
+    sub: usize,
+) -> Reference {
+    use crate::control::flatness::{FlatnessController, FlatnessGains};
+    use crate::model::velocity3::Velocity3Model;
+    let v3 = Velocity3Model::new(design.params, ModelForm::Affine);
+    let flat = crate::reference::flat::build(&s.world.reference, &v3, dt, steps).ok();
+    let poles = s.vehicle.flatness.poles;
+    let ctl = FlatnessController::new(
+        v3,
+        FlatnessGains::from_poles(poles[0], poles[1]),
+        Some(s.limits()),
+    );
+    let mut x = x0.clone();
+    if let Some(first) = flat.as_ref().and_then(|f| f.states.first()) {
+        x[2] = first[0];
+        x[3] = first[1];
+        x[5] = first[2];
+    }
+    let mut xs = Vec::with_capacity(steps + 1);
+    let mut us = Vec::with_capacity(steps + 1);
+    for k in 0..=steps {
+        let vel = DVector::from_column_slice(&[x[2], x[3], x[5]]);
+        let fr = flat
+            .as_ref()
+            .and_then(|f| f.flat.get(k).copied())
+            .unwrap_or_default();
+        let u = ctl
+            .step(&vel, None, &fr, [0.0, 0.0])
+            .map_or_else(|_| DVector::zeros(2), |st| st.u);
+        xs.push(x.clone());
+        if k < steps {
+            x = crate::math::integrate::rk4(design, &x, &u, dt, sub);
+        }
+        us.push(u);
+    }
+    Reference {
+        dt_s: dt,
+        x: xs,
+        u: us,
+    }
+}
+
 /// The models and initial conditions built from a scenario.
 #[derive(Debug, Clone)]
 pub struct Setup {
@@ -289,15 +339,22 @@ impl Setup {
                 p.cf_n_per_rad *= m.cf_scale;
                 p.cr_n_per_rad *= m.cr_scale;
                 let design = CarModel::new(p, s.vehicle.form());
-                let reference = reference::build(
-                    &design,
-                    &w.reference,
-                    planar_x0.clone(),
-                    dt,
-                    steps,
-                    sub,
-                    |prof, xd| reference::car_feedforward(&p, prof, xd),
-                );
+                let reference = if w.reference.path == crate::spec::world::PathKind::Velocity {
+                    // Velocity setpoints: the design model driven by the flatness law
+                    // along the flat reference gives a consistent (x_d, u_d) for the
+                    // path-tracking controllers (their comparison with flatness control).
+                    velocity_reference(s, &design, &planar_x0, dt, steps, sub)
+                } else {
+                    reference::build(
+                        &design,
+                        &w.reference,
+                        planar_x0.clone(),
+                        dt,
+                        steps,
+                        sub,
+                        |prof, xd| reference::car_feedforward(&p, prof, xd),
+                    )
+                };
                 planar(
                     AnyModel::Car(design),
                     AnyModel::Car(CarModel::new(truth_p, ModelForm::Full)),
