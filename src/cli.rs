@@ -374,14 +374,18 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
                 .clone()
                 .unwrap_or_else(|| PathBuf::from("out").join(&scenario.world.world.name));
             if scenario.run.controller == ControllerChoice::Flatness {
-                if *plots || rerun.sink(None).is_some() {
+                if rerun.sink(None).is_some() {
                     return Err(CliError::Input {
                         what: "option",
-                        value: "--plots / --rerun-*".to_owned(),
+                        value: "--rerun-*".to_owned(),
                         why: "not available for --controller flatness runs yet (issue 6)",
                     });
                 }
-                return run_velocity(&scenario, &dir);
+                let report = run_velocity(&scenario, &dir)?;
+                if *plots {
+                    telemetry::plots::plot_run(&dir)?;
+                }
+                return Ok(report);
             }
             run_one_with(&scenario, &dir, rerun, *plots)
         }

@@ -127,3 +127,28 @@ fn hinf_on_the_same_profiles_tracks_the_path_built_from_the_setpoints() {
         assert!(r.summary.rmse.x_m < 0.1 && r.summary.rmse.y_m < 0.1);
     }
 }
+
+#[test]
+fn a_velocity_run_plots_states_inputs_and_the_disturbance_estimate() {
+    use agvlab::telemetry::plots;
+    let dir = std::env::temp_dir().join(format!("agvlab-flat-plots-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut s = scenario(1, true);
+    s.world.world.duration_s = 5.0;
+    let r = velocity::run(&s).expect("runs");
+    velocity::write(&dir, &s, &r).expect("outputs");
+    let files = plots::plot_run(&dir).expect("figures");
+    assert_eq!(files.len(), 4);
+    for f in plots::VELOCITY_FIGURES {
+        assert!(files.iter().any(|x| x == f), "{f}: {files:?}");
+        let svg = std::fs::read_to_string(dir.join(f)).expect("figure");
+        assert!(svg.matches(',').count() > 500, "{f}");
+    }
+    let d = std::fs::read_to_string(dir.join("fig_disturbance.svg")).expect("figure");
+    assert!(d.contains("f_a") && d.contains("truth (from the plant)"));
+    assert!(
+        !dir.join("fig_xy.svg").exists(),
+        "a velocity run has no path figure"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

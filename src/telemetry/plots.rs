@@ -13,7 +13,16 @@ use plotters::prelude::*;
 use super::TelemetryError;
 use crate::sim::output::write_atomic;
 
-/// The figures [`plot_run`] writes.
+/// The figures of a velocity run (flatness control, §8.5): states, inputs, the
+/// disturbance estimates against their truth (Figs. 8.36–8.43 kind), estimation errors.
+pub const VELOCITY_FIGURES: [&str; 4] = [
+    "fig_states.svg",
+    "fig_inputs.svg",
+    "fig_estimation_error.svg",
+    "fig_disturbance.svg",
+];
+
+/// The figures [`plot_run`] writes for a path run.
 pub const FIGURES: [&str; 4] = [
     "fig_xy.svg",
     "fig_states.svg",
@@ -182,7 +191,8 @@ fn grid_figure(
     x_label: &str,
 ) -> Result<String, String> {
     let rows = panels.len().div_ceil(cols).max(1);
-    let (w, h) = (480 * cols, 300 * rows + 40);
+    // One column figures are wider (their titles are long).
+    let (w, h) = ((480 * cols).max(900), 300 * rows + 40);
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(
@@ -269,6 +279,8 @@ pub fn plot_run(dir: &Path) -> Result<Vec<String>, TelemetryError> {
         Ok(())
     };
 
+    // A velocity run (flatness control) has no path; it has disturbances instead.
+    let has_path = states.first().is_some_and(|n| n.ends_with("_m"));
     // XY path.
     let xy_curves: Vec<Curve> = vec![
         ("estimate".to_owned(), ESTIMATE, xy("est")),
@@ -300,7 +312,9 @@ pub fn plot_run(dir: &Path) -> Result<Vec<String>, TelemetryError> {
         }
         Ok(svg)
     })();
-    write(FIGURES[0], svg)?;
+    if has_path {
+        write(FIGURES[0], svg)?;
+    }
 
     // States against reference and estimate.
     let panels: Vec<(String, String, Vec<Curve>)> = states
@@ -361,5 +375,34 @@ pub fn plot_run(dir: &Path) -> Result<Vec<String>, TelemetryError> {
         FIGURES[3],
         grid_figure(&format!("Estimation error — {title}"), &panels, 2, "t (s)"),
     )?;
+    if s.get("f_a_true").is_some() {
+        let panels: Vec<(String, String, Vec<Curve>)> =
+            [("f_a", "f_a (m/s²)"), ("f_b", "f_b (kg·m²/s³)")]
+                .iter()
+                .map(|(n, ylab)| {
+                    (
+                        (*n).to_owned(),
+                        (*ylab).to_owned(),
+                        vec![
+                            ("estimate".to_owned(), ESTIMATE, vs_t(&format!("{n}_est"))),
+                            (
+                                "truth (from the plant)".to_owned(),
+                                TRUTH,
+                                vs_t(&format!("{n}_true")),
+                            ),
+                        ],
+                    )
+                })
+                .collect();
+        write(
+            VELOCITY_FIGURES[3],
+            grid_figure(
+                &format!("Disturbance estimate vs truth — {title}"),
+                &panels,
+                1,
+                "t (s)",
+            ),
+        )?;
+    }
     Ok(written)
 }
