@@ -6,8 +6,11 @@
 //!   `ρ = ∞` it is the LQR baseline ([`hinf::HinfTuning::lqr`]).
 //! - [`flatness::FlatnessController`]: flatness-based velocity control of the 3-DOF
 //!   model (§8.5.3), with the disturbance observer's compensation.
+//! - [`geometric::GeometricController`]: the pure-pursuit and Stanley baselines with a
+//!   PI speed loop (not yet wired into the loop; issue 7).
 
 pub mod flatness;
+pub mod geometric;
 pub mod hinf;
 
 use nalgebra::DVector;
