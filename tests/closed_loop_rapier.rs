@@ -10,19 +10,15 @@ use std::path::Path;
 use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::sim::{self, Outcome, output};
 
+mod common;
+
 fn scenario(world: &str) -> Scenario {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("worlds")
-        .join(format!("{world}.toml"));
-    Scenario::load(
-        &path,
-        None,
+    common::scenario(
+        world,
         ControllerChoice::Hinf,
         EstimatorChoice::HinfKf,
         PlantChoice::Rapier,
-        None,
     )
-    .unwrap_or_else(|e| panic!("{e}"))
 }
 
 #[test]

@@ -13,19 +13,15 @@ use agvlab::sim::Outcome;
 use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::sim::velocity;
 
+mod common;
+
 fn scenario(profile: u32, compensate: bool) -> Scenario {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("worlds")
-        .join(format!("disturbance_profile_{profile}.toml"));
-    let mut s = Scenario::load(
-        &path,
-        None,
+    let mut s = common::scenario(
+        &format!("disturbance_profile_{profile}"),
         ControllerChoice::Flatness,
         EstimatorChoice::Dfkf,
         PlantChoice::Rapier,
-        None,
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    );
     s.run.compensate = compensate;
     s
 }
@@ -92,18 +88,12 @@ fn velocity_runs_are_deterministic_and_refuse_path_worlds() {
 fn hinf_on_the_same_profiles_tracks_the_path_built_from_the_setpoints() {
     use agvlab::sim;
     for profile in 1..=4 {
-        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("worlds")
-            .join(format!("disturbance_profile_{profile}.toml"));
-        let s = Scenario::load(
-            &path,
-            None,
+        let s = common::scenario(
+            &format!("disturbance_profile_{profile}"),
             ControllerChoice::Hinf,
             EstimatorChoice::HinfKf,
             PlantChoice::Rapier,
-            None,
-        )
-        .expect("scenario");
+        );
         let r = sim::run(&s).expect("runs");
         assert_eq!(r.summary.outcome, Outcome::Completed, "profile {profile}");
         #[allow(clippy::cast_precision_loss)]

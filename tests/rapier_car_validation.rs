@@ -10,27 +10,18 @@
 //! (d) straight line at constant torque: lateral drift < 0.01 m over 100 m, initial
 //!     acceleration within 5 % of `T / (R (m + ΣI_w / R²))`.
 
-use std::path::Path;
-
 use agvlab::model::GRAVITY_MPS2;
 use agvlab::plant::validate::{self, CheckResult};
 use agvlab::spec::vehicle::VehicleSpec;
 
+mod common;
+
 fn car() -> VehicleSpec {
-    VehicleSpec::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("vehicles/car.toml"))
-        .expect("car.toml")
+    common::vehicle("car")
 }
 
 fn assert_all(checks: &[CheckResult]) {
-    eprint!("{}", validate::table(checks));
-    for c in checks {
-        assert!(c.measured.is_finite(), "{}: not measured", c.name);
-        assert!(
-            c.pass,
-            "{}: {} vs {} ({})",
-            c.name, c.measured, c.reference, c.comparison
-        );
-    }
+    common::assert_checks_pass(checks);
 }
 
 #[test]

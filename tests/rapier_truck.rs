@@ -5,47 +5,26 @@
 //! controller with the H∞ KF (GNSS on the truck, hitch angle) tracks every truck setpoint
 //! with trailer-axle RMSE ≤ 0.15 m, byte-identically for a seed.
 
-use std::path::Path;
-
 use agvlab::plant::validate;
 use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::sim::{self, Outcome, output};
-use agvlab::spec::vehicle::VehicleSpec;
+
+mod common;
 
 fn scenario(world: &str) -> Scenario {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("worlds")
-        .join(format!("{world}.toml"));
-    Scenario::load(
-        &path,
-        None,
+    common::scenario(
+        world,
         ControllerChoice::Hinf,
         EstimatorChoice::HinfKf,
         PlantChoice::Rapier,
-        None,
     )
-    .unwrap_or_else(|e| panic!("{e}"))
 }
 
 #[test]
 fn steady_circle_matches_trailer_kinematics() {
-    let spec = VehicleSpec::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("vehicles/truck_trailer.toml"),
-    )
-    .expect("truck_trailer.toml");
-    let checks = validate::validate_truck(&spec);
-    eprint!("{}", validate::table(&checks));
+    let checks = validate::validate_truck(&common::vehicle("truck_trailer"));
     assert_eq!(checks.len(), 5);
-    for c in &checks {
-        assert!(
-            c.measured.is_finite() && c.pass,
-            "{}: {} vs {} ({})",
-            c.name,
-            c.measured,
-            c.reference,
-            c.comparison
-        );
-    }
+    common::assert_checks_pass(&checks);
     // The hitch angle is the trailer's own: about 19° on a 12 m circle with L_i = 4 m.
     let hitch = &checks[1];
     assert!(

@@ -5,30 +5,17 @@
 //! RMSE X, Y ≤ 0.10 m and heading ≤ 0.03 rad, with a smooth longitudinal response
 //! (model–plant gap of V̇_x under 1 m/s² RMS).
 
-use std::path::Path;
+mod common;
 
 use agvlab::plant::validate;
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice};
 use agvlab::sim::{self, Outcome};
-use agvlab::spec::vehicle::VehicleSpec;
 
 #[test]
 fn four_wheel_steering_kinematics() {
-    let spec = VehicleSpec::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("vehicles/ws4.toml"))
-        .expect("ws4.toml");
-    let checks = validate::validate_ws4(&spec);
-    eprint!("{}", validate::table(&checks));
+    let checks = validate::validate_ws4(&common::vehicle("ws4"));
     assert_eq!(checks.len(), 4);
-    for c in &checks {
-        assert!(
-            c.measured.is_finite() && c.pass,
-            "{}: {} vs {} ({})",
-            c.name,
-            c.measured,
-            c.reference,
-            c.comparison
-        );
-    }
+    common::assert_checks_pass(&checks);
 }
 
 #[test]
@@ -41,18 +28,12 @@ fn ws4_paths_on_the_rapier_plant() {
         "ws4_path_5",
         "ws4_path_6",
     ] {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("worlds")
-            .join(format!("{world}.toml"));
-        let s = Scenario::load(
-            &path,
-            None,
+        let s = common::scenario(
+            world,
             ControllerChoice::Hinf,
             EstimatorChoice::HinfKf,
             PlantChoice::Rapier,
-            None,
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+        );
         let r = sim::run(&s).unwrap_or_else(|e| panic!("{e}")).summary;
         eprintln!(
             "{world} (rapier): RMSE X {:.4} Y {:.4} heading {:.5}",

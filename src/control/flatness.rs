@@ -101,6 +101,21 @@ impl FlatnessController {
         &self.model
     }
 
+    /// The virtual input `Δ u + Φ` that `u` produces on the nominal model at `x̂` (for
+    /// an input changed after [`Self::step`], e.g. by rate limits).
+    ///
+    /// # Errors
+    /// [`FlatnessError::SpeedTooLow`] below the model's minimum speed.
+    pub fn virtual_input(
+        &self,
+        x_hat: &DVector<f64>,
+        u: &DVector<f64>,
+    ) -> Result<[f64; 2], FlatnessError> {
+        let (delta, phi) = self.model.delta_phi(x_hat)?;
+        let a = delta * Vector2::new(u[0], u[1]) + phi;
+        Ok([a[0], a[1]])
+    }
+
     /// The input for estimate `x̂ = [V_x, V_y, r]`, reference `r`, disturbance
     /// compensation `f̂` (`[0, 0]` for none).
     ///

@@ -128,6 +128,26 @@ enum EstimatorBlock {
     Truth,
 }
 
+/// Advances `plant` over one control period: `sub` physics steps of `h` with `u` held.
+/// Returns the classified outcome (at `t_next`) if the plant faulted.
+pub(crate) fn advance_plant(
+    plant: &mut dyn Plant,
+    u: &DVector<f64>,
+    h: f64,
+    sub: usize,
+    t_next: f64,
+) -> Option<Outcome> {
+    for _ in 0..sub {
+        if let Err(e) = plant.step(u, h) {
+            return Some(match e {
+                PlantFault::NonFinite => Outcome::NonFiniteState { t_s: t_next },
+                PlantFault::Rollover => Outcome::Rollover { t_s: t_next },
+            });
+        }
+    }
+    None
+}
+
 /// Window of the stuck check, s.
 const STUCK_WINDOW_S: f64 = 3.0;
 
@@ -328,25 +348,11 @@ pub fn run_observed(
             break;
         }
         // Plant over one control period, then the estimator's prediction.
-        let mut fault = None;
-        for _ in 0..sub {
-            if let Err(e) = plant.step(actuators.applied(), h) {
-                fault = Some(e);
-                break;
-            }
-        }
         #[allow(clippy::cast_precision_loss)]
         let t_next = (k + 1) as f64 * dt;
-        match fault {
-            Some(PlantFault::NonFinite) => {
-                outcome = Outcome::NonFiniteState { t_s: t_next };
-                break;
-            }
-            Some(PlantFault::Rollover) => {
-                outcome = Outcome::Rollover { t_s: t_next };
-                break;
-            }
-            None => {}
+        if let Some(o) = advance_plant(plant.as_mut(), actuators.applied(), h, sub, t_next) {
+            outcome = o;
+            break;
         }
         if let Some(moved_m) = stuck.update(&truth, x_d) {
             outcome = Outcome::Stuck { t_s: t, moved_m };

@@ -11,7 +11,7 @@ use crate::control::hinf::{ControlLaw, HinfTuning};
 use crate::estimate::hinf_kf::FilterConfig;
 use crate::model::ModelForm;
 use crate::model::any::AnyModel;
-use crate::model::car::CarModel;
+use crate::model::car::{CarModel, CarParams};
 use crate::model::truck_trailer::{TrailerAxleModel, TruckTrailerModel};
 use crate::model::ws4::Ws4Model;
 use crate::reference::{self, Reference};
@@ -218,6 +218,18 @@ impl Scenario {
         c
     }
 
+    /// The car's design parameters: the vehicle file's times the world's mismatch.
+    #[must_use]
+    pub fn design_car_params(&self) -> CarParams {
+        let m = &self.world.mismatch;
+        let mut p = self.vehicle.car_params();
+        p.iz_kgm2 *= m.iz_scale;
+        p.mass_kg *= m.mass_scale;
+        p.cf_n_per_rad *= m.cf_scale;
+        p.cr_n_per_rad *= m.cr_scale;
+        p
+    }
+
     /// Input limits.
     #[must_use]
     pub fn limits(&self) -> InputLimits {
@@ -333,11 +345,7 @@ impl Setup {
         match s.vehicle.vehicle.kind {
             VehicleKind::Car => {
                 let truth_p = s.vehicle.car_params();
-                let mut p = truth_p;
-                p.iz_kgm2 *= m.iz_scale;
-                p.mass_kg *= m.mass_scale;
-                p.cf_n_per_rad *= m.cf_scale;
-                p.cr_n_per_rad *= m.cr_scale;
+                let p = s.design_car_params();
                 let design = CarModel::new(p, s.vehicle.form());
                 let reference = if w.reference.path == crate::spec::world::PathKind::Velocity {
                     // Velocity setpoints: the design model driven by the flatness law

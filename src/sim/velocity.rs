@@ -24,7 +24,7 @@ use crate::estimate::dfkf::{DfkfConfig, DisturbanceObserver};
 use crate::model::ModelForm;
 use crate::model::velocity3::{FlatOutputs, Velocity3Model};
 use crate::plant::rapier::{PlantWorld, RapierPlant};
-use crate::plant::{ModelPlant, Plant, PlantFault};
+use crate::plant::{ModelPlant, Plant};
 use crate::reference::flat;
 use crate::sensors::{Coordinates, SensorSuite};
 use crate::spec::world::SensorKind;
@@ -166,13 +166,7 @@ pub fn run(scenario: &Scenario) -> Result<VelocityResult, ScenarioError> {
     let sub = w.substeps();
     let h = dt / f64::from(u32::try_from(sub).unwrap_or(u32::MAX));
     let steps = w.control_steps();
-    // Design model: the file's parameters times the world's mismatch.
-    let m = &w.mismatch;
-    let mut p = scenario.vehicle.car_params();
-    p.iz_kgm2 *= m.iz_scale;
-    p.mass_kg *= m.mass_scale;
-    p.cf_n_per_rad *= m.cf_scale;
-    p.cr_n_per_rad *= m.cr_scale;
+    let p = scenario.design_car_params();
     let model = Velocity3Model::new(p, ModelForm::Affine);
     let refs = flat::build(&w.reference, &model, dt, steps)
         .map_err(|e| ScenarioError::Unavailable(format!("velocity reference: {e}")))?;
@@ -303,13 +297,7 @@ pub fn run(scenario: &Scenario) -> Result<VelocityResult, ScenarioError> {
         }
         let u = actuators.apply(&step.u, dt).clone();
         // What the applied (limited) input does on the nominal model.
-        let v_now = match model.delta_phi(&x_hat) {
-            Ok((d, phi)) => {
-                let a = d * nalgebra::Vector2::new(u[0], u[1]) + phi;
-                [a[0], a[1]]
-            }
-            Err(_) => step.v_applied,
-        };
+        let v_now = ctl.virtual_input(&x_hat, &u).unwrap_or(step.v_applied);
         v_applied.push(v_now);
         rows.push(VelocityRow {
             t_s: t,
@@ -323,25 +311,11 @@ pub fn run(scenario: &Scenario) -> Result<VelocityResult, ScenarioError> {
         if k == steps {
             break;
         }
-        let mut fault = None;
-        for _ in 0..sub {
-            if let Err(e) = plant.step(&u, h) {
-                fault = Some(e);
-                break;
-            }
-        }
         #[allow(clippy::cast_precision_loss)]
         let t_next = (k + 1) as f64 * dt;
-        match fault {
-            Some(PlantFault::NonFinite) => {
-                outcome = Outcome::NonFiniteState { t_s: t_next };
-                break;
-            }
-            Some(PlantFault::Rollover) => {
-                outcome = Outcome::Rollover { t_s: t_next };
-                break;
-            }
-            None => {}
+        if let Some(o) = super::advance_plant(plant.as_mut(), &u, h, sub, t_next) {
+            outcome = o;
+            break;
         }
         obs.predict(v_now, dt);
     }

@@ -88,3 +88,45 @@ pub fn row_scales(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DVector<f64> {
         (0..a.nrows()).map(|i| a.row(i).amax().max(b.row(i).amax())),
     )
 }
+
+/// The crate root (vehicles/, worlds/).
+pub fn root() -> std::path::PathBuf {
+    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A shipped vehicle file, `vehicles/<stem>.toml`.
+pub fn vehicle(stem: &str) -> agvlab::spec::vehicle::VehicleSpec {
+    agvlab::spec::vehicle::VehicleSpec::load(&root().join("vehicles").join(format!("{stem}.toml")))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// A shipped world, `worlds/<stem>.toml`, with its default vehicle and these choices.
+pub fn scenario(
+    world: &str,
+    controller: agvlab::sim::scenario::ControllerChoice,
+    estimator: agvlab::sim::scenario::EstimatorChoice,
+    plant: agvlab::sim::scenario::PlantChoice,
+) -> agvlab::sim::scenario::Scenario {
+    agvlab::sim::scenario::Scenario::load(
+        &root().join("worlds").join(format!("{world}.toml")),
+        None,
+        controller,
+        estimator,
+        plant,
+        None,
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Prints the checks' table and asserts each was measured and passed.
+pub fn assert_checks_pass(checks: &[agvlab::plant::validate::CheckResult]) {
+    eprint!("{}", agvlab::plant::validate::table(checks));
+    for c in checks {
+        assert!(c.measured.is_finite(), "{}: not measured", c.name);
+        assert!(
+            c.pass,
+            "{}: {} vs {} ({})",
+            c.name, c.measured, c.reference, c.comparison
+        );
+    }
+}

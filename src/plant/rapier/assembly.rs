@@ -22,7 +22,7 @@
 
 use rapier3d::prelude::*;
 
-use super::super::tire::{TireForces, TireParams};
+use super::super::tire::TireParams;
 use crate::model::GRAVITY_MPS2;
 use crate::spec::vehicle::Suspension;
 
@@ -160,8 +160,6 @@ pub struct Corner {
     pub bump_stop_n_per_m: f64,
     /// Suspension damping, N·s/m (a joint damper, set once the multibody is complete).
     pub damping_ns_per_m: f64,
-    /// Forces of the last step.
-    pub last: Option<TireForces>,
     /// Normal load of the last step, N.
     pub normal_load_n: f64,
     /// The last step's tire force: contact point and force (world), for telemetry.
@@ -378,7 +376,6 @@ impl Builder<'_> {
                 travel_m: s.travel_m,
                 bump_stop_n_per_m: BUMP_STOP_RATIO * k,
                 damping_ns_per_m: damp,
-                last: None,
                 normal_load_n: c.static_load_n,
                 last_force: ([0.0; 3], [0.0; 3]),
             },

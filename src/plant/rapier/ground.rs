@@ -10,6 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d::parry::utils::Array2;
 use rapier3d::prelude::*;
 
+use super::assembly::{d, r};
 use crate::spec::world::{GroundSpec, SurfacePatch};
 
 /// Number of sinusoids in the bump profile.
@@ -85,7 +86,6 @@ impl Roughness {
 pub struct Ground {
     colliders: Vec<ColliderHandle>,
     patches: Vec<SurfacePatch>,
-    roughness: Option<Roughness>,
 }
 
 /// The surface under a contact point.
@@ -95,12 +95,6 @@ pub struct Surface {
     pub friction_coefficient: Option<f64>,
     /// Factor on the tires' slip stiffnesses there.
     pub stiffness_scale: f64,
-}
-
-/// Rapier's scalar from `f64`.
-#[allow(clippy::cast_possible_truncation, clippy::unnecessary_cast)]
-fn r(v: f64) -> Real {
-    v as Real
 }
 
 impl Ground {
@@ -113,8 +107,7 @@ impl Ground {
                     .translation(Vector::new(0.0, 0.0, -1.0)),
             ),
         ];
-        let roughness = Roughness::new(spec, seed);
-        if let Some(rough) = &roughness {
+        if let Some(rough) = Roughness::new(spec, seed) {
             #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
             let n = (spec.size_m / spec.cell_m).ceil() as usize + 1;
             #[allow(clippy::cast_precision_loss)]
@@ -145,7 +138,6 @@ impl Ground {
         Self {
             colliders: handles,
             patches: spec.patches.clone(),
-            roughness,
         }
     }
 
@@ -167,7 +159,7 @@ impl Ground {
                     .cast_ray_and_get_normal(c.position(), &ray, r(max_m), true)
             })
             .min_by(|a, b| a.time_of_impact.total_cmp(&b.time_of_impact))
-            .map(|hit| (super::assembly::d(hit.time_of_impact), hit.normal))
+            .map(|hit| (d(hit.time_of_impact), hit.normal))
     }
 
     /// The surface at `(x, y)`: the last patch that contains it, else the default.
@@ -183,17 +175,5 @@ impl Ground {
                 stiffness_scale: p.cornering_scale,
             },
         )
-    }
-
-    /// The bump profile, if the ground is rough.
-    #[must_use]
-    pub fn roughness(&self) -> Option<&Roughness> {
-        self.roughness.as_ref()
-    }
-
-    /// The surface patches.
-    #[must_use]
-    pub fn patches(&self) -> &[SurfacePatch] {
-        &self.patches
     }
 }

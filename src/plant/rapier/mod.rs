@@ -27,7 +27,7 @@ pub mod ground;
 use nalgebra::DVector;
 use rapier3d::prelude::*;
 
-use super::tire::{ContactState, TireForces, TireParams, tire_forces};
+use super::tire::{ContactState, TireParams, tire_forces};
 use super::{BodyPose, Plant, PlantFault, PlantVisual};
 use crate::math::angle::wrap_pi;
 use crate::model::GRAVITY_MPS2;
@@ -256,8 +256,7 @@ fn yaw_pose(x: f64, y: f64, yaw: f64) -> Pose {
 
 impl RapierPlant {
     /// The vehicle of `spec` on flat ground with ideal actuators, at design state `x0`
-    /// (car, 4WS: `[X, Y, V_x, V_y, ψ, r]`, V_y and r started at zero; truck:
-    /// `[x_t, y_t, θ, x_i, y_i, ψ]` at the speed `v0_mps`... see [`Self::with_world`]).
+    /// (see [`Self::with_world`]; a truck starts at rest).
     #[must_use]
     pub fn new(spec: &VehicleSpec, x0: &DVector<f64>, dt_secs: f64) -> Self {
         Self::with_world(spec, &PlantWorld::default(), x0, 0.0, dt_secs)
@@ -541,34 +540,10 @@ impl RapierPlant {
         }
     }
 
-    /// Tire forces of the last step, one per corner (truck: the trailer's last).
-    #[must_use]
-    pub fn tire_forces(&self) -> Vec<Option<TireForces>> {
-        self.corners.iter().map(|c| c.last).collect()
-    }
-
     /// Normal loads of the last step, N (same order).
     #[must_use]
     pub fn normal_loads(&self) -> Vec<f64> {
         self.corners.iter().map(|c| c.normal_load_n).collect()
-    }
-
-    /// Height of the first unit's CoG point (the whole unit's CoG at ride height)
-    /// above the plane z = 0, m.
-    #[must_use]
-    pub fn cog_height(&self) -> f64 {
-        let cog = match self.readout {
-            Readout::Planar { cog } => cog,
-            Readout::Truck { .. } => self.units.first().map_or(Vector::ZERO, |u| u.com),
-        };
-        self.unit_body(0)
-            .map_or(f64::NAN, |(u, rb)| d(u.point(rb, cog).z))
-    }
-
-    /// The steer angles the servos are holding now (front, rear), rad.
-    #[must_use]
-    pub fn steer_targets(&self) -> (f64, f64) {
-        (self.steer_front.value(), self.steer_rear.value())
     }
 
     /// World poses of the chassis bodies (truck first), then of every wheel.
@@ -588,12 +563,6 @@ impl RapierPlant {
             self.units.iter().filter_map(|u| pose(u.chassis)).collect(),
             self.corners.iter().filter_map(|c| pose(c.wheel)).collect(),
         )
-    }
-
-    /// The ground.
-    #[must_use]
-    pub fn ground(&self) -> &Ground {
-        &self.ground
     }
 
     /// Resets the user forces of every body of the vehicle.
@@ -623,7 +592,7 @@ impl RapierPlant {
             let center = wheel.translation();
             let axle = *carrier.rotation() * Vector::Y;
             let torque = axle * r(if c.driven { torque_nm(c) } else { 0.0 });
-            let mut applied = (Vector::ZERO, center, None, 0.0);
+            let mut applied = (Vector::ZERO, center, 0.0);
             if let Some((dist, n)) =
                 self.ground
                     .cast_down(&self.colliders, center, 2.0 * c.radius_m)
@@ -666,11 +635,11 @@ impl RapierPlant {
                     };
                     let tf = tire_forces(&tire, &state);
                     let force = fwd * r(tf.fx_n) + lat * r(tf.fy_n) + n * r(fz);
-                    applied = (force, contact, Some(tf), fz);
+                    applied = (force, contact, fz);
                 }
             }
             let (wheel_h, carrier_h) = (c.wheel, c.carrier);
-            let (force, point, tf, fz) = applied;
+            let (force, point, fz) = applied;
             if let Some(rb) = self.bodies.get_mut(wheel_h) {
                 rb.add_force_at_point(force, point, false);
                 rb.add_torque(torque, false);
@@ -679,7 +648,6 @@ impl RapierPlant {
                 rb.add_torque(-torque, false);
             }
             let c = &mut self.corners[i];
-            c.last = tf;
             c.normal_load_n = fz;
             c.last_force = (
                 [d(point.x), d(point.y), d(point.z)],
@@ -797,12 +765,6 @@ impl RapierPlant {
             rb.add_force(f, false);
             rb.add_torque(Vector::new(0.0, 0.0, r(d[2])), false);
         }
-    }
-
-    /// The disturbance of the last step, body frame `[F_x (N), F_y (N), M_z (N·m)]`.
-    #[must_use]
-    pub fn disturbance(&self) -> [f64; 3] {
-        self.last_disturbance
     }
 
     /// Aerodynamic drag `−c_a V|V|` along the first chassis' heading, at its CoM.
