@@ -374,14 +374,7 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
                 .clone()
                 .unwrap_or_else(|| PathBuf::from("out").join(&scenario.world.world.name));
             if scenario.run.controller == ControllerChoice::Flatness {
-                if rerun.sink(None).is_some() {
-                    return Err(CliError::Input {
-                        what: "option",
-                        value: "--rerun-*".to_owned(),
-                        why: "not available for --controller flatness runs yet (issue 6)",
-                    });
-                }
-                let report = run_velocity(&scenario, &dir)?;
+                let report = run_velocity(&scenario, &dir, rerun.sink(None), rerun.rerun_hz)?;
                 if *plots {
                     telemetry::plots::plot_run(&dir)?;
                 }
@@ -857,11 +850,7 @@ pub fn execute(
             r
         }
         Some(sink) => {
-            let name = dir.file_name().map_or_else(
-                || scenario.world.world.name.clone(),
-                |n| n.to_string_lossy().into_owned(),
-            );
-            let rec = telemetry::open(&sink, &name)?;
+            let rec = telemetry::open(&sink, &recording_name(scenario, dir))?;
             let mut recorder = RerunRecorder::new(rec, scenario, poses_hz)?;
             let r = sim::run_observed(scenario, &mut recorder)?;
             output::write_run(dir, scenario, &r)?;
@@ -875,15 +864,41 @@ pub fn execute(
     Ok(result)
 }
 
-/// Runs a velocity scenario (flatness + DFKF), writes its outputs into `dir`, and
-/// returns the report.
+/// The recording's name: the output directory's, else the world's.
+fn recording_name(scenario: &Scenario, dir: &Path) -> String {
+    dir.file_name().map_or_else(
+        || scenario.world.world.name.clone(),
+        |n| n.to_string_lossy().into_owned(),
+    )
+}
+
+/// Runs a velocity scenario (flatness + DFKF), writes its outputs into `dir` (and to
+/// the rerun `sink`, poses at `poses_hz`), and returns the report.
 ///
 /// # Errors
 /// [`CliError`]; an incomplete run is [`CliError::Incomplete`] after its files are
 /// written.
-pub fn run_velocity(scenario: &Scenario, dir: &Path) -> Result<String, CliError> {
-    let r = sim::velocity::run(scenario)?;
-    sim::velocity::write(dir, scenario, &r)?;
+pub fn run_velocity(
+    scenario: &Scenario,
+    dir: &Path,
+    sink: Option<Sink>,
+    poses_hz: f64,
+) -> Result<String, CliError> {
+    let r = match sink {
+        None => {
+            let r = sim::velocity::run(scenario)?;
+            sim::velocity::write(dir, scenario, &r)?;
+            r
+        }
+        Some(sink) => {
+            let rec = telemetry::open(&sink, &recording_name(scenario, dir))?;
+            let mut recorder = RerunRecorder::new(rec, scenario, poses_hz)?;
+            let r = sim::velocity::run_observed(scenario, &mut recorder)?;
+            sim::velocity::write(dir, scenario, &r)?;
+            recorder.finish_velocity(&r)?;
+            r
+        }
+    };
     let s = &r.summary;
     if s.outcome != Outcome::Completed {
         return Err(CliError::Incomplete {

@@ -176,3 +176,64 @@ fn low_speed_and_singular_points_are_errors_not_panics() {
         Err(FlatnessError::Singular { .. })
     ));
 }
+
+/// The steering acts on `ÿ₂` only, so a lateral force `F` and yaw torque `M` on the body
+/// (entering `ẏ₂` as `d = L_f F − M`) cannot be cancelled: the steady state with the
+/// yaw rate held has another `V_y`. Solving the disturbed model's steady state for
+/// `(V_y, δ)` at the setpoint's `r` (independently, by Newton on the model's own
+/// derivatives) gives the `y₂` shift `unmatched_y2_shift` predicts.
+#[test]
+fn unmatched_shift_holds_the_yaw_rate_at_the_disturbed_steady_state() {
+    let p = CarParams::mid_size_car();
+    let model = Velocity3Model::new(p, ModelForm::Affine);
+    for (vx, r, force, torque) in [
+        (10.0, 0.0, 700.0, 1200.0),
+        (12.0, 0.15, -500.0, 300.0),
+        (20.0, 0.05, 0.0, -800.0),
+    ] {
+        // Lateral steady state [V̇_y, ṙ] = 0 for (V_y, δ), with the disturbance added.
+        let residual = |vy: f64, delta: f64| {
+            let x = DVector::from_column_slice(&[vx, vy, r]);
+            let u = DVector::from_column_slice(&[0.0, delta]);
+            let xd = model.f(&x, &u);
+            [xd[1] + force / p.mass_kg, xd[2] + torque / p.iz_kgm2]
+        };
+        let solve = |with: bool| {
+            let (mut vy, mut delta) = (0.0, 0.0);
+            for _ in 0..20 {
+                let f = |a: f64, b: f64| {
+                    let [e1, e2] = residual(a, b);
+                    if with {
+                        [e1, e2]
+                    } else {
+                        [e1 - force / p.mass_kg, e2 - torque / p.iz_kgm2]
+                    }
+                };
+                let f0 = f(vy, delta);
+                let h = 1e-7;
+                let (fa, fb) = (f(vy + h, delta), f(vy, delta + h));
+                let j = nalgebra::Matrix2::new(
+                    (fa[0] - f0[0]) / h,
+                    (fb[0] - f0[0]) / h,
+                    (fa[1] - f0[1]) / h,
+                    (fb[1] - f0[1]) / h,
+                );
+                let step = j
+                    .lu()
+                    .solve(&nalgebra::Vector2::new(-f0[0], -f0[1]))
+                    .expect("regular");
+                vy += step[0];
+                delta += step[1];
+            }
+            vy
+        };
+        let (vy_free, vy_disturbed) = (solve(false), solve(true));
+        let shift_solved = p.lf_m * p.mass_kg * (vy_disturbed - vy_free);
+        let d = p.lf_m * force - torque;
+        let predicted = model.unmatched_y2_shift(d, vx);
+        assert!(
+            (shift_solved - predicted).abs() <= 1e-5 * predicted.abs().max(1.0),
+            "V_x {vx}, r {r}, F {force}, M {torque}: solved {shift_solved}, predicted {predicted}"
+        );
+    }
+}

@@ -1,11 +1,14 @@
-//! Contract (issue 6, in progress): flatness-based velocity control with the DFKF
-//! disturbance observer on the Rapier plant, under the four disturbance profiles
-//! (real forces and torques on the chassis, unknown to the controller). What holds
-//! today, asserted: every run completes; compensating the observer's estimate cuts the
-//! `V_x` tracking RMSE at least 3× on every profile; the `f_a` estimate is within 25 %
-//! RMS of the truth measured from the plant on the deterministic profiles; the runs are
-//! byte-identical for a seed. (The issue's full acceptance — 3× on `V_y` and `r`, `f_a`
-//! within 10 % — is not met yet; see the README.)
+//! Contract (issue 6): flatness-based velocity control with the DFKF disturbance
+//! observer on the Rapier plant, under the four disturbance profiles (real forces and
+//! torques on the chassis, unknown to the controller). Asserted: every run completes;
+//! compensating the observer's estimate cuts the `V_x` tracking RMSE at least 3× on
+//! every profile; on the step and ramp profiles (1, 3) it cuts the yaw-rate RMSE at
+//! least 2× (the lateral force and yaw torque enter `ẏ₂`, where the steering cannot
+//! cancel them, and the `y₂` reference moves to hold `r`; `V_y` then cannot also be
+//! held: see `model::velocity3::Velocity3Model::unmatched_y2_shift`); the `f_a`
+//! estimate is within 25 % RMS of the truth measured from the plant on the
+//! deterministic profiles; the runs are byte-identical for a seed. The issue's 3× on
+//! `V_y` and `r` everywhere and `f_a` within 10 % are not met: see the README.
 
 use std::path::PathBuf;
 
@@ -54,6 +57,14 @@ fn compensation_cuts_the_speed_error_on_every_profile() {
             on.rmse.vx_mps,
             off.rmse.vx_mps
         );
+        if profile == 1 || profile == 3 {
+            assert!(
+                2.0 * on.rmse.yaw_rate_radps < off.rmse.yaw_rate_radps,
+                "profile {profile}: r {} vs {}",
+                on.rmse.yaw_rate_radps,
+                off.rmse.yaw_rate_radps
+            );
+        }
         if profile < 4 {
             assert!(
                 on.disturbance_rmse.f_a < 0.25 * on.disturbance_rms.f_a,

@@ -225,3 +225,57 @@ fn the_truck_recording_has_its_trailer_hitch_and_six_wheels() {
     // The truck's design states are the trailer axle's.
     assert!(rows.contains_key("/plots/state/psi_rad/truth"), "{rows:?}");
 }
+
+/// The §8.5 velocity loop streams too: velocities against setpoints and measurements,
+/// inputs, the lumped disturbances against their estimates (the chapter's figure
+/// kinds), the chassis with its poses and the disturbance arrows; the numbers are the
+/// same as without a sink.
+#[test]
+fn velocity_runs_record_velocities_and_the_disturbance_estimate() {
+    use agvlab::sim::velocity;
+    let mut s = scenario("disturbance_profile_1", 4.0);
+    s.run.controller = ControllerChoice::Flatness;
+    s.run.estimator = EstimatorChoice::Dfkf;
+    let plain = velocity::run(&s).expect("runs");
+    let (rec, storage) = rerun::RecordingStreamBuilder::new("agvlab-test")
+        .memory()
+        .expect("memory sink");
+    let mut recorder = RerunRecorder::new(rec, &s, 25.0).expect("recorder");
+    let observed = velocity::run_observed(&s, &mut recorder).expect("runs");
+    recorder.finish_velocity(&observed).expect("finish");
+    assert_eq!(
+        velocity::series_csv(&plain),
+        velocity::series_csv(&observed)
+    );
+
+    let rows = rows_per_entity(&storage.take());
+    let steps = observed.rows.len();
+    assert_eq!(steps, 401);
+    for name in ["vx_mps", "vy_mps", "r_radps"] {
+        for leaf in ["truth", "reference", "estimate"] {
+            let p = format!("/plots/state/{name}/{leaf}");
+            assert_eq!(rows.get(&p), Some(&(0, steps)), "{p}: {rows:?}");
+        }
+    }
+    for p in [
+        "/plots/input/torque_nm",
+        "/plots/disturbance/f_a/truth",
+        "/plots/disturbance/f_a/estimate",
+        "/plots/disturbance/f_b/truth",
+        "/plots/disturbance/f_b/estimate",
+    ] {
+        assert_eq!(rows.get(p), Some(&(0, steps)), "{p}: {rows:?}");
+    }
+    // Poses at 25 Hz of a 100 Hz loop: every fourth step.
+    let frames = steps.div_ceil(4);
+    assert_eq!(
+        rows.get("/world/vehicle/chassis").map(|r| r.1),
+        Some(frames),
+        "{rows:?}"
+    );
+    assert_eq!(
+        rows.get("/world/forces/disturbance").map(|r| r.1),
+        Some(frames)
+    );
+    assert_eq!(rows.get("/world/trajectory/truth").map(|r| r.0), Some(1));
+}

@@ -174,6 +174,20 @@ impl Velocity3Model {
         Ok(DVector::from_column_slice(&[vx, sol[0], sol[1]]))
     }
 
+    /// The shift of the `y₂` reference that keeps the yaw rate on its setpoint when a
+    /// disturbance `d` enters at the `ẏ₂` level (`ẏ₂ = g(x) + d`, e.g. a lateral force
+    /// `F` and yaw torque `M` on the body give `d = L_f F − M`).
+    ///
+    /// The steering acts on `ÿ₂` only, so such a `d` cannot be cancelled: at a steady
+    /// state `ẏ₂ = 0` forces `g(x) = −d`, a one-parameter family of `(V_y, r)`. Holding
+    /// `r = r_d` leaves `V_y` to absorb it: `∂g/∂V_y · ΔV_y = −d` with
+    /// `∂g/∂V_y = −l C_r / V_x`, so `ΔV_y = d V_x / (l C_r)` and `Δy₂ = L_f m ΔV_y`.
+    #[must_use]
+    pub fn unmatched_y2_shift(&self, d: f64, vx: f64) -> f64 {
+        let p = &self.params;
+        p.lf_m * p.mass_kg * d * vx / (p.wheelbase_m() * p.cr_n_per_rad)
+    }
+
     /// `Δ` and `Φ` of `[ẏ₁, ÿ₂]ᵀ = Δ u + Φ` at state `x` (affine form).
     ///
     /// # Errors

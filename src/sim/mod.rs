@@ -93,8 +93,9 @@ pub struct Row {
 /// A read-only observer of the loop (telemetry): it sees each control step's row and
 /// the plant, and cannot change either.
 pub trait Observer {
-    /// Called once per control step, after the row is recorded.
-    fn step(&mut self, row: &Row, plant: &dyn Plant);
+    /// Called once per control step at time `t_s`, after the step's row is recorded
+    /// and before the plant advances.
+    fn step(&mut self, t_s: f64, plant: &dyn Plant);
 }
 
 /// The observer that observes nothing.
@@ -102,7 +103,7 @@ pub trait Observer {
 pub struct NoObserver;
 
 impl Observer for NoObserver {
-    fn step(&mut self, _row: &Row, _plant: &dyn Plant) {}
+    fn step(&mut self, _t_s: f64, _plant: &dyn Plant) {}
 }
 
 /// Everything a run produced.
@@ -342,7 +343,7 @@ pub fn run_observed(
             hinf_rhs,
         });
         if let Some(row) = rows.last() {
-            observer.step(row, plant.as_ref());
+            observer.step(row.t_s, plant.as_ref());
         }
         if k == steps {
             break;

@@ -153,8 +153,19 @@ fn rms(v: impl Iterator<Item = f64>) -> f64 {
 /// # Errors
 /// [`ScenarioError::Unavailable`] for a vehicle other than the car or a reference the
 /// flat map cannot invert.
-#[allow(clippy::too_many_lines)]
 pub fn run(scenario: &Scenario) -> Result<VelocityResult, ScenarioError> {
+    run_observed(scenario, &mut super::NoObserver)
+}
+
+/// [`run`] with `observer` watching every control step (telemetry).
+///
+/// # Errors
+/// As [`run`].
+#[allow(clippy::too_many_lines)]
+pub fn run_observed(
+    scenario: &Scenario,
+    observer: &mut dyn super::Observer,
+) -> Result<VelocityResult, ScenarioError> {
     let wall = Instant::now();
     let w = &scenario.world;
     if scenario.vehicle.vehicle.kind != crate::spec::vehicle::VehicleKind::Car {
@@ -244,6 +255,8 @@ pub fn run(scenario: &Scenario) -> Result<VelocityResult, ScenarioError> {
     let mut outcome = Outcome::Completed;
     let mut saturated_steps = 0u64;
     let lfm = p.lf_m * p.mass_kg;
+    let unmatched_gain = dt / (scenario.vehicle.flatness.unmatched_filter_s + dt);
+    let mut unmatched = 0.0;
     for k in 0..=steps {
         #[allow(clippy::cast_precision_loss)]
         let t = k as f64 * dt;
@@ -272,6 +285,12 @@ pub fn run(scenario: &Scenario) -> Result<VelocityResult, ScenarioError> {
         }
         let (flat_used, f_hat) = if scenario.run.compensate {
             let z = obs.state();
+            // The part of ẏ₂ the nominal model does not explain (forces entering at the
+            // ẏ₂ level, which the steering cannot cancel), low-passed.
+            let raw = z[2] - flat_of(measured).y2_dot;
+            if raw.is_finite() {
+                unmatched += unmatched_gain * (raw - unmatched);
+            }
             (
                 Some(FlatOutputs {
                     y1: z[0],
@@ -284,7 +303,11 @@ pub fn run(scenario: &Scenario) -> Result<VelocityResult, ScenarioError> {
             (None, [0.0, 0.0])
         };
         let x_hat = DVector::from_column_slice(&measured);
-        let reference = refs.flat.get(k).copied().unwrap_or_default();
+        let mut reference = refs.flat.get(k).copied().unwrap_or_default();
+        if scenario.run.compensate {
+            // Move the y₂ reference so that the yaw rate, not V_y, keeps its setpoint.
+            reference.y2 += model.unmatched_y2_shift(unmatched, measured[0]);
+        }
         let step = match ctl.step(&x_hat, flat_used, &reference, f_hat) {
             Ok(s) => s,
             Err(_) => {
@@ -308,6 +331,7 @@ pub fn run(scenario: &Scenario) -> Result<VelocityResult, ScenarioError> {
             f_true: [f64::NAN; 2],
             f_hat: obs.disturbance(),
         });
+        observer.step(t, plant.as_ref());
         if k == steps {
             break;
         }

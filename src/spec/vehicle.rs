@@ -260,13 +260,20 @@ pub struct FlatnessTable {
     /// `(L_f m)² + I_z²`.
     #[serde(default = "default_flat_jerk")]
     pub disturbance_jerk_density: [f64; 2],
+    /// Time constant of the low-pass on the `ẏ₂`-level (unmatched) disturbance
+    /// estimate that moves the `y₂` reference to hold the yaw rate, s.
+    #[serde(default = "default_unmatched_filter")]
+    pub unmatched_filter_s: f64,
 }
 
 fn default_flat_poles() -> [f64; 2] {
-    [2.0, 3.0]
+    [2.0, 6.0]
 }
 fn default_flat_jerk() -> [f64; 2] {
     [1.0, 1e4]
+}
+fn default_unmatched_filter() -> f64 {
+    0.3
 }
 
 impl Default for FlatnessTable {
@@ -274,6 +281,7 @@ impl Default for FlatnessTable {
         Self {
             poles: default_flat_poles(),
             disturbance_jerk_density: default_flat_jerk(),
+            unmatched_filter_s: default_unmatched_filter(),
         }
     }
 }
@@ -554,6 +562,13 @@ impl VehicleSpec {
                 1e9,
             );
         }
+        c.within(
+            "flatness",
+            "unmatched_filter_s",
+            self.flatness.unmatched_filter_s,
+            1e-3,
+            100.0,
+        );
     }
 
     /// The design-model form.

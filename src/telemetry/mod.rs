@@ -39,7 +39,11 @@ use rerun::{RecordingStream, TimeColumn};
 use crate::plant::rapier::ground::Roughness;
 use crate::plant::{BodyPose, Plant};
 use crate::sim::scenario::Scenario;
+use crate::sim::velocity::{VelocityResult, VelocityRow};
 use crate::sim::{Observer, Row, RunResult};
+
+/// The velocity loop's state names (entity paths under `plots/state`).
+const VELOCITY_STATES: [&str; 3] = ["vx_mps", "vy_mps", "r_radps"];
 use crate::spec::vehicle::VehicleKind;
 
 /// Where a recording goes.
@@ -389,6 +393,32 @@ impl RerunRecorder {
             .map_err(rr)?;
         }
 
+        self.send_frames()?;
+        self.blueprint(result)?;
+        rec.flush_blocking().map_err(rr)?;
+        Ok(())
+    }
+
+    /// Sends one scalar series on the `sim_time` timeline.
+    fn series(&self, path: String, times: &[f64], values: Vec<f64>) -> Result<(), TelemetryError> {
+        self.rec
+            .send_columns(
+                path,
+                [TimeColumn::new_duration_secs(
+                    "sim_time",
+                    times.iter().copied(),
+                )],
+                rerun::Scalars::new(values)
+                    .columns_of_unit_batches()
+                    .map_err(rr)?,
+            )
+            .map_err(rr)
+    }
+
+    /// Sends the sampled poses, tire forces, disturbance arrows and hitch.
+    #[allow(clippy::too_many_lines)]
+    fn send_frames(&self) -> Result<(), TelemetryError> {
+        let rec = &self.rec;
         // Sampled poses as transform columns.
         let f = &self.frames;
         let ftime = || TimeColumn::new_duration_secs("sim_time", f.times.iter().copied());
@@ -461,8 +491,95 @@ impl RerunRecorder {
             )
             .map_err(rr)?;
         }
-        self.blueprint(result)?;
-        rec.flush_blocking().map_err(rr)?;
+        Ok(())
+    }
+
+    /// Sends a velocity run (flatness + DFKF, §8.5): the velocities against their
+    /// setpoints and measurements, the inputs, the lumped disturbances against their
+    /// estimates, the chassis path from the sampled poses, and a blueprint.
+    ///
+    /// # Errors
+    /// [`TelemetryError::Rerun`].
+    pub fn finish_velocity(self, result: &VelocityResult) -> Result<(), TelemetryError> {
+        let rows = &result.rows;
+        let times: Vec<f64> = rows.iter().map(|r| r.t_s).collect();
+        let col = |f: &dyn Fn(&VelocityRow) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
+        for (i, name) in VELOCITY_STATES.iter().enumerate() {
+            self.series(
+                format!("plots/state/{name}/truth"),
+                &times,
+                col(&|r| r.truth[i]),
+            )?;
+            self.series(
+                format!("plots/state/{name}/reference"),
+                &times,
+                col(&|r| r.reference[i]),
+            )?;
+            self.series(
+                format!("plots/state/{name}/estimate"),
+                &times,
+                col(&|r| r.measured[i]),
+            )?;
+        }
+        for (i, name) in crate::model::car::CarInput::NAMES.iter().enumerate() {
+            self.series(format!("plots/input/{name}"), &times, col(&|r| r.input[i]))?;
+        }
+        for (i, name) in ["f_a", "f_b"].iter().enumerate() {
+            self.series(
+                format!("plots/disturbance/{name}/truth"),
+                &times,
+                col(&|r| r.f_true[i]),
+            )?;
+            self.series(
+                format!("plots/disturbance/{name}/estimate"),
+                &times,
+                col(&|r| r.f_hat[i]),
+            )?;
+        }
+        let path: Vec<[f32; 3]> = self
+            .frames
+            .chassis
+            .iter()
+            .filter_map(|c| c.first())
+            .map(|p| f32s([p.translation[0], p.translation[1], 0.05]))
+            .collect();
+        self.rec
+            .log_static(
+                "world/trajectory/truth",
+                &rerun::LineStrips3D::new([path])
+                    .with_colors([rerun::Color::from_rgb(220, 50, 50)]),
+            )
+            .map_err(rr)?;
+        self.send_frames()?;
+        let state_views = VELOCITY_STATES
+            .iter()
+            .map(|n| {
+                ContainerLike::from(TimeSeriesView::new(*n).with_origin(format!("plots/state/{n}")))
+            })
+            .collect::<Vec<_>>();
+        let bp = Blueprint::new(Horizontal::new([
+            Spatial3DView::new("world").with_origin("world").into(),
+            Tabs::new([
+                Grid::new(state_views).with_name("velocities").into(),
+                TimeSeriesView::new("inputs")
+                    .with_origin("plots/input")
+                    .into(),
+                Grid::new([
+                    TimeSeriesView::new("f_a (m/s²)")
+                        .with_origin("plots/disturbance/f_a")
+                        .into(),
+                    TimeSeriesView::new("f_b (kg·m²/s³)")
+                        .with_origin("plots/disturbance/f_b")
+                        .into(),
+                ])
+                .with_name("disturbance observer")
+                .into(),
+            ])
+            .into(),
+        ]));
+        bp.send(&self.rec, BlueprintActivation::default())
+            .map_err(rr)?;
+        self.rec.flush_blocking().map_err(rr)?;
         Ok(())
     }
 
@@ -511,14 +628,14 @@ impl RerunRecorder {
 }
 
 impl Observer for RerunRecorder {
-    fn step(&mut self, row: &Row, plant: &dyn Plant) {
+    fn step(&mut self, t_s: f64, plant: &dyn Plant) {
         let k = self.seen;
         self.seen += 1;
         if !k.is_multiple_of(self.every) {
             return;
         }
         let v = plant.visual();
-        self.frames.times.push(row.t_s);
+        self.frames.times.push(t_s);
         self.frames.chassis.push(v.chassis);
         self.frames.wheels.push(v.wheels);
         self.frames.forces.push(v.tire_forces);
