@@ -1,20 +1,30 @@
-//! Geometric path-tracking baselines for the car: pure pursuit and Stanley lateral
-//! control, each with a PI speed loop on top of the reference's feed-forward torque —
-//! what a controller engineer would compare a model-based law with.
+//! Geometric path-tracking baselines: pure pursuit and Stanley lateral control, each
+//! with a speed loop on top of the reference's feed-forward — what a controller engineer
+//! would compare a model-based law with. One block serves the three vehicles
+//! ([`Platform`]): the car (`[T, δ]`), the 4WS vehicle with front steer only
+//! (`[F, δ_f, 0]`) and the truck (`[v, ω]`, steering its tractor).
 //!
-//! Both read the estimate `x̂ = [X, Y, V_x, V_y, ψ, r]` (CoG) and the sampled reference
-//! path `x_d(t_k)`; tuning follows the usual rules:
+//! Both laws work on the (tractor's) rear axle and front axle of the estimate and of the
+//! sampled reference `x_d(t_k)`; tuning follows the usual rules:
 //! - pure pursuit (Coulter 1992): look-ahead `L_d = k_v V + L_min` from the rear axle,
-//!   `δ = atan(2 l sin α / L_d)` with `α` the bearing of the look-ahead point;
+//!   `δ = atan(2 l sin α / L_d)` with `α` the bearing of the first reference point at
+//!   least `L_d` ahead;
 //! - Stanley (Thrun et al. 2006): `δ = ψ_e + atan(k e / (k_s + V))` at the front axle,
-//!   `e` the signed cross-track error to the nearest path point, `ψ_e` the heading error;
-//! - speed: `T = T_d + m R (k_p e_v + k_i ∫e_v)` (a first-order speed loop of bandwidth
-//!   `k_p` with integral action).
+//!   `e` the signed cross-track error to the nearest reference point, `ψ_e` the heading
+//!   error;
+//! - speed (car, 4WS): `T = T_d + m R (k_p e_v + k_i ∫e_v)` (force `F = F_d + m (…)`), a
+//!   first-order speed loop of bandwidth `k_p = 1/s` with integral action `k_i = 0.2/s²`;
+//!   the truck's speed is its input (`v = v_d`, its drive adapter closes the loop) and
+//!   its yaw rate is the bicycle's `ω = v tan δ / L_t`.
+//!
+//! Neither law has a curvature feed-forward or knows the trailer: the truck's trailer
+//! off-tracks, and the metrics (trailer axle) show it.
 
 use nalgebra::DVector;
 
 use super::InputLimits;
 use crate::math::angle::wrap_pi;
+use crate::model::any::AnyModel;
 use crate::model::car::CarParams;
 use crate::reference::Reference;
 
@@ -54,10 +64,103 @@ impl LateralLaw {
     }
 }
 
-/// A geometric controller with a PI speed loop.
+/// The vehicle a geometric law steers, from its design model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Platform {
+    /// Car: state `[X, Y, V_x, V_y, ψ, r]` at the CoG, input `[T, δ]`.
+    Car {
+        /// CoG to front axle, m.
+        lf_m: f64,
+        /// CoG to rear axle, m.
+        lr_m: f64,
+        /// Mass, kg.
+        mass_kg: f64,
+        /// Wheel radius, m.
+        wheel_radius_m: f64,
+    },
+    /// 4WS vehicle steered at the front only: same state, input `[F, δ_f, δ_r = 0]`.
+    Ws4 {
+        /// CoG to front axle, m.
+        lf_m: f64,
+        /// CoG to rear axle, m.
+        lr_m: f64,
+        /// Mass, kg.
+        mass_kg: f64,
+    },
+    /// Truck and trailer: state `[x_i, y_i, θ, ψ]` (trailer axle), input `[v, ω]`.
+    Truck {
+        /// Truck wheelbase `L_t`, m.
+        wheelbase_m: f64,
+        /// Hitch (truck rear axle) to trailer axle `L_i`, m.
+        hitch_to_axle_m: f64,
+    },
+}
+
+impl Platform {
+    /// The platform of a path-tracking design model (`None` for the velocity model).
+    #[must_use]
+    pub fn of(design: &AnyModel) -> Option<Self> {
+        match design {
+            AnyModel::Car(m) => Some(Self::car(&m.params)),
+            AnyModel::Ws4(m) => Some(Self::Ws4 {
+                lf_m: m.params.lf_m,
+                lr_m: m.params.lr_m,
+                mass_kg: m.params.mass_kg,
+            }),
+            AnyModel::TrailerAxle(m) => Some(Self::Truck {
+                wheelbase_m: m.params.truck_wheelbase_m,
+                hitch_to_axle_m: m.params.hitch_to_axle_m,
+            }),
+            AnyModel::TruckTrailer(_) | AnyModel::Velocity3(_) => None,
+        }
+    }
+
+    /// The car with parameters `p`.
+    #[must_use]
+    pub fn car(p: &CarParams) -> Self {
+        Self::Car {
+            lf_m: p.lf_m,
+            lr_m: p.lr_m,
+            mass_kg: p.mass_kg,
+            wheel_radius_m: p.wheel_radius_m,
+        }
+    }
+
+    fn wheelbase(&self) -> f64 {
+        match *self {
+            Self::Car { lf_m, lr_m, .. } | Self::Ws4 { lf_m, lr_m, .. } => lf_m + lr_m,
+            Self::Truck { wheelbase_m, .. } => wheelbase_m,
+        }
+    }
+
+    /// `(x, y, heading)` of the (tractor's) rear axle centre at state `x`.
+    fn rear_axle(&self, x: &DVector<f64>) -> (f64, f64, f64) {
+        match *self {
+            Self::Car { lr_m, .. } | Self::Ws4 { lr_m, .. } => {
+                (x[0] - lr_m * x[4].cos(), x[1] - lr_m * x[4].sin(), x[4])
+            }
+            Self::Truck {
+                hitch_to_axle_m, ..
+            } => (
+                x[0] + hitch_to_axle_m * x[3].cos(),
+                x[1] + hitch_to_axle_m * x[3].sin(),
+                x[2],
+            ),
+        }
+    }
+
+    /// `(x, y, heading)` of the (tractor's) front axle centre.
+    fn front_axle(&self, x: &DVector<f64>) -> (f64, f64, f64) {
+        let (rx, ry, h) = self.rear_axle(x);
+        let l = self.wheelbase();
+        (rx + l * h.cos(), ry + l * h.sin(), h)
+    }
+}
+
+/// A geometric controller with a speed loop.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GeometricController {
-    params: CarParams,
+    platform: Platform,
     law: LateralLaw,
     limits: Option<InputLimits>,
     speed_kp: f64,
@@ -66,11 +169,11 @@ pub struct GeometricController {
 }
 
 impl GeometricController {
-    /// A controller for a car with parameters `params`.
+    /// A controller for `platform`.
     #[must_use]
-    pub fn new(params: CarParams, law: LateralLaw, limits: Option<InputLimits>) -> Self {
+    pub fn new(platform: Platform, law: LateralLaw, limits: Option<InputLimits>) -> Self {
         Self {
-            params,
+            platform,
             law,
             limits,
             speed_kp: 1.0,
@@ -79,62 +182,79 @@ impl GeometricController {
         }
     }
 
-    /// `[T, δ]` at control step `k` of `reference`, control period `dt_secs`.
+    /// The command at control step `k` of `reference`, control period `dt_secs`, and
+    /// whether saturation clipped it.
     pub fn step(
         &mut self,
         x_hat: &DVector<f64>,
         reference: &Reference,
         k: usize,
         dt_secs: f64,
-    ) -> DVector<f64> {
-        let p = &self.params;
-        let l = p.lf_m + p.lr_m;
-        let (x, y, vx, psi) = (x_hat[0], x_hat[1], x_hat[2], x_hat[4]);
-        let (c, s) = (psi.cos(), psi.sin());
+    ) -> (DVector<f64>, bool) {
+        let pf = self.platform;
+        let l = pf.wheelbase();
         let (xd, ud) = reference.at(k);
+        let speed = match pf {
+            Platform::Car { .. } | Platform::Ws4 { .. } => x_hat[2],
+            Platform::Truck { .. } => ud[0],
+        };
         let steer = match self.law {
             LateralLaw::PurePursuit { k_v, l_min } => {
-                let ld = k_v * vx.abs() + l_min;
-                let (rx, ry) = (x - p.lr_m * c, y - p.lr_m * s);
+                let ld = k_v * speed.abs() + l_min;
+                let (rx, ry, heading) = pf.rear_axle(x_hat);
                 // The first reference point at least L_d from the rear axle, ahead in time.
                 let target = (k..reference.x.len())
-                    .map(|i| &reference.x[i])
-                    .find(|q| (q[0] - rx).hypot(q[1] - ry) >= ld)
-                    .or_else(|| reference.x.last());
+                    .map(|i| pf.rear_axle(&reference.x[i]))
+                    .find(|q| (q.0 - rx).hypot(q.1 - ry) >= ld)
+                    .or_else(|| reference.x.last().map(|q| pf.rear_axle(q)));
                 target.map_or(0.0, |q| {
-                    let alpha = wrap_pi((q[1] - ry).atan2(q[0] - rx) - psi);
+                    let alpha = wrap_pi((q.1 - ry).atan2(q.0 - rx) - heading);
                     (2.0 * l * alpha.sin() / ld).atan()
                 })
             }
             LateralLaw::Stanley { k: gain, k_s } => {
-                let (fx, fy) = (x + p.lf_m * c, y + p.lf_m * s);
-                // Nearest reference point to the front axle, searched around step k
-                // (the reference points are the CoG's: shift them to the front axle).
+                let (fx, fy, heading) = pf.front_axle(x_hat);
+                // Nearest reference front axle, searched around step k.
                 let lo = k.saturating_sub(200);
                 let hi = (k + 200).min(reference.x.len());
                 let nearest = (lo..hi)
                     .map(|i| {
-                        let q = &reference.x[i];
-                        let (qc, qs) = (q[4].cos(), q[4].sin());
-                        let (qx, qy) = (q[0] + p.lf_m * qc, q[1] + p.lf_m * qs);
-                        ((qx - fx).hypot(qy - fy), qx, qy, q[4])
+                        let q = pf.front_axle(&reference.x[i]);
+                        ((q.0 - fx).hypot(q.1 - fy), q)
                     })
                     .min_by(|a, b| a.0.total_cmp(&b.0));
-                nearest.map_or(0.0, |(_, qx, qy, qpsi)| {
+                nearest.map_or(0.0, |(_, (qx, qy, qh))| {
                     // Positive when the axle is left of the path (steer right).
-                    let e = -(fx - qx) * qpsi.sin() + (fy - qy) * qpsi.cos();
-                    wrap_pi(qpsi - psi) + (-gain * e).atan2(k_s + vx.abs())
+                    let e = -(fx - qx) * qh.sin() + (fy - qy) * qh.cos();
+                    wrap_pi(qh - heading) + (-gain * e).atan2(k_s + speed.abs())
                 })
             }
         };
-        let ev = xd[2] - vx;
-        self.integral += ev * dt_secs;
-        let torque = ud[0]
-            + p.mass_kg * p.wheel_radius_m * (self.speed_kp * ev + self.speed_ki * self.integral);
-        let u = DVector::from_column_slice(&[torque, steer]);
+        let u = match pf {
+            Platform::Car {
+                mass_kg,
+                wheel_radius_m,
+                ..
+            } => {
+                let ev = xd[2] - x_hat[2];
+                self.integral += ev * dt_secs;
+                let torque = ud[0]
+                    + mass_kg
+                        * wheel_radius_m
+                        * (self.speed_kp * ev + self.speed_ki * self.integral);
+                DVector::from_column_slice(&[torque, steer])
+            }
+            Platform::Ws4 { mass_kg, .. } => {
+                let ev = xd[2] - x_hat[2];
+                self.integral += ev * dt_secs;
+                let force = ud[0] + mass_kg * (self.speed_kp * ev + self.speed_ki * self.integral);
+                DVector::from_column_slice(&[force, steer, 0.0])
+            }
+            Platform::Truck { .. } => DVector::from_column_slice(&[speed, speed * steer.tan() / l]),
+        };
         match &self.limits {
-            Some(lim) => lim.saturate(&u).0,
-            None => u,
+            Some(lim) => lim.saturate(&u),
+            None => (u, false),
         }
     }
 }
@@ -169,11 +289,11 @@ mod tests {
         let p = CarParams::mid_size_car();
         let model = CarModel::new(p, ModelForm::Full);
         let reference = circle();
-        let mut ctl = GeometricController::new(p, law, None);
+        let mut ctl = GeometricController::new(Platform::car(&p), law, None);
         let mut x = DVector::from_column_slice(&[0.0, 0.3, 10.0, 0.0, 0.0, 0.0]);
         let mut worst: f64 = 0.0;
         for k in 0..2900 {
-            let u = ctl.step(&x, &reference, k, 0.01);
+            let (u, _) = ctl.step(&x, &reference, k, 0.01);
             x = rk4(&model, &x, &u, 0.01, 10);
             if k > 1500 {
                 // Radial error to the circle centred at (0, 40).

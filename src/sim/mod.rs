@@ -17,6 +17,7 @@ use nalgebra::DVector;
 use serde::Serialize;
 
 use crate::actuators::Actuators;
+use crate::control::geometric::{GeometricController, LateralLaw, Platform};
 use crate::control::hinf::HinfController;
 use crate::estimate::hinf_kf::HinfKalmanFilter;
 use crate::math::angle::wrap_components;
@@ -26,7 +27,7 @@ use crate::plant::rapier::{PlantWorld, RapierPlant};
 use crate::plant::{ModelPlant, Plant, PlantFault};
 use crate::sensors::SensorSuite;
 use metrics::{Metrics, Summary, Timing};
-use scenario::{EstimatorChoice, PlantChoice, Scenario, ScenarioError, Setup};
+use scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario, ScenarioError, Setup};
 
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -124,6 +125,107 @@ pub struct RunResult {
     pub solve_times_s: Vec<f64>,
 }
 
+/// The controller of a path-tracking run: the model-based block (H∞, its literal law,
+/// LQR) or a geometric baseline.
+enum ControllerBlock {
+    /// Linearize, solve the Riccati equation, `u = u_d − K e`.
+    Model(Box<HinfController<AnyModel>>),
+    /// Pure pursuit or Stanley with a speed loop.
+    Geometric(GeometricController),
+}
+
+/// One controller step's command and diagnostics (NaN / `None` where a controller has
+/// no such quantity).
+struct ControlStep {
+    u: DVector<f64>,
+    solve_time_s: Option<f64>,
+    lyapunov_v: f64,
+    residual: f64,
+}
+
+impl ControllerBlock {
+    fn new(
+        scenario: &Scenario,
+        setup: &Setup,
+        tuning: crate::control::hinf::HinfTuning,
+        limits: &crate::control::InputLimits,
+    ) -> Result<Self, ScenarioError> {
+        let law = match scenario.run.controller {
+            ControllerChoice::PurePursuit => Some(LateralLaw::pure_pursuit()),
+            ControllerChoice::Stanley => Some(LateralLaw::stanley()),
+            _ => None,
+        };
+        let (_, u0) = setup.reference.at(0);
+        match law {
+            Some(law) => {
+                let platform = Platform::of(&setup.design).ok_or_else(|| {
+                    ScenarioError::Unavailable(
+                        "geometric baselines need a path-tracking design model".to_owned(),
+                    )
+                })?;
+                Ok(Self::Geometric(GeometricController::new(
+                    platform,
+                    law,
+                    Some(limits.clone()),
+                )))
+            }
+            None => {
+                let mut c = HinfController::new(setup.design, tuning, Some(limits.clone()))
+                    .map_err(|e| ScenarioError::Unavailable(format!("controller tuning: {e}")))?;
+                c.reset(u0.clone());
+                Ok(Self::Model(Box::new(c)))
+            }
+        }
+    }
+
+    fn step(
+        &mut self,
+        x_hat: &DVector<f64>,
+        reference: &crate::reference::Reference,
+        k: usize,
+        dt: f64,
+    ) -> ControlStep {
+        match self {
+            Self::Model(c) => {
+                let (x_d, u_d) = reference.at(k);
+                let s = c.step(x_hat, x_d, u_d);
+                ControlStep {
+                    u: s.u,
+                    solve_time_s: Some(s.solve_time_s),
+                    lyapunov_v: s.lyapunov_v,
+                    residual: s.residual,
+                }
+            }
+            Self::Geometric(g) => ControlStep {
+                u: g.step(x_hat, reference, k, dt).0,
+                solve_time_s: None,
+                lyapunov_v: f64::NAN,
+                residual: f64::NAN,
+            },
+        }
+    }
+
+    fn set_applied_input(&mut self, u: &DVector<f64>) {
+        if let Self::Model(c) = self {
+            c.set_applied_input(u.clone());
+        }
+    }
+
+    fn riccati_solution(&self) -> Option<&nalgebra::DMatrix<f64>> {
+        match self {
+            Self::Model(c) => c.riccati_solution(),
+            Self::Geometric(_) => None,
+        }
+    }
+
+    fn stats(&self) -> crate::control::hinf::RiccatiStats {
+        match self {
+            Self::Model(c) => c.stats().clone(),
+            Self::Geometric(_) => crate::control::hinf::RiccatiStats::default(),
+        }
+    }
+}
+
 enum EstimatorBlock {
     Filter(Box<HinfKalmanFilter<AnyModel>>),
     Truth,
@@ -217,8 +319,7 @@ pub fn run_observed(
     let rho = tuning.rho;
     let q_diag = tuning.q_diag.clone();
     let limits = scenario.limits();
-    let mut controller = HinfController::new(design, tuning, Some(limits.clone()))
-        .map_err(|e| ScenarioError::Unavailable(format!("controller tuning: {e}")))?;
+    let mut controller = ControllerBlock::new(scenario, &setup, tuning, &limits)?;
     let mut plant: Box<dyn Plant> = match scenario.run.plant {
         PlantChoice::Model => Box::new(ModelPlant::new(setup.truth, setup.x0_truth.clone())),
         PlantChoice::Rapier => {
@@ -259,7 +360,6 @@ pub fn run_observed(
         )),
     };
     let (_, u0) = setup.reference.at(0);
-    controller.reset(u0.clone());
     let mut actuators = Actuators::new(limits.clone(), scenario.vehicle.rate_limits(), u0.clone());
 
     let is_truck = matches!(setup.coords, crate::sensors::Coordinates::Truck { .. });
@@ -311,10 +411,12 @@ pub fn run_observed(
         }
         // Controller (linearizes at (x̂, u_prev)), then actuators.
         let (a, b) = design.ab(&x_hat, actuators.applied());
-        let step = controller.step(&x_hat, x_d, u_d);
-        solve_times.push(step.solve_time_s);
+        let step = controller.step(&x_hat, &setup.reference, k, dt);
+        if let Some(s) = step.solve_time_s {
+            solve_times.push(s);
+        }
         let u = actuators.apply(&step.u, dt).clone();
-        controller.set_applied_input(u.clone());
+        controller.set_applied_input(&u);
         if !u.iter().all(|v| v.is_finite()) {
             outcome = Outcome::NonFiniteState { t_s: t };
             break;
@@ -364,7 +466,7 @@ pub fn run_observed(
         }
     }
 
-    let stats = controller.stats().clone();
+    let stats = controller.stats();
     let theta_violations = match &estimator {
         EstimatorBlock::Filter(kf) => kf.stats().theta_bound_violations,
         EstimatorBlock::Truth => 0,

@@ -32,6 +32,10 @@ pub enum ControllerChoice {
     Lqr,
     /// Flatness-based velocity control (§8.5; worlds with `path = "velocity"`, car).
     Flatness,
+    /// Baseline: pure pursuit lateral control with a speed loop (`control::geometric`).
+    PurePursuit,
+    /// Baseline: Stanley lateral control with a speed loop (`control::geometric`).
+    Stanley,
 }
 
 /// Which estimator runs.
@@ -67,6 +71,8 @@ impl ControllerChoice {
             Self::HinfLiteral => "hinf-literal",
             Self::Lqr => "lqr",
             Self::Flatness => "flatness",
+            Self::PurePursuit => "pure-pursuit",
+            Self::Stanley => "stanley",
         }
     }
 }
@@ -203,7 +209,9 @@ impl Scenario {
             ControllerChoice::Hinf => {}
             ControllerChoice::HinfLiteral => t.law = ControlLaw::Literal,
             ControllerChoice::Lqr => t = t.lqr(),
-            ControllerChoice::Flatness => {}
+            ControllerChoice::Flatness
+            | ControllerChoice::PurePursuit
+            | ControllerChoice::Stanley => {}
         }
         t
     }

@@ -336,28 +336,31 @@ impl RerunRecorder {
         series("plots/lyapunov_v".to_owned(), col(&|r| r.lyapunov_v))?;
         series("plots/hinf/lhs".to_owned(), col(&|r| r.hinf_lhs))?;
         series("plots/hinf/rhs".to_owned(), col(&|r| r.hinf_rhs))?;
-        series(
-            "plots/riccati/residual".to_owned(),
-            col(&|r| r.riccati_residual),
-        )?;
-        series(
-            "plots/riccati/failure".to_owned(),
-            col(&|r| {
-                if r.riccati_residual.is_nan() {
-                    1.0
-                } else {
-                    0.0
-                }
-            }),
-        )?;
-        let solve_us: Vec<f64> = result
-            .solve_times_s
-            .iter()
-            .map(|s| s * 1e6)
-            .chain(std::iter::repeat(f64::NAN))
-            .take(rows.len())
-            .collect();
-        series("plots/riccati/solve_time_us".to_owned(), solve_us)?;
+        // The Riccati series exist for the model-based controllers only.
+        if !result.solve_times_s.is_empty() {
+            series(
+                "plots/riccati/residual".to_owned(),
+                col(&|r| r.riccati_residual),
+            )?;
+            series(
+                "plots/riccati/failure".to_owned(),
+                col(&|r| {
+                    if r.riccati_residual.is_nan() {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                }),
+            )?;
+            let solve_us: Vec<f64> = result
+                .solve_times_s
+                .iter()
+                .map(|s| s * 1e6)
+                .chain(std::iter::repeat(f64::NAN))
+                .take(rows.len())
+                .collect();
+            series("plots/riccati/solve_time_us".to_owned(), solve_us)?;
+        }
 
         // Paths (static: the whole run).
         let strip = |f: &dyn Fn(&Row) -> [f64; 2]| -> Vec<[f32; 3]> {
