@@ -161,6 +161,8 @@ pub struct Sensor {
     bias: f64,
     r: DMatrix<f64>,
     rng: ChaCha8Rng,
+    /// Control steps `[from, to)` without readings.
+    dropout: (usize, usize),
 }
 
 /// A reading: the sensor's index, the measured vector and its noise covariance.
@@ -195,7 +197,13 @@ impl SensorSuite {
                 rng.set_stream(i as u64);
                 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
                 let every_steps = ((control_hz / s.rate_hz).round() as usize).max(1);
+                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+                let step_of = |t: f64| (t * control_hz).round().max(0.0) as usize;
                 Sensor {
+                    dropout: (
+                        step_of(s.dropout_start_s),
+                        step_of(s.dropout_start_s + s.dropout_s),
+                    ),
                     model,
                     every_steps,
                     noise_std: s.noise_std,
@@ -224,7 +232,7 @@ impl SensorSuite {
     pub fn sample(&mut self, k: usize, x: &DVector<f64>) -> Vec<Reading> {
         let mut out = Vec::new();
         for (i, s) in self.sensors.iter_mut().enumerate() {
-            if !k.is_multiple_of(s.every_steps) {
+            if !k.is_multiple_of(s.every_steps) || (s.dropout.0..s.dropout.1).contains(&k) {
                 continue;
             }
             let clean = s.model.of_truth(x);
@@ -238,5 +246,31 @@ impl SensorSuite {
             out.push(Reading { sensor: i, y });
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_dropout_silences_a_sensor_for_its_window_only() {
+        let spec = SensorSpec {
+            kind: SensorKind::Gnss,
+            rate_hz: 10.0,
+            noise_std: 0.1,
+            bias: 0.0,
+            dropout_start_s: 1.0,
+            dropout_s: 0.5,
+        };
+        let mut suite = SensorSuite::new(&[spec], Coordinates::Planar, 100.0, 3);
+        let x = DVector::zeros(6);
+        let due: Vec<usize> = (0..300)
+            .filter(|&k| !suite.sample(k, &x).is_empty())
+            .collect();
+        // 10 Hz over 3 s is 30 readings; the 0.5 s dropout from 1 s removes 5 (k = 100..150).
+        assert_eq!(due.len(), 25);
+        assert!(due.iter().all(|k| !(100..150).contains(k)));
+        assert!(due.contains(&90) && due.contains(&150));
     }
 }

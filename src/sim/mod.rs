@@ -59,6 +59,22 @@ pub enum Outcome {
         /// Simulated time of the event, s.
         t_s: f64,
     },
+    /// The Riccati equation had no stabilizing solution for a whole second (the
+    /// controller held its last good gain meanwhile).
+    RiccatiInfeasible {
+        /// Simulated time of the event, s.
+        t_s: f64,
+    },
+    /// The filter's estimation error was inconsistent with its own covariance for a
+    /// whole second: the mean normalized estimation error squared `eᵀP⁻¹e` over the
+    /// window exceeded `NEES_LIMIT` per state (errors beyond about ten standard
+    /// deviations: the filter is lost, e.g. after a sensor bias or dropout).
+    EstimatorInconsistent {
+        /// Simulated time of the event, s.
+        t_s: f64,
+        /// The window's mean NEES.
+        mean_nees: f64,
+    },
     /// Tracking error beyond 25 m: the loop has lost the vehicle (runaway).
     Diverged {
         /// Simulated time of the event, s.
@@ -253,6 +269,10 @@ pub(crate) fn advance_plant(
 
 /// Window of the stuck check, s.
 const STUCK_WINDOW_S: f64 = 3.0;
+/// Window of the Riccati-infeasibility and estimator-consistency checks, s.
+const FAILURE_WINDOW_S: f64 = 1.0;
+/// Mean NEES per state above which a filter counts as inconsistent.
+pub const NEES_LIMIT: f64 = 100.0;
 
 /// Progress of truth and reference over a sliding window of control steps.
 struct StuckDetector {
@@ -286,6 +306,31 @@ impl StuckDetector {
 /// Position error (m) of design-state error `e` for the divergence check.
 fn position_error(e: &DVector<f64>) -> f64 {
     e[0].hypot(e[1])
+}
+
+/// Mean over a sliding window of the last `n` values (`None` until it is full).
+struct WindowMean {
+    values: std::collections::VecDeque<f64>,
+    n: usize,
+}
+
+impl WindowMean {
+    fn new(n: usize) -> Self {
+        Self {
+            values: std::collections::VecDeque::with_capacity(n + 1),
+            n,
+        }
+    }
+
+    fn push(&mut self, v: f64) -> Option<f64> {
+        let v = if v.is_finite() { v } else { f64::MAX / 1e3 };
+        self.values.push_back(v);
+        if self.values.len() > self.n {
+            self.values.pop_front();
+        }
+        #[allow(clippy::cast_precision_loss)]
+        (self.values.len() == self.n).then(|| self.values.iter().sum::<f64>() / self.n as f64)
+    }
 }
 
 /// Runs a scenario.
@@ -369,6 +414,10 @@ pub fn run_observed(
     let mut outcome = Outcome::Completed;
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let mut stuck = StuckDetector::new((STUCK_WINDOW_S / dt).round() as usize);
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let window = ((FAILURE_WINDOW_S / dt).round() as usize).max(1);
+    let mut nees_window = WindowMean::new(window);
+    let mut riccati_failing = 0usize;
 
     for k in 0..=steps {
         #[allow(clippy::cast_precision_loss)]
@@ -394,6 +443,25 @@ pub fn run_observed(
                 kf.estimate().clone()
             }
         };
+        if let EstimatorBlock::Filter(kf) = &estimator {
+            let mut e = &x_hat - &truth;
+            wrap_components(&mut e, design.angle_states());
+            let nees = kf
+                .covariance()
+                .clone()
+                .cholesky()
+                .map_or(f64::INFINITY, |c| e.dot(&c.solve(&e)));
+            if let Some(mean) = nees_window.push(nees) {
+                #[allow(clippy::cast_precision_loss)]
+                if mean > NEES_LIMIT * design.nx() as f64 {
+                    outcome = Outcome::EstimatorInconsistent {
+                        t_s: t,
+                        mean_nees: mean,
+                    };
+                    break;
+                }
+            }
+        }
         let (x_d, u_d) = setup.reference.at(k);
         let mut e_truth = &truth - x_d;
         wrap_components(&mut e_truth, design.angle_states());
@@ -414,6 +482,15 @@ pub fn run_observed(
         let step = controller.step(&x_hat, &setup.reference, k, dt);
         if let Some(s) = step.solve_time_s {
             solve_times.push(s);
+            riccati_failing = if step.residual.is_nan() {
+                riccati_failing + 1
+            } else {
+                0
+            };
+            if riccati_failing >= window {
+                outcome = Outcome::RiccatiInfeasible { t_s: t };
+                break;
+            }
         }
         let u = actuators.apply(&step.u, dt).clone();
         controller.set_applied_input(&u);

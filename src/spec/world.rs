@@ -6,7 +6,8 @@
 //! [reference]       path = straight | circle | lane_change | slalom | figure_eight | parallel_shift | turn,
 //!                   speed_mps, and the path's own keys (radius_m, lateral_offset_m, ...)
 //! [initial_offset]  x_m, y_m, heading_rad, speed_mps (truth minus reference at t = 0)
-//! [[sensors]]       kind = velocity | heading | yaw_rate | gnss | hitch, rate_hz, noise_std, bias
+//! [[sensors]]       kind = velocity | heading | yaw_rate | gnss | hitch, rate_hz, noise_std, bias,
+//!                   dropout_start_s, dropout_s
 //! [mismatch]        iz_scale, mass_scale, cf_scale, cr_scale (design model = file × scale)
 //! [ground]          the Rapier plant's terrain: roughness_amplitude_m (> 0: a heightfield),
 //!                   roughness_wavelength_m, size_m, cell_m, center_x_m, center_y_m
@@ -197,6 +198,13 @@ pub struct SensorSpec {
     /// Constant bias added to every channel, same unit.
     #[serde(default)]
     pub bias: f64,
+    /// Start of a dropout (no readings for `dropout_s` from here; e.g. GNSS under a
+    /// bridge), s.
+    #[serde(default)]
+    pub dropout_start_s: f64,
+    /// Length of the dropout, s (0: none).
+    #[serde(default)]
+    pub dropout_s: f64,
 }
 
 /// `[mismatch]`: the design model's parameters are the vehicle file's times these.
@@ -715,6 +723,8 @@ impl WorldSpec {
             }
             c.non_negative(&t, "noise_std", s.noise_std);
             c.finite(&t, "bias", s.bias);
+            c.non_negative(&t, "dropout_start_s", s.dropout_start_s);
+            c.non_negative(&t, "dropout_s", s.dropout_s);
         }
         let m = &self.mismatch;
         for (k, v) in [
