@@ -128,6 +128,16 @@ pub enum Command {
         #[command(flatten)]
         rerun: RerunArgs,
     },
+    /// Run a sweep (worlds/sweeps/*.toml): controllers × worlds × a grid and/or a seeded
+    /// Monte-Carlo over scenario parameters, in parallel, resumable, shardable. Writes
+    /// cases.csv (one row per case), summary.md/summary.json (per controller and vehicle:
+    /// success rate, median and 95th-percentile RMSE, breaking points) and one directory
+    /// per case under cases/. `agvlab sweep merge DIR... --out DIR` combines shards.
+    ///
+    /// Exit codes: 0 every case finished (failing cases are results), 2 bad input, 1
+    /// outputs could not be written, 3 a case panicked (a bug; the sweep still finished).
+    #[command(args_conflicts_with_subcommands = true)]
+    Sweep(SweepArgs),
     /// Write a run directory's static SVG figures (XY path, states, inputs, estimation
     /// errors; the chapter's figure kinds) into it, from its series.csv.
     Plot {
@@ -269,6 +279,57 @@ pub enum WeightChoice {
     Both,
 }
 
+/// `agvlab sweep`.
+#[derive(Debug, clap::Args)]
+pub struct SweepArgs {
+    /// `merge DIR... --out DIR`.
+    #[command(subcommand)]
+    pub action: Option<SweepAction>,
+    /// The sweep file.
+    pub file: Option<PathBuf>,
+    /// Worker threads (default: every core).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Run the cases with index % N == i (0 <= i < N): one slice of a cluster job array
+    /// (Slurm: `--shard $SLURM_ARRAY_TASK_ID/N`; Kubernetes indexed jobs:
+    /// `--shard $JOB_COMPLETION_INDEX/N`).
+    #[arg(long, value_parser = parse_shard)]
+    pub shard: Option<(usize, usize)>,
+    /// Output directory (default `out/sweeps/<name>`, plus `-shard-i-of-N`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Which cases keep their series.csv.
+    #[arg(long, value_enum, default_value_t = crate::sweep::SeriesPolicy::Failed)]
+    pub series: crate::sweep::SeriesPolicy,
+}
+
+/// `agvlab sweep merge`.
+#[derive(Debug, Subcommand)]
+pub enum SweepAction {
+    /// Combine the output directories of a sweep's shards.
+    Merge {
+        /// Shard output directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Where the merged cases.csv and summary go.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("{s}: a shard is i/N with 0 <= i < N (e.g. 0/4)");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let (i, n): (usize, usize) = (
+        i.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
 /// An error of a command, with the exit code it maps to.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
@@ -302,6 +363,17 @@ pub enum CliError {
     /// files were written).
     #[error(transparent)]
     Telemetry(#[from] TelemetryError),
+    /// A sweep could not run (exit code 2 for bad files, 1 for outputs).
+    #[error(transparent)]
+    Sweep(Box<crate::sweep::SweepError>),
+    /// A sweep case panicked (exit code 3): a bug, reported with the sweep's results.
+    #[error("{report}\n{panics} case(s) panicked (a bug; see their error.txt)")]
+    SweepPanics {
+        /// The sweep's report.
+        report: String,
+        /// How many.
+        panics: usize,
+    },
     /// Bad user input (exit code 2).
     #[error("invalid {what}: {value} ({why})")]
     Input {
@@ -314,6 +386,12 @@ pub enum CliError {
     },
 }
 
+impl From<crate::sweep::SweepError> for CliError {
+    fn from(e: crate::sweep::SweepError) -> Self {
+        Self::Sweep(Box::new(e))
+    }
+}
+
 impl CliError {
     /// The process exit code for this error.
     #[must_use]
@@ -324,7 +402,11 @@ impl CliError {
             | Self::NoSolution { .. }
             | Self::Validation { .. }
             | Self::Telemetry(_) => 1,
-            Self::Incomplete { .. } => 3,
+            Self::Incomplete { .. } | Self::SweepPanics { .. } => 3,
+            Self::Sweep(e) => match e.as_ref() {
+                crate::sweep::SweepError::Output(_) => 1,
+                _ => 2,
+            },
         }
     }
 }
@@ -382,6 +464,7 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
             }
             run_one_with(&scenario, &dir, rerun, *plots)
         }
+        Command::Sweep(args) => run_sweep(args),
         Command::Plot { dir } => {
             let files = telemetry::plots::plot_run(dir)?;
             Ok(format!("wrote {} in {}\n", files.join(", "), dir.display()))
@@ -862,6 +945,74 @@ pub fn execute(
         telemetry::plots::plot_run(dir)?;
     }
     Ok(result)
+}
+
+/// `agvlab sweep`.
+///
+/// # Errors
+/// [`CliError`].
+pub fn run_sweep(args: &SweepArgs) -> Result<String, CliError> {
+    use std::io::IsTerminal as _;
+    let report = match (&args.action, &args.file) {
+        (Some(SweepAction::Merge { dirs, out }), _) => crate::sweep::merge(dirs, out)?,
+        (None, Some(file)) => {
+            let sweep = crate::sweep::Sweep::load(file)?;
+            let out = args.out.clone().unwrap_or_else(|| {
+                let base = PathBuf::from("out").join("sweeps");
+                match args.shard {
+                    Some((i, n)) => {
+                        base.join(format!("{}-shard-{i}-of-{n}", sweep.spec.sweep.name))
+                    }
+                    None => base.join(&sweep.spec.sweep.name),
+                }
+            });
+            let jobs = args.jobs.unwrap_or_else(|| {
+                std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
+            });
+            if jobs == 0 {
+                return Err(CliError::Input {
+                    what: "option",
+                    value: "--jobs 0".to_owned(),
+                    why: "at least one worker",
+                });
+            }
+            let opts = crate::sweep::SweepOptions {
+                jobs,
+                shard: args.shard,
+                out: out.clone(),
+                series: args.series,
+                progress: std::io::stderr().is_terminal(),
+            };
+            crate::sweep::run(&sweep, &opts)?
+        }
+        (None, None) => {
+            return Err(CliError::Input {
+                what: "arguments",
+                value: "sweep".to_owned(),
+                why: "give a sweep file, or `merge DIR... --out DIR`",
+            });
+        }
+    };
+    let panics = report
+        .records
+        .iter()
+        .filter(|r| r.outcome == "panic")
+        .count();
+    let text = format!(
+        "{}\n{} cases finished ({} run now, {} missing) in {:.1} s\n",
+        report.summary,
+        report.records.len(),
+        report.ran_now,
+        report.missing,
+        report.wall_s
+    );
+    if panics > 0 {
+        return Err(CliError::SweepPanics {
+            report: text,
+            panics,
+        });
+    }
+    Ok(text)
 }
 
 /// The recording's name: the output directory's, else the world's.

@@ -37,4 +37,5 @@ pub mod reference;
 pub mod sensors;
 pub mod sim;
 pub mod spec;
+pub mod sweep;
 pub mod telemetry;

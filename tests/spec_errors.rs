@@ -1,4 +1,4 @@
-//! Contract: bad vehicle and world files give one clear error naming the file, the key,
+//! Contract: bad vehicle, world and sweep files give one clear error naming the file, the key,
 //! the value and the line — never a panic — and `agvlab run` exits with code 2.
 //!
 //! The corpus is `tests/data/bad/*.toml`; each file's first line is
@@ -13,6 +13,7 @@ use agvlab::sim::scenario::{
 };
 use agvlab::spec::vehicle::VehicleSpec;
 use agvlab::spec::world::WorldSpec;
+use agvlab::sweep::spec::SweepSpec;
 
 fn corpus() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/bad");
@@ -52,6 +53,8 @@ fn every_bad_file_gives_a_precise_error() {
             .unwrap_or_default();
         let err = if name.ends_with(".vehicle.toml") {
             VehicleSpec::load(path).err().map(|e| e.to_string())
+        } else if name.ends_with(".sweep.toml") {
+            SweepSpec::load(path).err().map(|e| e.to_string())
         } else {
             WorldSpec::load(path).err().map(|e| e.to_string())
         };
@@ -84,6 +87,8 @@ fn errors_carry_line_numbers() {
             .to_owned();
         let err = if name.ends_with(".vehicle.toml") {
             VehicleSpec::load(&path).err()
+        } else if name.ends_with(".sweep.toml") {
+            SweepSpec::load(&path).err()
         } else {
             WorldSpec::load(&path).err()
         };

@@ -1,0 +1,512 @@
+//! The sweep file (`worlds/sweeps/*.toml`) and the parameters a sweep can vary.
+//!
+//! ```toml
+//! [sweep]
+//! name = "smoke"
+//! seed = 7                     # case seeds derive from it and the case index
+//! worlds = ["car_path_3"]      # names in worlds/ (or paths relative to this file)
+//! controllers = ["hinf", "lqr", "pure-pursuit", "stanley"]
+//! duration_s = 6.0             # optional: cut every world to this length
+//! plant = "rapier"             # or "model"
+//! mode = "one-at-a-time"       # the axes: each alone ("one-at-a-time") or "grid"
+//! samples = 0                  # Monte-Carlo samples per world × controller
+//! rmse_threshold_m = 0.5       # a completed path case "breaks" above this RMSE
+//! rmse_threshold_radps = 0.1   # a completed velocity case "breaks" above this r RMSE
+//!
+//! [[axis]]                     # swept values of one parameter
+//! parameter = "actuator_lag_s"
+//! values = [0.0, 0.05, 0.1]
+//!
+//! [[random]]                   # Monte-Carlo draw of one parameter
+//! parameter = "design_iz_scale"
+//! distribution = "uniform"     # min, max; or "normal": mean, std
+//! min = 0.5
+//! max = 1.5
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::sim::scenario::{ControllerChoice, PlantChoice, Scenario};
+use crate::spec::world::{
+    DisturbanceChannel, DisturbanceKind, DisturbanceSpec, PlantEvent, SensorKind,
+};
+use crate::spec::{Check, SpecError};
+
+/// A parameter a sweep varies. Parameters a design model lacks (the truck has no `I_z`)
+/// leave its design unchanged; `plant only` ones are unknown to the controller and
+/// estimator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Parameter {
+    /// The design model's yaw inertia is the vehicle's times this (Tables 8.2/8.4).
+    DesignIzScale,
+    /// The design model's mass is the vehicle's times this.
+    DesignMassScale,
+    /// The design model's front cornering stiffness is the vehicle's times this.
+    DesignCfScale,
+    /// The design model's rear cornering stiffness is the vehicle's times this.
+    DesignCrScale,
+    /// Payload at the chassis CoM from t = 0, kg (plant only).
+    PayloadKg,
+    /// The plant's CoG height, m (plant only: no design model has it).
+    CogHeightM,
+    /// The plant's tire cornering stiffness times this from t = 0 (plant only).
+    CorneringScale,
+    /// The plant's tire friction coefficient μ (plant only).
+    FrictionCoefficient,
+    /// A lateral wind gust: body-y force for 2 s from t = 2 s, N (plant only).
+    WindGustN,
+    /// Road roughness: heightfield amplitude over the path, m (plant only).
+    RoughnessM,
+    /// Every sensor's noise standard deviation times this.
+    SensorNoiseScale,
+    /// Bias on every GNSS channel, m (unknown to the filter).
+    GnssBiasM,
+    /// A GNSS dropout of this length from t = 2 s, s.
+    GnssDropoutS,
+    /// First-order lag on every actuator, s.
+    ActuatorLagS,
+    /// Transport delay on every actuator, s.
+    ActuatorDelayS,
+    /// The reference speed, m/s (path worlds).
+    SpeedMps,
+}
+
+impl Parameter {
+    /// Every parameter, in column order.
+    pub const ALL: [Self; 16] = [
+        Self::DesignIzScale,
+        Self::DesignMassScale,
+        Self::DesignCfScale,
+        Self::DesignCrScale,
+        Self::PayloadKg,
+        Self::CogHeightM,
+        Self::CorneringScale,
+        Self::FrictionCoefficient,
+        Self::WindGustN,
+        Self::RoughnessM,
+        Self::SensorNoiseScale,
+        Self::GnssBiasM,
+        Self::GnssDropoutS,
+        Self::ActuatorLagS,
+        Self::ActuatorDelayS,
+        Self::SpeedMps,
+    ];
+
+    /// The name in files and CSV columns.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::DesignIzScale => "design_iz_scale",
+            Self::DesignMassScale => "design_mass_scale",
+            Self::DesignCfScale => "design_cf_scale",
+            Self::DesignCrScale => "design_cr_scale",
+            Self::PayloadKg => "payload_kg",
+            Self::CogHeightM => "cog_height_m",
+            Self::CorneringScale => "cornering_scale",
+            Self::FrictionCoefficient => "friction_coefficient",
+            Self::WindGustN => "wind_gust_n",
+            Self::RoughnessM => "roughness_m",
+            Self::SensorNoiseScale => "sensor_noise_scale",
+            Self::GnssBiasM => "gnss_bias_m",
+            Self::GnssDropoutS => "gnss_dropout_s",
+            Self::ActuatorLagS => "actuator_lag_s",
+            Self::ActuatorDelayS => "actuator_delay_s",
+            Self::SpeedMps => "speed_mps",
+        }
+    }
+
+    /// The value that changes nothing (`None`: the world's own, e.g. its speed).
+    #[must_use]
+    pub fn neutral(self) -> Option<f64> {
+        match self {
+            Self::DesignIzScale
+            | Self::DesignMassScale
+            | Self::DesignCfScale
+            | Self::DesignCrScale
+            | Self::CorneringScale
+            | Self::SensorNoiseScale => Some(1.0),
+            Self::PayloadKg
+            | Self::WindGustN
+            | Self::RoughnessM
+            | Self::GnssBiasM
+            | Self::GnssDropoutS
+            | Self::ActuatorLagS
+            | Self::ActuatorDelayS => Some(0.0),
+            Self::CogHeightM | Self::FrictionCoefficient | Self::SpeedMps => None,
+        }
+    }
+
+    /// The admissible range `[lo, hi]` of a value.
+    #[must_use]
+    pub fn range(self) -> (f64, f64) {
+        match self {
+            Self::DesignIzScale
+            | Self::DesignMassScale
+            | Self::DesignCfScale
+            | Self::DesignCrScale
+            | Self::CorneringScale => (0.05, 20.0),
+            Self::SensorNoiseScale => (0.0, 1000.0),
+            Self::PayloadKg => (0.0, 20_000.0),
+            Self::CogHeightM => (0.05, 5.0),
+            Self::FrictionCoefficient => (0.01, 3.0),
+            Self::WindGustN => (-1e5, 1e5),
+            Self::RoughnessM => (0.0, 1.0),
+            Self::GnssBiasM => (-100.0, 100.0),
+            Self::GnssDropoutS | Self::ActuatorLagS | Self::ActuatorDelayS => (0.0, 60.0),
+            Self::SpeedMps => (0.5, 60.0),
+        }
+    }
+
+    /// Applies `value` to `scenario` (a resolved world and vehicle).
+    pub fn apply(self, scenario: &mut Scenario, value: f64) {
+        let w = &mut scenario.world;
+        let v = &mut scenario.vehicle;
+        match self {
+            Self::DesignIzScale => w.mismatch.iz_scale = value,
+            Self::DesignMassScale => w.mismatch.mass_scale = value,
+            Self::DesignCfScale => w.mismatch.cf_scale = value,
+            Self::DesignCrScale => w.mismatch.cr_scale = value,
+            Self::PayloadKg => w.events.push(PlantEvent {
+                t_s: 0.0,
+                payload_kg: Some(value),
+                cornering_scale: None,
+            }),
+            Self::CogHeightM => v.chassis.cog_height_m = value,
+            Self::CorneringScale => w.events.push(PlantEvent {
+                t_s: 0.0,
+                payload_kg: None,
+                cornering_scale: Some(value),
+            }),
+            Self::FrictionCoefficient => v.tires.friction_coefficient = value,
+            Self::WindGustN => {
+                if value != 0.0 {
+                    w.disturbances.push(DisturbanceSpec {
+                        kind: DisturbanceKind::Step,
+                        channel: DisturbanceChannel::Fy,
+                        magnitude: value,
+                        start_s: 2.0,
+                        end_s: Some(4.0),
+                        period_s: None,
+                        ramp_s: None,
+                        bandwidth_hz: None,
+                    });
+                }
+            }
+            Self::RoughnessM => w.ground.roughness_amplitude_m = value,
+            Self::SensorNoiseScale => {
+                for s in &mut w.sensors {
+                    s.noise_std *= value;
+                }
+            }
+            Self::GnssBiasM => {
+                for s in w.sensors.iter_mut().filter(|s| s.kind == SensorKind::Gnss) {
+                    s.bias = value;
+                }
+            }
+            Self::GnssDropoutS => {
+                for s in w.sensors.iter_mut().filter(|s| s.kind == SensorKind::Gnss) {
+                    s.dropout_start_s = 2.0;
+                    s.dropout_s = value;
+                }
+            }
+            Self::ActuatorLagS => w.actuators.lag_s = value,
+            Self::ActuatorDelayS => w.actuators.delay_s = value,
+            Self::SpeedMps => w.reference.speed_mps = value,
+        }
+    }
+}
+
+/// Sweep-wide settings (`[sweep]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepHeader {
+    /// Name (outputs).
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// The sweep seed: case `i` runs with a seed derived from it and `i`.
+    pub seed: u64,
+    /// Worlds: names in `worlds/` or paths relative to the sweep file.
+    pub worlds: Vec<String>,
+    /// Controllers (`flatness` runs on velocity worlds only, with `dfkf`; the others
+    /// with the H∞ Kalman filter).
+    pub controllers: Vec<ControllerChoice>,
+    /// Cut every world to this duration, s.
+    #[serde(default)]
+    pub duration_s: Option<f64>,
+    /// Plant (default Rapier).
+    #[serde(default = "rapier")]
+    pub plant: PlantChoice,
+    /// How the axes combine.
+    #[serde(default)]
+    pub mode: Mode,
+    /// Monte-Carlo samples per world × controller.
+    #[serde(default)]
+    pub samples: usize,
+    /// A completed path case breaks above this position RMSE (√(RMSE_X² + RMSE_Y²)), m.
+    #[serde(default = "default_threshold_m")]
+    pub rmse_threshold_m: f64,
+    /// A completed velocity case breaks above this yaw-rate RMSE, rad/s.
+    #[serde(default = "default_threshold_radps")]
+    pub rmse_threshold_radps: f64,
+}
+
+fn rapier() -> PlantChoice {
+    PlantChoice::Rapier
+}
+fn default_threshold_m() -> f64 {
+    0.5
+}
+fn default_threshold_radps() -> f64 {
+    0.1
+}
+
+/// How `[[axis]]` entries combine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// Each axis alone, the others at the world's values.
+    #[default]
+    OneAtATime,
+    /// The Cartesian product of all axes.
+    Grid,
+}
+
+/// One `[[axis]]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Axis {
+    /// The parameter.
+    pub parameter: Parameter,
+    /// Its values.
+    pub values: Vec<f64>,
+}
+
+/// A Monte-Carlo distribution.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Distribution {
+    /// Uniform on `[min, max]`.
+    Uniform,
+    /// Normal with `mean`, `std`, clipped to the parameter's range.
+    Normal,
+}
+
+/// One `[[random]]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomParameter {
+    /// The parameter.
+    pub parameter: Parameter,
+    /// Its distribution.
+    pub distribution: Distribution,
+    /// Uniform: lower end.
+    #[serde(default)]
+    pub min: Option<f64>,
+    /// Uniform: upper end.
+    #[serde(default)]
+    pub max: Option<f64>,
+    /// Normal: mean.
+    #[serde(default)]
+    pub mean: Option<f64>,
+    /// Normal: standard deviation.
+    #[serde(default)]
+    pub std: Option<f64>,
+}
+
+/// A whole sweep file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// `[sweep]`.
+    pub sweep: SweepHeader,
+    /// `[[axis]]`.
+    #[serde(default)]
+    pub axis: Vec<Axis>,
+    /// `[[random]]`.
+    #[serde(default)]
+    pub random: Vec<RandomParameter>,
+}
+
+impl SweepSpec {
+    /// Loads and checks a sweep file.
+    ///
+    /// # Errors
+    /// [`SpecError`] naming the file, key and value.
+    pub fn load(path: &Path) -> Result<Self, SpecError> {
+        let text = crate::spec::read(path)?;
+        let spec: Self = crate::spec::parse(path, &text)?;
+        spec.check(path, &text)?;
+        Ok(spec)
+    }
+
+    fn check(&self, path: &Path, text: &str) -> Result<(), SpecError> {
+        let mut c = Check::new(path, text);
+        let h = &self.sweep;
+        if h.worlds.is_empty() {
+            c.fail("sweep", "worlds", "[]", "at least one world is required");
+        }
+        if h.controllers.is_empty() {
+            c.fail(
+                "sweep",
+                "controllers",
+                "[]",
+                "at least one controller is required",
+            );
+        }
+        if let Some(d) = h.duration_s {
+            c.within("sweep", "duration_s", d, 0.1, 3600.0);
+        }
+        c.positive("sweep", "rmse_threshold_m", h.rmse_threshold_m);
+        c.positive("sweep", "rmse_threshold_radps", h.rmse_threshold_radps);
+        if h.samples > 1_000_000 {
+            c.fail("sweep", "samples", h.samples, "at most 1000000");
+        }
+        if self.axis.is_empty() && h.samples == 0 {
+            c.fail(
+                "sweep",
+                "samples",
+                h.samples,
+                "a sweep needs [[axis]] entries or samples > 0",
+            );
+        }
+        if h.samples > 0 && self.random.is_empty() {
+            c.fail(
+                "sweep",
+                "samples",
+                h.samples,
+                "Monte-Carlo samples need [[random]] entries",
+            );
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for (i, a) in self.axis.iter().enumerate() {
+            let t = format!("axis[{i}]");
+            if !seen.insert(a.parameter) {
+                c.fail(&t, "parameter", a.parameter.name(), "swept twice");
+            }
+            if a.values.is_empty() {
+                c.fail(&t, "values", "[]", "at least one value is required");
+            }
+            let (lo, hi) = a.parameter.range();
+            for v in &a.values {
+                if !(v.is_finite() && *v >= lo && *v <= hi) {
+                    c.fail(
+                        &t,
+                        "values",
+                        v,
+                        format!("{} must be within [{lo}, {hi}]", a.parameter.name()),
+                    );
+                }
+            }
+        }
+        for (i, r) in self.random.iter().enumerate() {
+            let t = format!("random[{i}]");
+            let (lo, hi) = r.parameter.range();
+            match r.distribution {
+                Distribution::Uniform => match (r.min, r.max) {
+                    (Some(a), Some(b)) => {
+                        c.within(&t, "min", a, lo, hi);
+                        c.within(&t, "max", b, lo, hi);
+                        if a > b {
+                            c.fail(&t, "max", b, "must be >= min");
+                        }
+                    }
+                    _ => c.fail(&t, "", "", "a uniform draw needs min and max"),
+                },
+                Distribution::Normal => match (r.mean, r.std) {
+                    (Some(m), Some(s)) => {
+                        c.within(&t, "mean", m, lo, hi);
+                        c.non_negative(&t, "std", s);
+                    }
+                    _ => c.fail(&t, "", "", "a normal draw needs mean and std"),
+                },
+            }
+        }
+        let grid: usize = self.axis.iter().map(|a| a.values.len().max(1)).product();
+        if self.sweep.mode == Mode::Grid && grid > 1_000_000 {
+            c.fail("sweep", "mode", "grid", "the grid has over 1000000 points");
+        }
+        c.finish()
+    }
+
+    /// The world files, resolved against the sweep file's location: `NAME` is
+    /// `worlds/NAME.toml` beside the sweep's `worlds/` tree, or `./worlds/NAME.toml`.
+    #[must_use]
+    pub fn world_paths(&self, sweep_file: &Path) -> Vec<PathBuf> {
+        self.sweep
+            .worlds
+            .iter()
+            .map(|w| {
+                let as_path = Path::new(w);
+                if w.ends_with(".toml") {
+                    return sweep_file
+                        .parent()
+                        .map_or_else(|| as_path.to_owned(), |d| d.join(as_path));
+                }
+                // worlds/sweeps/x.toml → worlds/NAME.toml
+                let beside = sweep_file
+                    .ancestors()
+                    .find(|a| a.file_name().is_some_and(|n| n == "worlds"))
+                    .map(|d| d.join(format!("{w}.toml")));
+                beside
+                    .filter(|p| p.exists())
+                    .unwrap_or_else(|| PathBuf::from("worlds").join(format!("{w}.toml")))
+            })
+            .collect()
+    }
+
+    /// The parameter points: each a map of the set parameters (empty: the world as is).
+    /// Axis points come first, in file order; then the Monte-Carlo draws, which are made
+    /// per case from the case's seed (see `sweep::case_seed`).
+    #[must_use]
+    pub fn axis_points(&self) -> Vec<BTreeMap<Parameter, f64>> {
+        match self.sweep.mode {
+            Mode::OneAtATime => self
+                .axis
+                .iter()
+                .flat_map(|a| {
+                    a.values
+                        .iter()
+                        .map(move |v| BTreeMap::from([(a.parameter, *v)]))
+                })
+                .collect(),
+            Mode::Grid => {
+                let mut points = vec![BTreeMap::new()];
+                for a in &self.axis {
+                    points = points
+                        .into_iter()
+                        .flat_map(|p| {
+                            a.values.iter().map(move |v| {
+                                let mut q = p.clone();
+                                q.insert(a.parameter, *v);
+                                q
+                            })
+                        })
+                        .collect();
+                }
+                if self.axis.is_empty() {
+                    Vec::new()
+                } else {
+                    points
+                }
+            }
+        }
+    }
+
+    /// The parameters this sweep sets (CSV columns).
+    #[must_use]
+    pub fn parameters(&self) -> Vec<Parameter> {
+        let mut set: std::collections::BTreeSet<Parameter> =
+            self.axis.iter().map(|a| a.parameter).collect();
+        set.extend(self.random.iter().map(|r| r.parameter));
+        Parameter::ALL
+            .into_iter()
+            .filter(|p| set.contains(p))
+            .collect()
+    }
+}
