@@ -88,6 +88,10 @@ pub struct Summary {
     /// RMS of the model–plant gap `d̃ = ẋ_truth − f_design(x_truth, u)` per design state
     /// (state unit per second): what the design model leaves out of this plant.
     pub model_plant_gap_rms: BTreeMap<String, f64>,
+    /// RMS distance of the tracked point (CoG; truck: trailer axle) to the reference
+    /// *path*, whatever the timing (m): what a path follower is judged by, beside the
+    /// RMSEs against the timed reference.
+    pub cross_track_rmse_m: f64,
 }
 
 /// `timing.json`: wall-clock figures, kept apart so that `summary.json` is deterministic.
@@ -319,11 +323,77 @@ impl Metrics {
                 .map(|(n, v)| (n.clone(), Self::rms(*v, c)))
                 .collect(),
             theta_bound_violations: theta_violations,
+            cross_track_rmse_m: f64::NAN,
             model_plant_gap_rms: state_names
                 .iter()
                 .zip(self.gap_sq.iter())
                 .map(|(n, v)| (n.clone(), Self::rms(*v, self.gap_count)))
                 .collect(),
         }
+    }
+}
+
+/// RMS over `truth` of the distance from each point to the polyline through `path`,
+/// searched within `window` points of the same index (the path is sampled at the same
+/// instants, so the vehicle is near its own index unless it lags by more than that).
+#[must_use]
+pub fn cross_track_rms(truth: &[[f64; 2]], path: &[[f64; 2]], window: usize) -> f64 {
+    if truth.is_empty() || path.is_empty() {
+        return f64::NAN;
+    }
+    let seg = |p: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let len2 = dx * dx + dy * dy;
+        let t = if len2 > 0.0 {
+            (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+    };
+    let mut sum = 0.0;
+    for (k, p) in truth.iter().enumerate() {
+        let lo = k.saturating_sub(window).min(path.len() - 1);
+        let hi = (k + window).min(path.len() - 1);
+        let d = if lo == hi {
+            (p[0] - path[lo][0]).hypot(p[1] - path[lo][1])
+        } else {
+            (lo..hi)
+                .map(|i| seg(*p, path[i], path[i + 1]))
+                .fold(f64::INFINITY, f64::min)
+        };
+        sum += d * d;
+    }
+    #[allow(clippy::cast_precision_loss)]
+    let n = truth.len() as f64;
+    (sum / n).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cross_track_ignores_timing_and_measures_the_offset() {
+        // A straight path along X sampled every 0.1 m; the vehicle runs 0.3 m to the
+        // left and 2 m behind its reference instant: cross-track 0.3 m.
+        let path: Vec<[f64; 2]> = (0..1000).map(|k| [0.1 * f64::from(k), 0.0]).collect();
+        let truth: Vec<[f64; 2]> = (0..1000)
+            .map(|k| [(0.1 * f64::from(k) - 2.0).max(0.0), 0.3])
+            .collect();
+        let e = cross_track_rms(&truth, &path, 100);
+        assert!((e - 0.3).abs() < 1e-12, "{e}");
+        // A quarter circle of radius 10 followed at radius 10.5: 0.5 m (to the chord
+        // error of 0.01 rad segments, 1.25e-4 m).
+        let arc = |r: f64| -> Vec<[f64; 2]> {
+            (0..158)
+                .map(|k| {
+                    let a = 0.01 * f64::from(k);
+                    [r * a.sin(), r * (1.0 - a.cos()) - (r - 10.0)]
+                })
+                .collect()
+        };
+        let e = cross_track_rms(&arc(10.5), &arc(10.0), 50);
+        assert!((e - 0.5).abs() < 2e-4, "{e}");
     }
 }

@@ -60,7 +60,9 @@ pub enum Outcome {
         t_s: f64,
     },
     /// The Riccati equation had no stabilizing solution for a whole second (the
-    /// controller held its last good gain meanwhile).
+    /// controller held its last good gain meanwhile). Like `EstimatorInconsistent`, this
+    /// does not stop the run: it is the outcome of a run that otherwise completed; a
+    /// physical failure that follows (rollover, divergence) is the outcome instead.
     RiccatiInfeasible {
         /// Simulated time of the event, s.
         t_s: f64,
@@ -418,6 +420,10 @@ pub fn run_observed(
     let window = ((FAILURE_WINDOW_S / dt).round() as usize).max(1);
     let mut nees_window = WindowMean::new(window);
     let mut riccati_failing = 0usize;
+    // Algorithmic failures do not stop the run (a physical failure may follow, and is
+    // the outcome then); they classify a run that otherwise completes.
+    let mut infeasible: Option<Outcome> = None;
+    let mut inconsistent: Option<Outcome> = None;
 
     for k in 0..=steps {
         #[allow(clippy::cast_precision_loss)]
@@ -453,12 +459,11 @@ pub fn run_observed(
                 .map_or(f64::INFINITY, |c| e.dot(&c.solve(&e)));
             if let Some(mean) = nees_window.push(nees) {
                 #[allow(clippy::cast_precision_loss)]
-                if mean > NEES_LIMIT * design.nx() as f64 {
-                    outcome = Outcome::EstimatorInconsistent {
+                if mean > NEES_LIMIT * design.nx() as f64 && inconsistent.is_none() {
+                    inconsistent = Some(Outcome::EstimatorInconsistent {
                         t_s: t,
                         mean_nees: mean,
-                    };
-                    break;
+                    });
                 }
             }
         }
@@ -487,9 +492,8 @@ pub fn run_observed(
             } else {
                 0
             };
-            if riccati_failing >= window {
-                outcome = Outcome::RiccatiInfeasible { t_s: t };
-                break;
+            if riccati_failing >= window && infeasible.is_none() {
+                infeasible = Some(Outcome::RiccatiInfeasible { t_s: t });
             }
         }
         let u = actuators.apply(&step.u, dt).clone();
@@ -543,6 +547,11 @@ pub fn run_observed(
         }
     }
 
+    if outcome == Outcome::Completed
+        && let Some(o) = infeasible.or(inconsistent)
+    {
+        outcome = o;
+    }
     let stats = controller.stats();
     let theta_violations = match &estimator {
         EstimatorBlock::Filter(kf) => kf.stats().theta_bound_violations,
@@ -561,6 +570,16 @@ pub fn run_observed(
         theta_violations,
         &state_names,
         &input_names,
+    );
+    let mut summary = summary;
+    // Path following whatever the timing: ±10 s of reference around each instant.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let window = (10.0 / dt).round() as usize;
+    let xy = |v: &DVector<f64>| [v[0], v[1]];
+    summary.cross_track_rmse_m = metrics::cross_track_rms(
+        &rows.iter().map(|r| xy(&r.truth)).collect::<Vec<_>>(),
+        &setup.reference.x.iter().map(xy).collect::<Vec<_>>(),
+        window,
     );
     let timing = Timing::new(wall.elapsed().as_secs_f64(), &solve_times);
     Ok(RunResult {

@@ -136,6 +136,8 @@ pub struct CaseRecord {
     pub rmse_heading_rad: Option<f64>,
     /// See `rmse_x_m`.
     pub rmse_pos_m: Option<f64>,
+    /// Path runs: RMS distance to the reference path whatever the timing, m.
+    pub cross_track_m: Option<f64>,
     /// Velocity runs: RMSE of `V_x`, `V_y` (m/s), `r` (rad/s).
     pub rmse_vx_mps: Option<f64>,
     /// See `rmse_vx_mps`.
@@ -224,7 +226,11 @@ impl Sweep {
         let spec = SweepSpec::load(path).map_err(Box::new)?;
         let world_files = spec.world_paths(path);
         let mut worlds = Vec::with_capacity(world_files.len());
-        let mut digest = toml::to_string(&spec).unwrap_or_default();
+        let mut digest = format!(
+            "agvlab {}\n{}",
+            env!("CARGO_PKG_VERSION"),
+            toml::to_string(&spec).unwrap_or_default()
+        );
         for f in &world_files {
             let s = Scenario::load(
                 f,
@@ -369,10 +375,16 @@ pub struct Manifest {
     pub total_cases: usize,
     /// Parameters (CSV columns).
     pub parameters: Vec<String>,
+    /// The swept (`[[axis]]`) parameters: those with breaking points.
+    #[serde(default)]
+    pub axes: Vec<String>,
     /// Thresholds.
     pub rmse_threshold_m: f64,
     /// See `rmse_threshold_m`.
     pub rmse_threshold_radps: f64,
+    /// What `rmse_threshold_m` applies to: `position` or `cross_track`.
+    #[serde(default)]
+    pub break_on: spec::BreakOn,
     /// The shard this directory ran (`None`: all, or merged).
     pub shard: Option<(usize, usize)>,
 }
@@ -389,8 +401,15 @@ impl Manifest {
                 .iter()
                 .map(|p| p.name().to_owned())
                 .collect(),
+            axes: sweep
+                .spec
+                .axis_parameters()
+                .iter()
+                .map(|p| p.name().to_owned())
+                .collect(),
             rmse_threshold_m: sweep.spec.sweep.rmse_threshold_m,
             rmse_threshold_radps: sweep.spec.sweep.rmse_threshold_radps,
+            break_on: sweep.spec.sweep.break_on,
             shard,
         }
     }
@@ -419,6 +438,19 @@ fn read_record(out: &Path, index: usize, fingerprint: &str) -> Option<CaseRecord
     let text = std::fs::read_to_string(case_dir(out, index).join("case.json")).ok()?;
     let r: CaseRecord = serde_json::from_str(&text).ok()?;
     (r.fingerprint == fingerprint && r.index == index).then_some(r)
+}
+
+/// [`read_record`], and only if it is the record of `case` (same controller, seed and
+/// parameters: a stale directory never stands in for another case).
+fn read_record_of(out: &Path, case: &Case, fingerprint: &str) -> Option<CaseRecord> {
+    let r = read_record(out, case.index, fingerprint)?;
+    let params: BTreeMap<String, f64> = case
+        .params
+        .iter()
+        .map(|(p, v)| (p.name().to_owned(), *v))
+        .collect();
+    (r.controller == case.controller.as_str() && r.seed == case.seed && r.params == params)
+        .then_some(r)
 }
 
 /// Runs one case and writes its files; returns its record.
@@ -458,6 +490,7 @@ pub fn run_case(
         rmse_y_m: None,
         rmse_heading_rad: None,
         rmse_pos_m: None,
+        cross_track_m: None,
         rmse_vx_mps: None,
         rmse_vy_mps: None,
         rmse_r_radps: None,
@@ -492,6 +525,7 @@ pub fn run_case(
             record.rmse_y_m = finite(s.rmse.y_m);
             record.rmse_heading_rad = finite(s.rmse.heading_rad);
             record.rmse_pos_m = finite(s.rmse.x_m.hypot(s.rmse.y_m));
+            record.cross_track_m = finite(s.cross_track_rmse_m);
             record.effort = r
                 .input_names
                 .iter()
@@ -503,8 +537,12 @@ pub fn run_case(
                 .hinf_bound
                 .as_ref()
                 .and_then(|b| finite(1.0 - b.lhs / b.rhs));
-            record.broken = s.outcome != Outcome::Completed
-                || record.rmse_pos_m.is_none_or(|e| e > h.rmse_threshold_m);
+            let judged = match h.break_on {
+                spec::BreakOn::Position => record.rmse_pos_m,
+                spec::BreakOn::CrossTrack => record.cross_track_m,
+            };
+            record.broken =
+                s.outcome != Outcome::Completed || judged.is_none_or(|e| e > h.rmse_threshold_m);
             let json = serde_json::to_string_pretty(s).unwrap_or_default();
             write_atomic(&dir, "summary.json", json.as_bytes())?;
             if keep_series(record.broken) {
@@ -622,7 +660,7 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepReport, SweepEr
     let todo: Vec<&Case> = scope
         .iter()
         .copied()
-        .filter(|c| read_record(out, c.index, &sweep.fingerprint).is_none())
+        .filter(|c| read_record_of(out, c, &sweep.fingerprint).is_none())
         .collect();
     let bar = if options.progress {
         indicatif::ProgressBar::new(todo.len() as u64)
@@ -654,7 +692,7 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepReport, SweepEr
     }
     let records: Vec<CaseRecord> = scope
         .iter()
-        .filter_map(|c| read_record(out, c.index, &sweep.fingerprint))
+        .filter_map(|c| read_record_of(out, c, &sweep.fingerprint))
         .collect();
     let missing = scope.len() - records.len();
     let summary = write_tables(out, &manifest, &records)?;

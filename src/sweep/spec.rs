@@ -11,6 +11,7 @@
 //! mode = "one-at-a-time"       # the axes: each alone ("one-at-a-time") or "grid"
 //! samples = 0                  # Monte-Carlo samples per world × controller
 //! rmse_threshold_m = 0.5       # a completed path case "breaks" above this RMSE
+//! break_on = "position"        # of the position ("position") or the path ("cross_track")
 //! rmse_threshold_radps = 0.1   # a completed velocity case "breaks" above this r RMSE
 //!
 //! [[axis]]                     # swept values of one parameter
@@ -254,6 +255,21 @@ pub struct SweepHeader {
     /// A completed velocity case breaks above this yaw-rate RMSE, rad/s.
     #[serde(default = "default_threshold_radps")]
     pub rmse_threshold_radps: f64,
+    /// Which error of a path run the threshold applies to.
+    #[serde(default)]
+    pub break_on: BreakOn,
+}
+
+/// The error a path run's threshold applies to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BreakOn {
+    /// Position RMSE against the timed reference, `√(RMSE_X² + RMSE_Y²)` (the
+    /// chapter's tracking task).
+    #[default]
+    Position,
+    /// RMS distance to the reference path whatever the timing (a path follower's task).
+    CrossTrack,
 }
 
 fn rapier() -> PlantChoice {
@@ -466,14 +482,15 @@ impl SweepSpec {
     #[must_use]
     pub fn axis_points(&self) -> Vec<BTreeMap<Parameter, f64>> {
         match self.sweep.mode {
-            Mode::OneAtATime => self
-                .axis
-                .iter()
-                .flat_map(|a| {
+            // The world as is first (the reference every stress is compared with), then
+            // each axis alone.
+            Mode::OneAtATime if self.axis.is_empty() => Vec::new(),
+            Mode::OneAtATime => std::iter::once(BTreeMap::new())
+                .chain(self.axis.iter().flat_map(|a| {
                     a.values
                         .iter()
                         .map(move |v| BTreeMap::from([(a.parameter, *v)]))
-                })
+                }))
                 .collect(),
             Mode::Grid => {
                 let mut points = vec![BTreeMap::new()];
@@ -496,6 +513,15 @@ impl SweepSpec {
                 }
             }
         }
+    }
+
+    /// The parameters of the `[[axis]]` entries (the ones with breaking points).
+    #[must_use]
+    pub fn axis_parameters(&self) -> Vec<Parameter> {
+        self.parameters()
+            .into_iter()
+            .filter(|p| self.axis.iter().any(|a| a.parameter == *p))
+            .collect()
     }
 
     /// The parameters this sweep sets (CSV columns).

@@ -9,7 +9,8 @@
 //! which some case of the controller breaks, with the other parameters at their
 //! neutral values: upward for lags, noise, bias, payload, roughness, CoG height and
 //! speed; downward for friction; both ways for the scale factors and the gust (`≤ a`
-//! and `≥ b`). "—" when nothing broke in the range swept.
+//! and `≥ b`). "—" when nothing broke in the range swept; "nominal" when a case with
+//! the parameter at its neutral value (or the world as is) already breaks.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -60,7 +61,7 @@ pub fn cases_csv(manifest: &Manifest, records: &[CaseRecord]) -> String {
         let _ = write!(out, ",{p}");
     }
     out.push_str(
-        ",outcome,sim_s,rmse_x_m,rmse_y_m,rmse_heading_rad,rmse_pos_m,rmse_vx_mps,rmse_vy_mps,rmse_r_radps",
+        ",outcome,sim_s,rmse_x_m,rmse_y_m,rmse_heading_rad,rmse_pos_m,cross_track_m,rmse_vx_mps,rmse_vy_mps,rmse_r_radps",
     );
     for i in 1..=n_effort {
         let _ = write!(out, ",effort_{i}");
@@ -77,13 +78,14 @@ pub fn cases_csv(manifest: &Manifest, records: &[CaseRecord]) -> String {
         }
         let _ = write!(
             out,
-            ",{},{},{},{},{},{},{},{},{}",
+            ",{},{},{},{},{},{},{},{},{},{}",
             r.outcome,
             r.sim_s,
             num(r.rmse_x_m),
             num(r.rmse_y_m),
             num(r.rmse_heading_rad),
             num(r.rmse_pos_m),
+            num(r.cross_track_m),
             num(r.rmse_vx_mps),
             num(r.rmse_vy_mps),
             num(r.rmse_r_radps)
@@ -124,6 +126,8 @@ pub struct Group {
     pub rmse_median: Option<f64>,
     /// 95th percentile (nearest rank) over completed cases.
     pub rmse_p95: Option<f64>,
+    /// Path runs: median cross-track RMSE over completed cases, m.
+    pub cross_track_median: Option<f64>,
     /// Cases per outcome kind.
     pub outcomes: BTreeMap<String, usize>,
     /// Riccati failures over all cases.
@@ -135,6 +139,9 @@ pub struct Group {
 /// Where a parameter first breaks a controller.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct BreakingPoint {
+    /// Broken already at the neutral value (or with the world as is): the parameter
+    /// has no breaking point of its own.
+    pub at_neutral: bool,
     /// The largest breaking value below neutral (downward).
     pub below: Option<f64>,
     /// The smallest breaking value above neutral (upward).
@@ -207,6 +214,8 @@ pub fn summarize(manifest: &Manifest, records: &[CaseRecord]) -> Summary {
             let done: Vec<&&CaseRecord> = rs.iter().filter(|r| r.outcome == "completed").collect();
             let mut errs: Vec<f64> = done.iter().filter_map(|r| metric(r)).collect();
             errs.sort_by(f64::total_cmp);
+            let mut cross: Vec<f64> = done.iter().filter_map(|r| r.cross_track_m).collect();
+            cross.sort_by(f64::total_cmp);
             let mut outcomes = BTreeMap::new();
             for r in &rs {
                 *outcomes.entry(r.outcome.clone()).or_insert(0) += 1;
@@ -219,7 +228,7 @@ pub fn summarize(manifest: &Manifest, records: &[CaseRecord]) -> Summary {
                 succeeded as f64 / rs.len() as f64
             };
             let breaking_points = manifest
-                .parameters
+                .axes
                 .iter()
                 .filter_map(|name| {
                     let p = parameter(name)?;
@@ -236,6 +245,7 @@ pub fn summarize(manifest: &Manifest, records: &[CaseRecord]) -> Summary {
                 success_rate,
                 rmse_median: median(&errs),
                 rmse_p95: percentile(&errs, 0.95),
+                cross_track_median: median(&cross),
                 outcomes,
                 riccati_failures: rs.iter().map(|r| r.riccati_failures).sum(),
                 breaking_points,
@@ -275,30 +285,52 @@ fn breaking_point(p: Parameter, manifest: &Manifest, rs: &[&CaseRecord]) -> Brea
         .filter(|r| r.broken && others_neutral(r))
         .filter_map(|r| r.params.get(p.name()).copied())
         .collect();
+    // Broken with this parameter at neutral (or unset) and the others neutral too.
+    let at_neutral = rs.iter().any(|r| {
+        r.broken
+            && others_neutral(r)
+            && match (r.params.get(p.name()), p.neutral()) {
+                (None, _) => true,
+                (Some(v), Some(n)) => *v == n,
+                (Some(_), None) => false,
+            }
+    });
+    if at_neutral {
+        return BreakingPoint {
+            at_neutral,
+            ..BreakingPoint::default()
+        };
+    }
     let min = broken.iter().copied().reduce(f64::min);
     let max = broken.iter().copied().reduce(f64::max);
     match (harder(p), p.neutral()) {
         (Harder::Up, Some(n)) => BreakingPoint {
+            at_neutral,
             below: None,
             above: broken.iter().copied().filter(|v| *v > n).reduce(f64::min),
         },
         (Harder::Up, None) => BreakingPoint {
+            at_neutral,
             below: None,
             above: min,
         },
         (Harder::Down, Some(n)) => BreakingPoint {
+            at_neutral,
             below: broken.iter().copied().filter(|v| *v < n).reduce(f64::max),
             above: None,
         },
         (Harder::Down, None) => BreakingPoint {
+            at_neutral,
             below: max,
             above: None,
         },
         (Harder::Both, Some(n)) => BreakingPoint {
+            at_neutral,
             below: broken.iter().copied().filter(|v| *v < n).reduce(f64::max),
             above: broken.iter().copied().filter(|v| *v > n).reduce(f64::min),
         },
         (Harder::Both, None) => BreakingPoint {
+            at_neutral,
             below: max,
             above: min,
         },
@@ -310,6 +342,9 @@ fn fmt_opt(v: Option<f64>, digits: usize) -> String {
 }
 
 fn fmt_break(b: &BreakingPoint) -> String {
+    if b.at_neutral {
+        return "nominal".to_owned();
+    }
     match (b.below, b.above) {
         (None, None) => "—".to_owned(),
         (Some(a), None) => format!("≤ {a}"),
@@ -324,42 +359,52 @@ pub fn markdown(manifest: &Manifest, s: &Summary) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "# Sweep {}: {} of {} cases\n\nA case breaks when it fails or its RMSE exceeds {} m \
-         (position, path runs) or {} rad/s (yaw rate, velocity runs). RMSE statistics are \
+        "# Sweep {}: {} of {} cases\n\nA case breaks when it fails or its {} exceeds {} m \
+         (path runs) or its yaw-rate RMSE {} rad/s (velocity runs). RMSE statistics are \
          over completed cases.\n",
-        s.name, s.finished_cases, s.total_cases, s.rmse_threshold_m, s.rmse_threshold_radps
+        s.name,
+        s.finished_cases,
+        s.total_cases,
+        match manifest.break_on {
+            super::spec::BreakOn::Position => "position RMSE",
+            super::spec::BreakOn::CrossTrack => "cross-track RMSE",
+        },
+        s.rmse_threshold_m,
+        s.rmse_threshold_radps
     );
     out.push_str(
-        "| controller | vehicle | cases | success | median RMSE | p95 RMSE | outcomes |\n|---|---|---|---|---|---|---|\n",
+        "| controller | vehicle | cases | success | median RMSE | p95 RMSE | median cross-track | outcomes |\n|---|---|---|---|---|---|---|---|\n",
     );
     for g in &s.groups {
         let unit = if g.metric == "r_radps" { "rad/s" } else { "m" };
         let outcomes: Vec<String> = g.outcomes.iter().map(|(k, n)| format!("{k} {n}")).collect();
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {:.1} % | {} {unit} | {} {unit} | {} |",
+            "| {} | {} | {} | {:.1} % | {} {unit} | {} {unit} | {} | {} |",
             g.controller,
             g.vehicle_kind,
             g.cases,
             100.0 * g.success_rate,
             fmt_opt(g.rmse_median, 4),
             fmt_opt(g.rmse_p95, 4),
+            g.cross_track_median
+                .map_or_else(|| "—".to_owned(), |x| format!("{x:.4} m")),
             outcomes.join(", ")
         );
     }
-    if !manifest.parameters.is_empty() {
-        out.push_str("\nBreaking points (first swept value that breaks a case, others neutral):\n\n| controller | vehicle |");
-        for p in &manifest.parameters {
+    if !manifest.axes.is_empty() {
+        out.push_str("\nBreaking points (first swept value that breaks a case, others neutral; \"nominal\": broken without the stress):\n\n| controller | vehicle |");
+        for p in &manifest.axes {
             let _ = write!(out, " {p} |");
         }
         out.push_str("\n|---|---|");
-        for _ in &manifest.parameters {
+        for _ in &manifest.axes {
             out.push_str("---|");
         }
         out.push('\n');
         for g in &s.groups {
             let _ = write!(out, "| {} | {} |", g.controller, g.vehicle_kind);
-            for p in &manifest.parameters {
+            for p in &manifest.axes {
                 let b = g.breaking_points.get(p).copied().unwrap_or_default();
                 let _ = write!(out, " {} |", fmt_break(&b));
             }
@@ -367,4 +412,96 @@ pub fn markdown(manifest: &Manifest, s: &Summary) -> String {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(index: usize, params: &[(&str, f64)], broken: bool, rmse: f64) -> CaseRecord {
+        CaseRecord {
+            index,
+            fingerprint: String::new(),
+            world: "w".to_owned(),
+            vehicle_kind: "car".to_owned(),
+            controller: "hinf".to_owned(),
+            estimator: "hinf-kf".to_owned(),
+            seed: 0,
+            params: params.iter().map(|(k, v)| ((*k).to_owned(), *v)).collect(),
+            outcome: if broken && rmse.is_nan() {
+                "diverged"
+            } else {
+                "completed"
+            }
+            .to_owned(),
+            sim_s: 1.0,
+            rmse_x_m: None,
+            rmse_y_m: None,
+            rmse_heading_rad: None,
+            rmse_pos_m: rmse.is_finite().then_some(rmse),
+            cross_track_m: None,
+            rmse_vx_mps: None,
+            rmse_vy_mps: None,
+            rmse_r_radps: None,
+            effort: Vec::new(),
+            riccati_solves: 0,
+            riccati_failures: 0,
+            hinf_margin: None,
+            broken,
+            wall_s: 0.0,
+        }
+    }
+
+    fn manifest() -> Manifest {
+        Manifest {
+            name: "t".to_owned(),
+            fingerprint: String::new(),
+            total_cases: 9,
+            parameters: vec!["design_iz_scale".to_owned(), "actuator_lag_s".to_owned()],
+            axes: vec!["design_iz_scale".to_owned(), "actuator_lag_s".to_owned()],
+            rmse_threshold_m: 0.5,
+            rmse_threshold_radps: 0.1,
+            break_on: super::super::spec::BreakOn::Position,
+            shard: None,
+        }
+    }
+
+    #[test]
+    fn breaking_points_go_from_neutral_in_the_harder_direction() {
+        let lag = "actuator_lag_s";
+        let iz = "design_iz_scale";
+        let records = vec![
+            record(0, &[], false, 0.02),
+            record(1, &[(lag, 0.05)], false, 0.1),
+            // Non-monotone on purpose: 0.1 breaks, 0.2 does not, 0.4 does.
+            record(2, &[(lag, 0.1)], true, f64::NAN),
+            record(3, &[(lag, 0.2)], false, 0.3),
+            record(4, &[(lag, 0.4)], true, 0.9),
+            record(5, &[(iz, 0.25)], true, 0.8),
+            record(6, &[(iz, 0.5)], true, 0.6),
+            record(7, &[(iz, 2.0)], false, 0.04),
+            record(8, &[(iz, 3.0)], true, 0.7),
+        ];
+        let m = manifest();
+        let s = summarize(&m, &records);
+        let g = &s.groups[0];
+        assert_eq!(g.cases, 9);
+        assert_eq!(g.succeeded, 4);
+        assert_eq!(g.completed, 8);
+        let b = |k: &str| g.breaking_points[k];
+        assert_eq!((b(lag).below, b(lag).above), (None, Some(0.1)));
+        assert_eq!((b(iz).below, b(iz).above), (Some(0.5), Some(3.0)));
+        // RMSE statistics over the completed cases: 0.02 0.04 0.1 0.3 0.6 0.7 0.8 0.9.
+        assert!(g.rmse_median.is_some_and(|m| (m - 0.45).abs() < 1e-15));
+        assert_eq!(g.rmse_p95, Some(0.9));
+        let md = markdown(&m, &s);
+        assert!(md.contains("| ≤ 0.5, ≥ 3 | ≥ 0.1 |"), "{md}");
+
+        // Broken without any stress: the parameters have no breaking point of their own.
+        let mut nominal_broken = records;
+        nominal_broken[0] = record(0, &[], true, 0.7);
+        let s = summarize(&m, &nominal_broken);
+        assert!(s.groups[0].breaking_points[lag].at_neutral);
+        assert!(markdown(&m, &s).contains("| nominal | nominal |"));
+    }
 }
