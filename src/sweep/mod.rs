@@ -106,7 +106,7 @@ pub struct Case {
 }
 
 /// The row of one finished case (`case.json`, a line of `cases.csv`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct CaseRecord {
     /// Case index.
     pub index: usize,
@@ -485,21 +485,8 @@ pub fn run_case(
             .map(|(p, v)| (p.name().to_owned(), *v))
             .collect(),
         outcome: "panic".to_owned(),
-        sim_s: 0.0,
-        rmse_x_m: None,
-        rmse_y_m: None,
-        rmse_heading_rad: None,
-        rmse_pos_m: None,
-        cross_track_m: None,
-        rmse_vx_mps: None,
-        rmse_vy_mps: None,
-        rmse_r_radps: None,
-        effort: Vec::new(),
-        riccati_solves: 0,
-        riccati_failures: 0,
-        hinf_margin: None,
         broken: true,
-        wall_s: 0.0,
+        ..CaseRecord::default()
     };
     let resolved = toml::to_string(&scenario).unwrap_or_default();
     write_atomic(&dir, "scenario.resolved.toml", resolved.as_bytes())?;

@@ -421,12 +421,10 @@ mod tests {
     fn record(index: usize, params: &[(&str, f64)], broken: bool, rmse: f64) -> CaseRecord {
         CaseRecord {
             index,
-            fingerprint: String::new(),
             world: "w".to_owned(),
             vehicle_kind: "car".to_owned(),
             controller: "hinf".to_owned(),
             estimator: "hinf-kf".to_owned(),
-            seed: 0,
             params: params.iter().map(|(k, v)| ((*k).to_owned(), *v)).collect(),
             outcome: if broken && rmse.is_nan() {
                 "diverged"
@@ -435,20 +433,9 @@ mod tests {
             }
             .to_owned(),
             sim_s: 1.0,
-            rmse_x_m: None,
-            rmse_y_m: None,
-            rmse_heading_rad: None,
             rmse_pos_m: rmse.is_finite().then_some(rmse),
-            cross_track_m: None,
-            rmse_vx_mps: None,
-            rmse_vy_mps: None,
-            rmse_r_radps: None,
-            effort: Vec::new(),
-            riccati_solves: 0,
-            riccati_failures: 0,
-            hinf_margin: None,
             broken,
-            wall_s: 0.0,
+            ..CaseRecord::default()
         }
     }
 
