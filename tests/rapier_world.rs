@@ -2,7 +2,8 @@
 //! Rapier plant acts like the physics says — an icy patch caps the lateral acceleration at
 //! its own μ g, rough ground (a heightfield) modulates the tire loads and the loop still
 //! tracks, actuator delay and lag hold back the response, a vehicle that rolls over ends
-//! its run with a classified `rollover` outcome and its files written.
+//! its run with a classified `rollover` outcome and its files written; an unknown GNSS
+//! bias is classified `estimator_inconsistent` (issue 7).
 
 use std::path::{Path, PathBuf};
 
@@ -349,4 +350,64 @@ fn payload_and_stiffness_events_change_the_plant_as_the_physics_says() {
     let expected = v / (l + 2.0 * k * v * v);
     eprintln!("yaw gain with half stiffness {g:.4} vs {expected:.4}");
     assert!((g - expected).abs() < 0.03 * expected, "{g} vs {expected}");
+}
+
+/// A GNSS bias the filter does not know pulls its estimate off the truth by far more
+/// than its covariance admits: the run is classified `estimator_inconsistent` (the
+/// loop itself survives: it tracks the biased fix), while the unbiased run is
+/// consistent; a GNSS dropout alone is not an inconsistency.
+#[test]
+fn an_unknown_gnss_bias_is_classified_as_an_inconsistent_estimator() {
+    use agvlab::spec::world::SensorKind;
+    let base = || {
+        let mut s = Scenario::load(
+            &root().join("worlds/truck_setpoint_1.toml"),
+            None,
+            ControllerChoice::Hinf,
+            EstimatorChoice::HinfKf,
+            PlantChoice::Rapier,
+            None,
+        )
+        .expect("loads");
+        s.world.world.duration_s = 20.0;
+        s
+    };
+    let clean = sim::run(&base()).expect("runs");
+    assert_eq!(clean.summary.outcome, Outcome::Completed);
+    let mut biased = base();
+    let mut dropped = base();
+    for s in biased
+        .world
+        .sensors
+        .iter_mut()
+        .filter(|s| s.kind == SensorKind::Gnss)
+    {
+        s.bias = 2.0;
+    }
+    for s in dropped
+        .world
+        .sensors
+        .iter_mut()
+        .filter(|s| s.kind == SensorKind::Gnss)
+    {
+        s.dropout_start_s = 2.0;
+        s.dropout_s = 3.0;
+    }
+    let r = sim::run(&biased).expect("runs");
+    match r.summary.outcome {
+        Outcome::EstimatorInconsistent { t_s, mean_nees } => {
+            eprintln!("GNSS bias 2 m: inconsistent at {t_s} s, mean NEES {mean_nees:.0}");
+            assert!(mean_nees > sim::NEES_LIMIT * 4.0);
+            // It ran to the end: the classification does not stop the run.
+            assert!((r.summary.sim_s - 20.0).abs() < 1e-9);
+        }
+        other => panic!("{other:?}"),
+    }
+    let d = sim::run(&dropped).expect("runs");
+    assert_eq!(
+        d.summary.outcome,
+        Outcome::Completed,
+        "{:?}",
+        d.summary.rmse
+    );
 }
