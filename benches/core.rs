@@ -1,6 +1,7 @@
 //! Benchmarks: Riccati solves (cold and warm-started) for the three vehicles' design
 //! models, one full H∞ controller step, one H∞ KF step, one Rapier physics step (car,
-//! 4WS), and a whole 20 s car closed loop on the Rapier plant.
+//! 4WS), a whole 20 s car closed loop on the Rapier plant, and a small sweep on one and
+//! two workers (the parallel speed-up).
 //!
 //! Warm starts use the `P` of the previous control step (10 ms earlier on a smooth
 //! trajectory), which is what the controller does at every step.
@@ -202,5 +203,47 @@ fn truth_plant(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, riccati, controller_and_filter, truth_plant);
+/// A sweep on one worker and on two (the parallel speed-up; the ratio of the medians):
+/// the first 16 cases of the smoke sweep cut to 2 s, into a fresh directory each time.
+fn sweep_parallel(c: &mut Criterion) {
+    use agvlab::sweep::{self, SeriesPolicy, Sweep, SweepOptions};
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let mut s = Sweep::load(&root.join("worlds/sweeps/smoke.toml")).expect("sweep");
+    s.spec.sweep.duration_s = Some(2.0);
+    s.cases.truncate(16);
+    let mut group = c.benchmark_group("sweep");
+    group.sample_size(10);
+    for jobs in [1usize, 2] {
+        let out =
+            std::env::temp_dir().join(format!("agvlab-bench-sweep-{jobs}-{}", std::process::id()));
+        group.bench_function(&format!("16 cases of 2 s, --jobs {jobs}"), |b| {
+            b.iter_batched(
+                || {
+                    let _ = std::fs::remove_dir_all(&out);
+                },
+                |()| {
+                    let options = SweepOptions {
+                        jobs,
+                        shard: None,
+                        out: out.clone(),
+                        series: SeriesPolicy::None,
+                        progress: false,
+                    };
+                    sweep::run(black_box(&s), &options).expect("runs")
+                },
+                criterion::BatchSize::PerIteration,
+            );
+        });
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    riccati,
+    controller_and_filter,
+    truth_plant,
+    sweep_parallel
+);
 criterion_main!(benches);
