@@ -216,7 +216,7 @@ fn sweep_parallel(c: &mut Criterion) {
     for jobs in [1usize, 2] {
         let out =
             std::env::temp_dir().join(format!("agvlab-bench-sweep-{jobs}-{}", std::process::id()));
-        group.bench_function(&format!("16 cases of 2 s, --jobs {jobs}"), |b| {
+        group.bench_function(format!("16 cases of 2 s, --jobs {jobs}"), |b| {
             b.iter_batched(
                 || {
                     let _ = std::fs::remove_dir_all(&out);
