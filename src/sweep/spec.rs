@@ -171,6 +171,8 @@ impl Parameter {
             Self::DesignMassScale => w.mismatch.mass_scale = value,
             Self::DesignCfScale => w.mismatch.cf_scale = value,
             Self::DesignCrScale => w.mismatch.cr_scale = value,
+            Self::PayloadKg if value == 0.0 => {}
+            Self::CorneringScale if value == 1.0 => {}
             Self::PayloadKg => w.events.push(PlantEvent {
                 t_s: 0.0,
                 payload_kg: Some(value),
@@ -208,12 +210,13 @@ impl Parameter {
                     s.bias = value;
                 }
             }
-            Self::GnssDropoutS => {
+            Self::GnssDropoutS if value > 0.0 => {
                 for s in w.sensors.iter_mut().filter(|s| s.kind == SensorKind::Gnss) {
                     s.dropout_start_s = 2.0;
                     s.dropout_s = value;
                 }
             }
+            Self::GnssDropoutS => {}
             Self::ActuatorLagS => w.actuators.lag_s = value,
             Self::ActuatorDelayS => w.actuators.delay_s = value,
             Self::SpeedMps => w.reference.speed_mps = value,
@@ -534,5 +537,115 @@ impl SweepSpec {
             .into_iter()
             .filter(|p| set.contains(p))
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(mode: &str, samples: usize) -> SweepSpec {
+        let text = format!(
+            r#"
+[sweep]
+name = "t"
+seed = 1
+worlds = ["car_path_1"]
+controllers = ["hinf"]
+mode = "{mode}"
+samples = {samples}
+
+[[axis]]
+parameter = "actuator_lag_s"
+values = [0.0, 0.05, 0.1]
+
+[[axis]]
+parameter = "design_iz_scale"
+values = [0.5, 2.0]
+
+[[random]]
+parameter = "speed_mps"
+distribution = "uniform"
+min = 5.0
+max = 10.0
+"#
+        );
+        let path = Path::new("t.toml");
+        let s: SweepSpec = crate::spec::parse(path, &text).expect("parses");
+        s.check(path, &text).expect("valid");
+        s
+    }
+
+    #[test]
+    fn axes_combine_one_at_a_time_or_as_a_grid() {
+        // One at a time: the world as is, then 3 + 2 single-parameter points.
+        let one = spec("one-at-a-time", 0).axis_points();
+        assert_eq!(one.len(), 6);
+        assert!(one[0].is_empty());
+        assert!(one[1..].iter().all(|p| p.len() == 1));
+        // Grid: the 3 × 2 product, every point setting both.
+        let grid = spec("grid", 0).axis_points();
+        assert_eq!(grid.len(), 6);
+        assert!(grid.iter().all(|p| p.len() == 2));
+        let mut pairs: Vec<(u64, u64)> = grid
+            .iter()
+            .map(|p| {
+                (
+                    p[&Parameter::ActuatorLagS].to_bits(),
+                    p[&Parameter::DesignIzScale].to_bits(),
+                )
+            })
+            .collect();
+        pairs.sort_unstable();
+        pairs.dedup();
+        assert_eq!(pairs.len(), 6);
+        // Columns in the fixed parameter order; breaking points for the axes only.
+        let s = spec("grid", 4);
+        assert_eq!(
+            s.parameters(),
+            vec![
+                Parameter::DesignIzScale,
+                Parameter::ActuatorLagS,
+                Parameter::SpeedMps
+            ]
+        );
+        assert_eq!(
+            s.axis_parameters(),
+            vec![Parameter::DesignIzScale, Parameter::ActuatorLagS]
+        );
+    }
+
+    #[test]
+    fn every_parameter_edits_the_scenario_it_names() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let base = Scenario::load(
+            &root.join("worlds/truck_setpoint_1.toml"),
+            None,
+            ControllerChoice::Hinf,
+            crate::sim::scenario::EstimatorChoice::HinfKf,
+            PlantChoice::Rapier,
+            None,
+        )
+        .expect("loads");
+        for p in Parameter::ALL {
+            let (lo, hi) = p.range();
+            // A value off neutral inside the range.
+            let v = p.neutral().map_or(0.5 * (lo + hi), |n| {
+                if n + 0.5 <= hi {
+                    n + 0.5
+                } else {
+                    0.5 * (lo + n)
+                }
+            });
+            let mut s = base.clone();
+            p.apply(&mut s, v);
+            assert_ne!(s, base, "{} = {v} changed nothing", p.name());
+            // And the neutral value changes nothing the run would see.
+            if let Some(n) = p.neutral() {
+                let mut s = base.clone();
+                p.apply(&mut s, n);
+                assert_eq!(s, base, "{} = {n} (neutral) changed the scenario", p.name());
+            }
+        }
     }
 }
