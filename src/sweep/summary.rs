@@ -134,6 +134,10 @@ pub struct Group {
     pub riccati_failures: u64,
     /// Breaking point per swept parameter (`None`: nothing broke).
     pub breaking_points: BTreeMap<String, BreakingPoint>,
+    /// Monte-Carlo parameters: Spearman rank correlation of the drawn value with the
+    /// RMSE over completed cases (which parameter drives the error), with at least 8
+    /// cases.
+    pub sensitivity: BTreeMap<String, f64>,
 }
 
 /// Where a parameter first breaks a controller.
@@ -235,6 +239,24 @@ pub fn summarize(manifest: &Manifest, records: &[CaseRecord]) -> Summary {
                     Some((name.clone(), breaking_point(p, manifest, &rs)))
                 })
                 .collect();
+            let drawn: Vec<&String> = manifest
+                .parameters
+                .iter()
+                .filter(|p| !manifest.axes.contains(p))
+                .collect();
+            let sensitivity = drawn
+                .into_iter()
+                .filter_map(|p| {
+                    let pairs: Vec<(f64, f64)> = done
+                        .iter()
+                        .filter_map(|r| Some((*r.params.get(p)?, metric(r)?)))
+                        .collect();
+                    (pairs.len() >= 8)
+                        .then(|| spearman(&pairs))
+                        .flatten()
+                        .map(|rho| (p.clone(), rho))
+                })
+                .collect();
             Group {
                 controller,
                 vehicle_kind: kind,
@@ -249,6 +271,7 @@ pub fn summarize(manifest: &Manifest, records: &[CaseRecord]) -> Summary {
                 outcomes,
                 riccati_failures: rs.iter().map(|r| r.riccati_failures).sum(),
                 breaking_points,
+                sensitivity,
             }
         })
         .collect();
@@ -260,6 +283,43 @@ pub fn summarize(manifest: &Manifest, records: &[CaseRecord]) -> Summary {
         rmse_threshold_radps: manifest.rmse_threshold_radps,
         groups,
     }
+}
+
+/// Ranks with ties averaged (1-based).
+fn ranks(v: &[f64]) -> Vec<f64> {
+    let mut idx: Vec<usize> = (0..v.len()).collect();
+    idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+    let mut r = vec![0.0; v.len()];
+    let mut i = 0;
+    while i < idx.len() {
+        let mut j = i;
+        while j + 1 < idx.len() && v[idx[j + 1]] == v[idx[i]] {
+            j += 1;
+        }
+        #[allow(clippy::cast_precision_loss)]
+        let avg = (i + j) as f64 / 2.0 + 1.0;
+        for &k in &idx[i..=j] {
+            r[k] = avg;
+        }
+        i = j + 1;
+    }
+    r
+}
+
+/// Spearman's rank correlation of the pairs (`None` when either side is constant).
+fn spearman(pairs: &[(f64, f64)]) -> Option<f64> {
+    let (a, b): (Vec<f64>, Vec<f64>) = pairs.iter().copied().unzip();
+    let (ra, rb) = (ranks(&a), ranks(&b));
+    #[allow(clippy::cast_precision_loss)]
+    let n = ra.len() as f64;
+    let (ma, mb) = (ra.iter().sum::<f64>() / n, rb.iter().sum::<f64>() / n);
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in ra.iter().zip(&rb) {
+        sab += (x - ma) * (y - mb);
+        saa += (x - ma) * (x - ma);
+        sbb += (y - mb) * (y - mb);
+    }
+    (saa > 0.0 && sbb > 0.0).then(|| sab / (saa * sbb).sqrt())
 }
 
 /// The breaking point of `p` over `rs` (cases where every other parameter is at its
@@ -411,6 +471,32 @@ pub fn markdown(manifest: &Manifest, s: &Summary) -> String {
             out.push('\n');
         }
     }
+    let drawn: Vec<&String> = manifest
+        .parameters
+        .iter()
+        .filter(|p| !manifest.axes.contains(p))
+        .collect();
+    if !drawn.is_empty() && s.groups.iter().any(|g| !g.sensitivity.is_empty()) {
+        out.push_str(
+            "\nSensitivity (Spearman rank correlation of each drawn parameter with the RMSE, completed cases; |ρ| near 1: that parameter drives the error):\n\n| controller | vehicle |",
+        );
+        for p in &drawn {
+            let _ = write!(out, " {p} |");
+        }
+        out.push_str("\n|---|---|");
+        for _ in &drawn {
+            out.push_str("---|");
+        }
+        out.push('\n');
+        for g in &s.groups {
+            let _ = write!(out, "| {} | {} |", g.controller, g.vehicle_kind);
+            for p in &drawn {
+                let v = g.sensitivity.get(*p).copied();
+                let _ = write!(out, " {} |", fmt_opt(v, 2));
+            }
+            out.push('\n');
+        }
+    }
     out
 }
 
@@ -451,6 +537,18 @@ mod tests {
             break_on: super::super::spec::BreakOn::Position,
             shard: None,
         }
+    }
+
+    #[test]
+    fn spearman_is_one_for_monotone_pairs_and_handles_ties() {
+        let up: Vec<(f64, f64)> = (0..10)
+            .map(|i| (f64::from(i), f64::from(i).powi(3)))
+            .collect();
+        assert!((spearman(&up).expect("varies") - 1.0).abs() < 1e-12);
+        let down: Vec<(f64, f64)> = (0..10).map(|i| (f64::from(i), -f64::from(i))).collect();
+        assert!((spearman(&down).expect("varies") + 1.0).abs() < 1e-12);
+        assert_eq!(ranks(&[3.0, 1.0, 3.0, 2.0]), vec![3.5, 1.0, 3.5, 2.0]);
+        assert_eq!(spearman(&[(1.0, 2.0), (1.0, 3.0)]), None);
     }
 
     #[test]
