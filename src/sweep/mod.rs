@@ -360,7 +360,8 @@ fn cover_path_with_ground(s: &mut Scenario) {
         let g = &mut s.world.ground;
         g.center_x_m = 0.5 * (lo[0] + hi[0]);
         g.center_y_m = 0.5 * (lo[1] + hi[1]);
-        g.size_m = g.size_m.min((hi[0] - lo[0]).max(hi[1] - lo[1]) + 60.0);
+        // The path's extent and a margin, within the heightfield's cell budget.
+        g.size_m = ((hi[0] - lo[0]).max(hi[1] - lo[1]) + 60.0).min(4000.0 * g.cell_m);
     }
 }
 
