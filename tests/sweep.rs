@@ -207,4 +207,38 @@ fn the_cli_runs_a_sweep_and_rejects_a_bad_shard() {
         .expect("runs");
     assert_eq!(missing.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("nope.toml"));
+    // A world that does not exist, named once; a sweep where nothing applies.
+    let dir = temp_dir("bad");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let head = "[sweep]\nname = \"x\"\nseed = 1\n";
+    let axis = "\n[[axis]]\nparameter = \"speed_mps\"\nvalues = [10.0]\n";
+    for (name, body, expect) in [
+        (
+            "no_world.toml",
+            "worlds = [\"no_such_world\"]\ncontrollers = [\"hinf\"]\n",
+            "no_such_world.toml: cannot read",
+        ),
+        (
+            "nothing.toml",
+            "worlds = [\"car_path_1\"]\ncontrollers = [\"flatness\"]\n",
+            "sweep.controllers: no controller applies to any world",
+        ),
+    ] {
+        let f = dir.join(name);
+        std::fs::write(&f, format!("{head}{body}{axis}")).expect("write");
+        let out = std::process::Command::new(exe)
+            .arg("sweep")
+            .arg(&f)
+            .arg("--out")
+            .arg(dir.join("out"))
+            .current_dir(root())
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(expect), "{name}: {err}");
+        // The world file is named once, not twice.
+        assert!(err.matches("no_such_world.toml").count() <= 1, "{err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

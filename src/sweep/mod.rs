@@ -46,7 +46,7 @@ pub enum SweepError {
     #[error(transparent)]
     Spec(#[from] Box<SpecError>),
     /// A world or vehicle it names is bad.
-    #[error("{file}: {source}")]
+    #[error("{}", scenario_message(file, source))]
     Scenario {
         /// The world file.
         file: PathBuf,
@@ -56,6 +56,9 @@ pub enum SweepError {
     /// Outputs could not be written or read.
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// The sweep has no case (no controller applies to any of its worlds).
+    #[error("{0}")]
+    Empty(String),
     /// The output directory holds another sweep, or shards do not belong together.
     #[error("{0}")]
     Mismatch(String),
@@ -159,6 +162,16 @@ pub struct CaseRecord {
     pub wall_s: f64,
 }
 
+/// A world's error, naming the world file once.
+fn scenario_message(file: &Path, source: &ScenarioError) -> String {
+    let text = source.to_string();
+    if text.contains(&file.display().to_string()) {
+        text
+    } else {
+        format!("{}: {text}", file.display())
+    }
+}
+
 fn finite(v: f64) -> Option<f64> {
     v.is_finite().then_some(v)
 }
@@ -256,6 +269,13 @@ impl Sweep {
             cases: Vec::new(),
         };
         sweep.cases = sweep.enumerate();
+        if sweep.cases.is_empty() {
+            return Err(SweepError::Empty(format!(
+                "{}: sweep.controllers: no controller applies to any world \
+                 (flatness needs a velocity world and the car)",
+                path.display()
+            )));
+        }
         Ok(sweep)
     }
 
