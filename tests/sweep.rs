@@ -242,3 +242,20 @@ fn the_cli_runs_a_sweep_and_rejects_a_bad_shard() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn every_shipped_sweep_loads_with_its_cases() {
+    let dir = root().join("worlds/sweeps");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).expect("dir").filter_map(Result::ok) {
+        let p = e.path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let s = Sweep::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            assert!(!s.cases.is_empty(), "{}", p.display());
+            // Indices are 0..n in order, and seeds are per point.
+            assert!(s.cases.iter().enumerate().all(|(i, c)| c.index == i));
+            n += 1;
+        }
+    }
+    assert!(n >= 7, "{n} sweeps");
+}
