@@ -903,6 +903,18 @@ fn list(vehicles: &Path, worlds: &Path) -> Result<String, CliError> {
             }
         }
     }
+    let sweeps = worlds.join("sweeps");
+    let _ = writeln!(out, "sweeps ({}):", sweeps.display());
+    for p in entries(&sweeps) {
+        match crate::sweep::spec::SweepSpec::load(&p) {
+            Ok(s) => {
+                let _ = writeln!(out, "  {:<40} {}", p.display(), s.sweep.description);
+            }
+            Err(e) => {
+                let _ = writeln!(out, "  {:<34} INVALID: {e}", p.display());
+            }
+        }
+    }
     Ok(out)
 }
 
@@ -953,8 +965,10 @@ pub fn execute(
 /// [`CliError`].
 pub fn run_sweep(args: &SweepArgs) -> Result<String, CliError> {
     use std::io::IsTerminal as _;
-    let report = match (&args.action, &args.file) {
-        (Some(SweepAction::Merge { dirs, out }), _) => crate::sweep::merge(dirs, out)?,
+    let (report, out_dir) = match (&args.action, &args.file) {
+        (Some(SweepAction::Merge { dirs, out }), _) => {
+            (crate::sweep::merge(dirs, out)?, out.clone())
+        }
         (None, Some(file)) => {
             let sweep = crate::sweep::Sweep::load(file)?;
             let out = args.out.clone().unwrap_or_else(|| {
@@ -983,7 +997,7 @@ pub fn run_sweep(args: &SweepArgs) -> Result<String, CliError> {
                 series: args.series,
                 progress: std::io::stderr().is_terminal(),
             };
-            crate::sweep::run(&sweep, &opts)?
+            (crate::sweep::run(&sweep, &opts)?, out)
         }
         (None, None) => {
             return Err(CliError::Input {
@@ -999,12 +1013,13 @@ pub fn run_sweep(args: &SweepArgs) -> Result<String, CliError> {
         .filter(|r| r.outcome == "panic")
         .count();
     let text = format!(
-        "{}\n{} cases finished ({} run now, {} missing) in {:.1} s\n",
+        "{}\n{} cases finished ({} run now, {} missing) in {:.1} s; outputs in {}\n",
         report.summary,
         report.records.len(),
         report.ran_now,
         report.missing,
-        report.wall_s
+        report.wall_s,
+        out_dir.display()
     );
     if panics > 0 {
         return Err(CliError::SweepPanics {

@@ -241,6 +241,18 @@ fn the_cli_runs_a_sweep_and_rejects_a_bad_shard() {
         assert!(err.matches("no_such_world.toml").count() <= 1, "{err}");
     }
     let _ = std::fs::remove_dir_all(&dir);
+    // `agvlab list` shows the shipped sweeps, every one valid.
+    let list = std::process::Command::new(exe)
+        .arg("list")
+        .current_dir(root())
+        .output()
+        .expect("runs");
+    let text = String::from_utf8_lossy(&list.stdout);
+    assert!(
+        text.contains("sweeps (worlds/sweeps)") && text.contains("smoke.toml"),
+        "{text}"
+    );
+    assert!(!text.contains("INVALID"), "{text}");
 }
 
 #[test]
