@@ -303,17 +303,7 @@ impl RerunRecorder {
         let rec = &self.rec;
         let rows = &result.rows;
         let times: Vec<f64> = rows.iter().map(|r| r.t_s).collect();
-        let time = || TimeColumn::new_duration_secs("sim_time", times.iter().copied());
-        let series = |path: String, values: Vec<f64>| -> Result<(), TelemetryError> {
-            rec.send_columns(
-                path,
-                [time()],
-                rerun::Scalars::new(values)
-                    .columns_of_unit_batches()
-                    .map_err(rr)?,
-            )
-            .map_err(rr)
-        };
+        let series = |path: String, values: Vec<f64>| self.series(path, &times, values);
         let col = |f: &dyn Fn(&Row) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
         for (i, name) in result.state_names.iter().enumerate() {
             series(format!("plots/state/{name}/truth"), col(&|r| r.truth[i]))?;
@@ -554,12 +544,7 @@ impl RerunRecorder {
             )
             .map_err(rr)?;
         self.send_frames()?;
-        let state_views = VELOCITY_STATES
-            .iter()
-            .map(|n| {
-                ContainerLike::from(TimeSeriesView::new(*n).with_origin(format!("plots/state/{n}")))
-            })
-            .collect::<Vec<_>>();
+        let state_views = state_views(VELOCITY_STATES);
         let bp = Blueprint::new(Horizontal::new([
             Spatial3DView::new("world").with_origin("world").into(),
             Tabs::new([
@@ -587,15 +572,7 @@ impl RerunRecorder {
     }
 
     fn blueprint(&self, result: &RunResult) -> Result<(), TelemetryError> {
-        let state_views = result
-            .state_names
-            .iter()
-            .map(|n| {
-                ContainerLike::from(
-                    TimeSeriesView::new(n.clone()).with_origin(format!("plots/state/{n}")),
-                )
-            })
-            .collect::<Vec<_>>();
+        let state_views = state_views(&result.state_names);
         let bp = Blueprint::new(Horizontal::new([
             Spatial3DView::new("world").with_origin("world").into(),
             Tabs::new([
@@ -649,6 +626,19 @@ impl Observer for RerunRecorder {
             self.frames.disturbance.push(d);
         }
     }
+}
+
+/// One time-series view per state, on `plots/state/<name>`.
+fn state_views<S: AsRef<str>>(names: impl IntoIterator<Item = S>) -> Vec<ContainerLike> {
+    names
+        .into_iter()
+        .map(|n| {
+            let n = n.as_ref();
+            ContainerLike::from(
+                TimeSeriesView::new(n.to_owned()).with_origin(format!("plots/state/{n}")),
+            )
+        })
+        .collect()
 }
 
 #[allow(clippy::cast_precision_loss)]
