@@ -40,10 +40,25 @@ impl Actuators {
         for (i, lim) in self.rate_limits.iter().enumerate() {
             if let Some(rate) = lim {
                 let step = rate * dt_secs;
-                u[i] = u[i].clamp(self.applied[i] - step, self.applied[i] + step);
+                let (lo, hi) = (self.applied[i] - step, self.applied[i] + step);
+                // A non-finite held value leaves no interval: the command becomes NaN
+                // and the loop classifies the run (`non_finite_state`), never a panic.
+                u[i] = if lo <= hi {
+                    u[i].clamp(lo, hi)
+                } else {
+                    f64::NAN
+                };
             }
         }
-        self.applied = self.limits.saturate(&u).0;
+        let mut applied = self.limits.saturate(&u).0;
+        // A NaN command is a failure to report, not a zero to apply: it stays NaN and
+        // the loop ends the run as `non_finite_state`.
+        for (a, c) in applied.iter_mut().zip(u.iter()) {
+            if c.is_nan() {
+                *a = f64::NAN;
+            }
+        }
+        self.applied = applied;
         &self.applied
     }
 }
@@ -67,5 +82,18 @@ mod tests {
             .apply(&DVector::from_column_slice(&[-50.0, -0.4]), 0.1)
             .clone();
         assert!((u[1] - 0.0).abs() < 1e-15 && u[0] == -50.0);
+    }
+
+    #[test]
+    fn a_non_finite_held_value_gives_nan_not_a_panic() {
+        let mut a = Actuators::new(
+            InputLimits::symmetric(&[100.0, 0.5]),
+            vec![None, Some(1.0)],
+            DVector::from_column_slice(&[0.0, f64::NAN]),
+        );
+        let u = a
+            .apply(&DVector::from_column_slice(&[1.0, 0.1]), 0.1)
+            .clone();
+        assert!(u[1].is_nan() && u[0] == 1.0, "{u}");
     }
 }

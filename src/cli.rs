@@ -359,6 +359,20 @@ pub enum CliError {
         /// The run directory.
         dir: String,
     },
+    /// A panic inside a run (exit code 4): a bug in agvlab, never the input's fault.
+    /// The outcome is `internal_error`; the run's files are written as far as they go
+    /// and `internal_error.txt` holds the backtrace.
+    #[error(
+        "internal error (a bug in agvlab) in {scenario}: {message}; outputs and the backtrace in {dir}/internal_error.txt"
+    )]
+    Internal {
+        /// The scenario: world, files, choices, seed.
+        scenario: String,
+        /// The panic message.
+        message: String,
+        /// The run directory.
+        dir: String,
+    },
     /// Telemetry could not be recorded or figures drawn (exit code 1; the run's own
     /// files were written).
     #[error(transparent)]
@@ -366,8 +380,10 @@ pub enum CliError {
     /// A sweep could not run (exit code 2 for bad files, 1 for outputs).
     #[error(transparent)]
     Sweep(Box<crate::sweep::SweepError>),
-    /// A sweep case panicked (exit code 3): a bug, reported with the sweep's results.
-    #[error("{report}\n{panics} case(s) panicked (a bug; see their error.txt)")]
+    /// A sweep case panicked (exit code 4): a bug, reported with the sweep's results.
+    #[error(
+        "{report}\n{panics} case(s) ended in internal_error (a bug; see their internal_error.txt)"
+    )]
     SweepPanics {
         /// The sweep's report.
         report: String,
@@ -402,7 +418,8 @@ impl CliError {
             | Self::NoSolution { .. }
             | Self::Validation { .. }
             | Self::Telemetry(_) => 1,
-            Self::Incomplete { .. } | Self::SweepPanics { .. } => 3,
+            Self::Incomplete { .. } => 3,
+            Self::Internal { .. } | Self::SweepPanics { .. } => 4,
             Self::Sweep(e) => match e.as_ref() {
                 crate::sweep::SweepError::Output(_) => 1,
                 _ => 2,
@@ -455,14 +472,16 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
             let dir = out
                 .clone()
                 .unwrap_or_else(|| PathBuf::from("out").join(&scenario.world.world.name));
-            if scenario.run.controller == ControllerChoice::Flatness {
-                let report = run_velocity(&scenario, &dir, rerun.sink(None), rerun.rerun_hz)?;
-                if *plots {
-                    telemetry::plots::plot_run(&dir)?;
+            guarded(&scenario, &dir, || {
+                if scenario.run.controller == ControllerChoice::Flatness {
+                    let report = run_velocity(&scenario, &dir, rerun.sink(None), rerun.rerun_hz)?;
+                    if *plots {
+                        telemetry::plots::plot_run(&dir)?;
+                    }
+                    return Ok(report);
                 }
-                return Ok(report);
-            }
-            run_one_with(&scenario, &dir, rerun, *plots)
+                run_one_with(&scenario, &dir, rerun, *plots)
+            })
         }
         Command::Sweep(args) => run_sweep(args),
         Command::Plot { dir } => {
@@ -579,10 +598,7 @@ pub fn reproduce_tables_with(
             .unwrap_or_default();
         let result = execute(&s, &dir, rerun.sink(Some(&case)), rerun.rerun_hz, plots)?;
         if result.summary.outcome != Outcome::Completed {
-            return Err(CliError::Incomplete {
-                outcome: format!("{:?}", result.summary.outcome),
-                dir: dir.display().to_string(),
-            });
+            return Err(incomplete(&s, &result.summary.outcome, &dir));
         }
         let r = &result.summary.rmse;
         Ok([r.x_m * 1e3, r.y_m * 1e3, r.heading_rad * 1e3])
@@ -733,6 +749,8 @@ fn linearize(
     r: Option<f64>,
     form: Option<FormChoice>,
 ) -> Result<String, CliError> {
+    let vehicle =
+        &spec::resolve(spec::params::FileKind::Vehicle, vehicle).map_err(ScenarioError::from)?;
     let spec = VehicleSpec::load(vehicle).map_err(ScenarioError::from)?;
     let mut spec = spec;
     if let Some(f) = form {
@@ -834,6 +852,8 @@ fn linearize(
 }
 
 fn validate_plant(vehicle: &Path) -> Result<String, CliError> {
+    let vehicle =
+        &spec::resolve(spec::params::FileKind::Vehicle, vehicle).map_err(ScenarioError::from)?;
     let spec = VehicleSpec::load(vehicle).map_err(ScenarioError::from)?;
     let checks = match spec.vehicle.kind {
         crate::spec::vehicle::VehicleKind::Car => crate::plant::validate::validate_car(&spec),
@@ -970,6 +990,8 @@ pub fn run_sweep(args: &SweepArgs) -> Result<String, CliError> {
             (crate::sweep::merge(dirs, out)?, out.clone())
         }
         (None, Some(file)) => {
+            let file = &spec::resolve(spec::params::FileKind::Sweep, file)
+                .map_err(|e| crate::sweep::SweepError::Spec(Box::new(e)))?;
             let sweep = crate::sweep::Sweep::load(file)?;
             let out = args.out.clone().unwrap_or_else(|| {
                 let base = PathBuf::from("out").join("sweeps");
@@ -1010,7 +1032,7 @@ pub fn run_sweep(args: &SweepArgs) -> Result<String, CliError> {
     let panics = report
         .records
         .iter()
-        .filter(|r| r.outcome == "panic")
+        .filter(|r| r.outcome == "internal_error")
         .count();
     let text = format!(
         "{}\n{} cases finished ({} run now, {} missing) in {:.1} s; outputs in {}\n",
@@ -1067,10 +1089,7 @@ pub fn run_velocity(
     };
     let s = &r.summary;
     if s.outcome != Outcome::Completed {
-        return Err(CliError::Incomplete {
-            outcome: format!("{:?}", s.outcome),
-            dir: dir.display().to_string(),
-        });
+        return Err(incomplete(scenario, &s.outcome, dir));
     }
     Ok(format!(
         "{} / {} / flatness + dfkf / compensate {} / plant {} / seed {}\n\
@@ -1110,10 +1129,7 @@ pub fn run_one_with(
     let result = execute(scenario, dir, rerun.sink(None), rerun.rerun_hz, plots)?;
     let s = &result.summary;
     if s.outcome != Outcome::Completed {
-        return Err(CliError::Incomplete {
-            outcome: format!("{:?}", s.outcome),
-            dir: dir.display().to_string(),
-        });
+        return Err(incomplete(scenario, &s.outcome, dir));
     }
     let mut out = String::new();
     let _ = writeln!(
@@ -1157,6 +1173,60 @@ pub fn run_one_with(
         result.timing.wall_s
     );
     Ok(out)
+}
+
+/// One line naming a scenario: world, files, choices and seed.
+fn scenario_label(s: &Scenario) -> String {
+    format!(
+        "{} (world {}, vehicle {}, {} / {}, plant {}, seed {})",
+        s.world.world.name,
+        s.world_file,
+        s.vehicle_file,
+        s.run.controller.as_str(),
+        s.run.estimator.as_str(),
+        s.run.plant.as_str(),
+        s.run.seed
+    )
+}
+
+/// The error of a run that did not complete: `internal_error` (exit 4) or an early end
+/// (exit 3).
+fn incomplete(scenario: &Scenario, outcome: &Outcome, dir: &Path) -> CliError {
+    match outcome {
+        Outcome::InternalError { t_s, message } => CliError::Internal {
+            scenario: format!("{} at t = {t_s} s", scenario_label(scenario)),
+            message: message.clone(),
+            dir: dir.display().to_string(),
+        },
+        o => CliError::Incomplete {
+            outcome: format!("{o:?}"),
+            dir: dir.display().to_string(),
+        },
+    }
+}
+
+/// Runs `f` (one scenario's run and outputs) behind the panic boundary: a panic
+/// outside the loop's own boundary (setting up, writing) still gives the files that can
+/// be written and [`CliError::Internal`].
+fn guarded(
+    scenario: &Scenario,
+    dir: &Path,
+    f: impl FnOnce() -> Result<String, CliError>,
+) -> Result<String, CliError> {
+    for w in scenario.warnings() {
+        eprintln!("agvlab: warning: {w}");
+    }
+    match sim::guard::catch(f) {
+        Ok(r) => r,
+        Err(caught) => {
+            let _ = output::write_internal_error(dir, scenario, &caught);
+            Err(CliError::Internal {
+                scenario: scenario_label(scenario),
+                message: caught.message,
+                dir: dir.display().to_string(),
+            })
+        }
+    }
 }
 
 /// Loads a `scenario.resolved.toml`, revalidating its vehicle and world.

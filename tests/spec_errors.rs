@@ -162,8 +162,16 @@ fn world_and_vehicle_must_fit_together() {
     )
     .expect_err("missing");
     assert!(
-        matches!(err, ScenarioError::Spec(agvlab::spec::SpecError::Io { .. })),
+        matches!(
+            err,
+            ScenarioError::Spec(agvlab::spec::SpecError::NotFound { .. })
+        ),
         "{err:?}"
+    );
+    assert!(
+        err.to_string()
+            .contains("available: car, truck_trailer, ws4"),
+        "{err}"
     );
 }
 

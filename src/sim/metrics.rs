@@ -92,6 +92,8 @@ pub struct Summary {
     /// *path*, whatever the timing (m): what a path follower is judged by, beside the
     /// RMSEs against the timed reference.
     pub cross_track_rmse_m: f64,
+    /// Values that are legal but make the run less than it seems (also on stderr).
+    pub warnings: Vec<String>,
 }
 
 /// `timing.json`: wall-clock figures, kept apart so that `summary.json` is deterministic.
@@ -146,12 +148,22 @@ pub struct Metrics {
     hitch_max: f64,
     gap_sq: DVector<f64>,
     gap_count: f64,
+    // Indices of the angle states (differences of errors are wrapped there).
+    angles: Vec<usize>,
 }
 
 impl Metrics {
-    /// Accumulators for an `n`-state, `m`-input design model.
+    /// Accumulators for an `n`-state, `m`-input design model whose states at
+    /// `angles` are angles.
     #[must_use]
-    pub fn new(n: usize, m: usize, q_diag: &[f64], rho: f64, hitch: bool) -> Self {
+    pub fn new(
+        n: usize,
+        m: usize,
+        q_diag: &[f64],
+        rho: f64,
+        hitch: bool,
+        angles: &[usize],
+    ) -> Self {
         Self {
             n,
             sq: DVector::zeros(n),
@@ -171,11 +183,12 @@ impl Metrics {
             hitch_max: 0.0,
             gap_sq: DVector::zeros(n),
             gap_count: 0.0,
+            angles: angles.to_vec(),
         }
     }
 
-    /// Records control step: tracking error `e` (truth − reference, angles wrapped),
-    /// estimation error, applied input and feed-forward, the `P` in use and the
+    /// Records control step: tracking error `e` (truth − reference) and estimation
+    /// error (estimate − truth), both with angles wrapped; applied input and feed-forward, the `P` in use and the
     /// linearization `(A, B)` of this step, over period `dt`.
     #[allow(clippy::too_many_arguments)]
     pub fn record(
@@ -219,7 +232,7 @@ impl Metrics {
             .sum::<f64>()
             * dt;
         if let Some((pred, e_prev)) = self.prev.take() {
-            let e_dot = (e - &e_prev) / dt;
+            let e_dot = crate::math::angle::state_difference(e, &e_prev, &self.angles) / dt;
             let d = e_dot - pred;
             self.int_d2 += d.norm_squared() * dt;
         }
@@ -324,6 +337,7 @@ impl Metrics {
                 .collect(),
             theta_bound_violations: theta_violations,
             cross_track_rmse_m: f64::NAN,
+            warnings: s.warnings(),
             model_plant_gap_rms: state_names
                 .iter()
                 .zip(self.gap_sq.iter())

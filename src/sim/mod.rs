@@ -6,6 +6,7 @@
 //! control period at the physics rate with the applied input held; the estimator
 //! predicts to `t_{k+1}` with the applied input. The estimator never sees the truth.
 
+pub mod guard;
 pub mod metrics;
 pub mod output;
 pub mod scenario;
@@ -20,7 +21,7 @@ use crate::actuators::Actuators;
 use crate::control::geometric::{GeometricController, LateralLaw, Platform};
 use crate::control::hinf::HinfController;
 use crate::estimate::hinf_kf::HinfKalmanFilter;
-use crate::math::angle::wrap_components;
+use crate::math::angle::state_difference;
 use crate::model::DynamicModel;
 use crate::model::any::AnyModel;
 use crate::plant::rapier::{PlantWorld, RapierPlant};
@@ -30,7 +31,7 @@ use metrics::{Metrics, Summary, Timing};
 use scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario, ScenarioError, Setup};
 
 /// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Outcome {
     /// Ran to the end.
@@ -84,6 +85,32 @@ pub enum Outcome {
         /// Position error at that time, m.
         error_m: f64,
     },
+    /// A panic inside the run: a bug in agvlab, never a property of the input. The
+    /// rows up to the failing step are kept; `internal_error.txt` has the backtrace.
+    InternalError {
+        /// Simulated time of the failing step, s.
+        t_s: f64,
+        /// The panic message and location.
+        message: String,
+    },
+}
+
+impl Outcome {
+    /// The `kind` written in `summary.json` (`completed`, `diverged`, …).
+    #[must_use]
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Completed => "completed",
+            Self::NonFiniteState { .. } => "non_finite_state",
+            Self::Rollover { .. } => "rollover",
+            Self::Stuck { .. } => "stuck",
+            Self::FlatnessSingular { .. } => "flatness_singular",
+            Self::RiccatiInfeasible { .. } => "riccati_infeasible",
+            Self::EstimatorInconsistent { .. } => "estimator_inconsistent",
+            Self::Diverged { .. } => "diverged",
+            Self::InternalError { .. } => "internal_error",
+        }
+    }
 }
 
 /// One row of the time series (control rate).
@@ -136,11 +163,15 @@ pub struct RunResult {
     pub state_names: Vec<String>,
     /// Input names.
     pub input_names: Vec<String>,
+    /// Indices of the angle states (continuous in `rows`; their errors are wrapped).
+    pub angle_states: Vec<usize>,
     /// The time series.
     pub rows: Vec<Row>,
     /// Wall-clock time of each controller step, s (telemetry; not in the deterministic
     /// outputs).
     pub solve_times_s: Vec<f64>,
+    /// The caught panic of an `internal_error` outcome (`internal_error.txt`).
+    pub internal_error: Option<guard::Caught>,
 }
 
 /// The controller of a path-tracking run: the model-based block (H∞, its literal law,
@@ -410,7 +441,14 @@ pub fn run_observed(
     let mut actuators = Actuators::new(limits.clone(), scenario.vehicle.rate_limits(), u0.clone());
 
     let is_truck = matches!(setup.coords, crate::sensors::Coordinates::Truck { .. });
-    let mut metrics = Metrics::new(design.nx(), design.nu(), &q_diag, rho, is_truck);
+    let mut metrics = Metrics::new(
+        design.nx(),
+        design.nu(),
+        &q_diag,
+        rho,
+        is_truck,
+        design.angle_states(),
+    );
     let mut rows = Vec::with_capacity(steps + 1);
     let mut solve_times = Vec::with_capacity(steps);
     let mut outcome = Outcome::Completed;
@@ -425,128 +463,133 @@ pub fn run_observed(
     let mut infeasible: Option<Outcome> = None;
     let mut inconsistent: Option<Outcome> = None;
 
-    for k in 0..=steps {
-        #[allow(clippy::cast_precision_loss)]
-        let t = k as f64 * dt;
-        let truth = setup.design_state(plant.truth());
-        // Model–plant gap d̃ = ẋ_truth − f_design(x_truth, u) with the input held over the
-        // last period (the truth's own rate of change, in design coordinates).
-        if k > 0 {
-            let gap = setup.design_state(&plant.derivative(actuators.applied()))
-                - design.f(&truth, actuators.applied());
-            metrics.record_gap(&gap);
-        }
-        // Sensors and estimator correction.
-        let x_hat = match &mut estimator {
-            EstimatorBlock::Truth => truth.clone(),
-            EstimatorBlock::Filter(kf) => {
-                for reading in sensors.sample(k, plant.truth()) {
-                    let model = &sensors.sensors()[reading.sensor].model;
-                    // A rejected update (non-finite reading, singular) keeps the estimate;
-                    // θ-bound failures are counted in the filter's stats.
-                    let _ = kf.correct(model, &reading.y, sensors.covariance(reading.sensor));
-                }
-                kf.estimate().clone()
+    // The panic boundary: a panic in a step (a bug) ends the run as `internal_error`
+    // with the rows so far.
+    let inject = guard::injected_panic_time();
+    let mut t_now = 0.0;
+    let looped = guard::catch(|| {
+        for k in 0..=steps {
+            #[allow(clippy::cast_precision_loss)]
+            let t = k as f64 * dt;
+            t_now = t;
+            guard::maybe_inject(inject, t);
+            let truth = setup.design_state(plant.truth());
+            // Model–plant gap d̃ = ẋ_truth − f_design(x_truth, u) with the input held over the
+            // last period (the truth's own rate of change, in design coordinates).
+            if k > 0 {
+                let gap = setup.design_state(&plant.derivative(actuators.applied()))
+                    - design.f(&truth, actuators.applied());
+                metrics.record_gap(&gap);
             }
-        };
-        if let EstimatorBlock::Filter(kf) = &estimator {
-            let mut e = &x_hat - &truth;
-            wrap_components(&mut e, design.angle_states());
-            let nees = kf
-                .covariance()
-                .clone()
-                .cholesky()
-                .map_or(f64::INFINITY, |c| e.dot(&c.solve(&e)));
-            if let Some(mean) = nees_window.push(nees) {
-                #[allow(clippy::cast_precision_loss)]
-                if mean > NEES_LIMIT * design.nx() as f64 && inconsistent.is_none() {
-                    inconsistent = Some(Outcome::EstimatorInconsistent {
-                        t_s: t,
-                        mean_nees: mean,
-                    });
+            // Sensors and estimator correction.
+            let x_hat = match &mut estimator {
+                EstimatorBlock::Truth => truth.clone(),
+                EstimatorBlock::Filter(kf) => {
+                    for reading in sensors.sample(k, plant.truth()) {
+                        let model = &sensors.sensors()[reading.sensor].model;
+                        // A rejected update (non-finite reading, singular) keeps the estimate;
+                        // θ-bound failures are counted in the filter's stats.
+                        let _ = kf.correct(model, &reading.y, sensors.covariance(reading.sensor));
+                    }
+                    kf.estimate().clone()
+                }
+            };
+            // Estimation error, angles wrapped (the one error every estimator metric uses).
+            let est_err = state_difference(&x_hat, &truth, design.angle_states());
+            if let EstimatorBlock::Filter(kf) = &estimator {
+                let e = &est_err;
+                let nees = kf
+                    .covariance()
+                    .clone()
+                    .cholesky()
+                    .map_or(f64::INFINITY, |c| e.dot(&c.solve(e)));
+                if let Some(mean) = nees_window.push(nees) {
+                    #[allow(clippy::cast_precision_loss)]
+                    if mean > NEES_LIMIT * design.nx() as f64 && inconsistent.is_none() {
+                        inconsistent = Some(Outcome::EstimatorInconsistent {
+                            t_s: t,
+                            mean_nees: mean,
+                        });
+                    }
                 }
             }
-        }
-        let (x_d, u_d) = setup.reference.at(k);
-        let mut e_truth = &truth - x_d;
-        wrap_components(&mut e_truth, design.angle_states());
-        if !x_hat.iter().chain(truth.iter()).all(|v| v.is_finite()) {
-            outcome = Outcome::NonFiniteState { t_s: t };
-            break;
-        }
-        let err_m = position_error(&e_truth);
-        if err_m > 25.0 {
-            outcome = Outcome::Diverged {
+            let (x_d, u_d) = setup.reference.at(k);
+            let e_truth = state_difference(&truth, x_d, design.angle_states());
+            if !x_hat.iter().chain(truth.iter()).all(|v| v.is_finite()) {
+                outcome = Outcome::NonFiniteState { t_s: t };
+                break;
+            }
+            let err_m = position_error(&e_truth);
+            if err_m > 25.0 {
+                outcome = Outcome::Diverged {
+                    t_s: t,
+                    error_m: err_m,
+                };
+                break;
+            }
+            // Controller (linearizes at (x̂, u_prev)), then actuators.
+            let (a, b) = design.ab(&x_hat, actuators.applied());
+            let step = controller.step(&x_hat, &setup.reference, k, dt);
+            if let Some(s) = step.solve_time_s {
+                solve_times.push(s);
+                riccati_failing = if step.residual.is_nan() {
+                    riccati_failing + 1
+                } else {
+                    0
+                };
+                if riccati_failing >= window && infeasible.is_none() {
+                    infeasible = Some(Outcome::RiccatiInfeasible { t_s: t });
+                }
+            }
+            let u = actuators.apply(&step.u, dt).clone();
+            controller.set_applied_input(&u);
+            if !u.iter().all(|v| v.is_finite()) {
+                outcome = Outcome::NonFiniteState { t_s: t };
+                break;
+            }
+            let p = controller.riccati_solution().cloned();
+            metrics.record(&e_truth, &est_err, &u, u_d, p.as_ref(), &a, &b, dt);
+            let (hinf_lhs, hinf_rhs) = metrics.hinf_terms().unwrap_or((f64::NAN, f64::NAN));
+            rows.push(Row {
                 t_s: t,
-                error_m: err_m,
-            };
-            break;
-        }
-        // Controller (linearizes at (x̂, u_prev)), then actuators.
-        let (a, b) = design.ab(&x_hat, actuators.applied());
-        let step = controller.step(&x_hat, &setup.reference, k, dt);
-        if let Some(s) = step.solve_time_s {
-            solve_times.push(s);
-            riccati_failing = if step.residual.is_nan() {
-                riccati_failing + 1
-            } else {
-                0
-            };
-            if riccati_failing >= window && infeasible.is_none() {
-                infeasible = Some(Outcome::RiccatiInfeasible { t_s: t });
+                truth: truth.clone(),
+                reference: x_d.clone(),
+                estimate: x_hat,
+                input: u,
+                lyapunov_v: step.lyapunov_v,
+                riccati_residual: step.residual,
+                hinf_lhs,
+                hinf_rhs,
+            });
+            if let Some(row) = rows.last() {
+                observer.step(row.t_s, plant.as_ref());
+            }
+            if k == steps {
+                break;
+            }
+            // Plant over one control period, then the estimator's prediction.
+            #[allow(clippy::cast_precision_loss)]
+            let t_next = (k + 1) as f64 * dt;
+            if let Some(o) = advance_plant(plant.as_mut(), actuators.applied(), h, sub, t_next) {
+                outcome = o;
+                break;
+            }
+            if let Some(moved_m) = stuck.update(&truth, x_d) {
+                outcome = Outcome::Stuck { t_s: t, moved_m };
+                break;
+            }
+            if let EstimatorBlock::Filter(kf) = &mut estimator {
+                kf.predict(actuators.applied(), dt);
             }
         }
-        let u = actuators.apply(&step.u, dt).clone();
-        controller.set_applied_input(&u);
-        if !u.iter().all(|v| v.is_finite()) {
-            outcome = Outcome::NonFiniteState { t_s: t };
-            break;
-        }
-        let p = controller.riccati_solution().cloned();
-        metrics.record(
-            &e_truth,
-            &(&x_hat - &truth),
-            &u,
-            u_d,
-            p.as_ref(),
-            &a,
-            &b,
-            dt,
-        );
-        let (hinf_lhs, hinf_rhs) = metrics.hinf_terms().unwrap_or((f64::NAN, f64::NAN));
-        rows.push(Row {
-            t_s: t,
-            truth: truth.clone(),
-            reference: x_d.clone(),
-            estimate: x_hat,
-            input: u,
-            lyapunov_v: step.lyapunov_v,
-            riccati_residual: step.residual,
-            hinf_lhs,
-            hinf_rhs,
-        });
-        if let Some(row) = rows.last() {
-            observer.step(row.t_s, plant.as_ref());
-        }
-        if k == steps {
-            break;
-        }
-        // Plant over one control period, then the estimator's prediction.
-        #[allow(clippy::cast_precision_loss)]
-        let t_next = (k + 1) as f64 * dt;
-        if let Some(o) = advance_plant(plant.as_mut(), actuators.applied(), h, sub, t_next) {
-            outcome = o;
-            break;
-        }
-        if let Some(moved_m) = stuck.update(&truth, x_d) {
-            outcome = Outcome::Stuck { t_s: t, moved_m };
-            break;
-        }
-        if let EstimatorBlock::Filter(kf) = &mut estimator {
-            kf.predict(actuators.applied(), dt);
-        }
+    });
+    let internal_error = looped.err();
+    if let Some(c) = &internal_error {
+        outcome = Outcome::InternalError {
+            t_s: t_now,
+            message: c.message.clone(),
+        };
     }
-
     if outcome == Outcome::Completed
         && let Some(o) = infeasible.or(inconsistent)
     {
@@ -587,8 +630,10 @@ pub fn run_observed(
         timing,
         state_names,
         input_names,
+        angle_states: design.angle_states().to_vec(),
         rows,
         solve_times_s: solve_times,
+        internal_error,
     })
 }
 

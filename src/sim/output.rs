@@ -118,5 +118,40 @@ pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult) -> Result<
     write_atomic(dir, "scenario.resolved.toml", resolved.as_bytes())?;
     write_atomic(dir, "series.csv", series_csv(result).as_bytes())?;
     write_atomic(dir, "timing.json", (timing + "\n").as_bytes())?;
+    if let Some(c) = &result.internal_error {
+        write_atomic(dir, "internal_error.txt", c.report().as_bytes())?;
+    }
     write_atomic(dir, "summary.json", (summary + "\n").as_bytes())
+}
+
+/// Writes what is known of a run that panicked before its loop could report (while
+/// being set up, or while writing): `scenario.resolved.toml`, `summary.json` with the
+/// outcome `internal_error`, and `internal_error.txt` with the backtrace.
+///
+/// # Errors
+/// [`OutputError`].
+pub fn write_internal_error(
+    dir: &Path,
+    scenario: &Scenario,
+    caught: &super::guard::Caught,
+) -> Result<(), OutputError> {
+    std::fs::create_dir_all(dir).map_err(|source| OutputError::Io {
+        path: dir.to_owned(),
+        source,
+    })?;
+    let resolved = toml::to_string(scenario).unwrap_or_default();
+    write_atomic(dir, "scenario.resolved.toml", resolved.as_bytes())?;
+    write_atomic(dir, "internal_error.txt", caught.report().as_bytes())?;
+    let summary = serde_json::json!({
+        "vehicle": scenario.vehicle.vehicle.name,
+        "vehicle_kind": scenario.vehicle.vehicle.kind.as_str(),
+        "world": scenario.world.world.name,
+        "controller": scenario.run.controller.as_str(),
+        "estimator": scenario.run.estimator.as_str(),
+        "plant": scenario.run.plant.as_str(),
+        "seed": scenario.run.seed,
+        "outcome": super::Outcome::InternalError { t_s: 0.0, message: caught.message.clone() },
+    });
+    let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
+    write_atomic(dir, "summary.json", (text + "\n").as_bytes())
 }

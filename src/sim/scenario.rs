@@ -17,6 +17,7 @@ use crate::model::ws4::Ws4Model;
 use crate::reference::{self, Reference};
 use crate::sensors::Coordinates;
 use crate::spec::SpecError;
+use crate::spec::params::FileKind;
 use crate::spec::vehicle::{VehicleKind, VehicleSpec};
 use crate::spec::world::WorldSpec;
 
@@ -151,7 +152,7 @@ pub enum ScenarioError {
 impl Scenario {
     /// Loads a world and its vehicle (`vehicle` overrides the world's default, which is
     /// looked up as `vehicles/<stem>.toml` next to the world's `worlds/` directory, or in
-    /// `./vehicles/`).
+    /// `./vehicles/`). Both arguments are paths or names ([`crate::spec::resolve`]).
     ///
     /// # Errors
     /// [`ScenarioError`].
@@ -163,10 +164,32 @@ impl Scenario {
         plant: PlantChoice,
         seed: Option<u64>,
     ) -> Result<Self, ScenarioError> {
+        let world_path = &crate::spec::resolve(FileKind::World, world_path)?;
         let world = WorldSpec::load(world_path)?;
         let vehicle_path = match vehicle {
-            Some(p) => p.to_owned(),
-            None => default_vehicle_path(world_path, &world.world.vehicle),
+            Some(p) => crate::spec::resolve(FileKind::Vehicle, p)?,
+            None => {
+                let p = default_vehicle_path(world_path, &world.world.vehicle);
+                if !p.is_file() {
+                    // A name the world gives: the error is the world file's, at its line.
+                    let text = crate::spec::read(world_path)?;
+                    let dir = p.parent().unwrap_or_else(|| Path::new("vehicles"));
+                    let mut c = crate::spec::Check::new(world_path, &text);
+                    c.fail(
+                        "world",
+                        "vehicle",
+                        &world.world.vehicle,
+                        format!(
+                            "no vehicle file {} (available in {}/: {})",
+                            p.display(),
+                            dir.display(),
+                            crate::spec::names_in(dir).join(", ")
+                        ),
+                    );
+                    c.finish()?;
+                }
+                p
+            }
         };
         let vehicle_spec = VehicleSpec::load(&vehicle_path)?;
         world.check_vehicle(world_path, vehicle_spec.vehicle.kind)?;
@@ -246,6 +269,50 @@ impl Scenario {
 }
 
 /// `vehicles/<stem>.toml` beside the world's directory, else under the current directory.
+impl Scenario {
+    /// Values that are legal but make the run meaningless or less than it seems: the
+    /// CLI prints them on stderr and `summary.json` lists them.
+    #[must_use]
+    pub fn warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let est = &self.vehicle.estimator;
+        if self.run.estimator == EstimatorChoice::HinfKf && est.theta > 0.0 {
+            // The filter needs P⁻¹ − θ I + CᵀR⁻¹C ≻ 0; at P₀, without the measurements'
+            // information, that is θ < 1 / λ_max(P₀).
+            let p_max = est.initial_variance.iter().copied().fold(0.0_f64, f64::max);
+            let bound = 1.0 / p_max;
+            if est.theta >= bound {
+                out.push(format!(
+                    "{}: estimator.theta = {} is at or above the H-inf filter's bound at the \
+                     initial covariance, 1/max(initial_variance) = {}: updates where \
+                     P^-1 - theta I + C^T R^-1 C is not positive definite fall back to \
+                     theta = 0 (the EKF; counted in theta_bound_violations)",
+                    self.vehicle_file,
+                    est.theta,
+                    crate::spec::params::show(bound)
+                ));
+            }
+        }
+        if self.run.plant == PlantChoice::Rapier {
+            // The tire's vertical (wheel-hop) mode is integrated explicitly: below ten
+            // steps per period its forces are not resolved.
+            let su = &self.vehicle.suspension;
+            let unsprung = su.wheel_mass_kg + 8.0;
+            let hop_hz =
+                (su.tire_vertical_stiffness_n_per_m / unsprung).sqrt() / std::f64::consts::TAU;
+            if self.world.rates.physics_hz < 10.0 * hop_hz {
+                out.push(format!(
+                    "{}: rates.physics_hz = {} is below 10x the tire's wheel-hop frequency \
+                     ({:.1} Hz from tire_vertical_stiffness_n_per_m and the unsprung mass): \
+                     the Rapier plant's tire loads are not resolved",
+                    self.world_file, self.world.rates.physics_hz, hop_hz
+                ));
+            }
+        }
+        out
+    }
+}
+
 fn default_vehicle_path(world_path: &Path, stem: &str) -> PathBuf {
     let file = format!("{stem}.toml");
     if let Some(root) = world_path.parent().and_then(Path::parent) {

@@ -102,6 +102,8 @@ pub struct VelocitySummary {
     pub control_effort: Vec<f64>,
     /// Control steps where saturation clipped the input.
     pub saturated_steps: u64,
+    /// Values that are legal but make the run less than it seems (also on stderr).
+    pub warnings: Vec<String>,
 }
 
 /// A velocity run's results.
@@ -113,6 +115,8 @@ pub struct VelocityResult {
     pub rows: Vec<VelocityRow>,
     /// Wall time, s.
     pub wall_s: f64,
+    /// The caught panic of an `internal_error` outcome (`internal_error.txt`).
+    pub internal_error: Option<super::guard::Caught>,
 }
 
 /// The observer's noise settings from the world's sensors and the design model.
@@ -257,92 +261,109 @@ pub fn run_observed(
     let lfm = p.lf_m * p.mass_kg;
     let unmatched_gain = dt / (scenario.vehicle.flatness.unmatched_filter_s + dt);
     let mut unmatched = 0.0;
-    for k in 0..=steps {
-        #[allow(clippy::cast_precision_loss)]
-        let t = k as f64 * dt;
-        let truth = velocity_of(plant.truth());
-        if !truth.iter().all(|v| v.is_finite()) {
-            outcome = Outcome::NonFiniteState { t_s: t };
-            break;
-        }
-        let mut fresh = false;
-        for reading in sensors.sample(k, plant.truth()) {
-            match kinds.get(reading.sensor) {
-                Some(SensorKind::Velocity) => {
-                    measured[0] = reading.y[0];
-                    measured[1] = reading.y[1];
-                    fresh = true;
-                }
-                Some(SensorKind::YawRate) => {
-                    measured[2] = reading.y[0];
-                    fresh = true;
-                }
-                _ => {}
-            }
-        }
-        if fresh {
-            obs.correct([measured[0], lfm * measured[1] - p.iz_kgm2 * measured[2]]);
-        }
-        let (flat_used, f_hat) = if scenario.run.compensate {
-            let z = obs.state();
-            // The part of ẏ₂ the nominal model does not explain (forces entering at the
-            // ẏ₂ level, which the steering cannot cancel), low-passed.
-            let raw = z[2] - flat_of(measured).y2_dot;
-            if raw.is_finite() {
-                unmatched += unmatched_gain * (raw - unmatched);
-            }
-            (
-                Some(FlatOutputs {
-                    y1: z[0],
-                    y2: z[1],
-                    y2_dot: z[2],
-                }),
-                obs.disturbance(),
-            )
-        } else {
-            (None, [0.0, 0.0])
-        };
-        let x_hat = DVector::from_column_slice(&measured);
-        let mut reference = refs.flat.get(k).copied().unwrap_or_default();
-        if scenario.run.compensate {
-            // Move the y₂ reference so that the yaw rate, not V_y, keeps its setpoint.
-            reference.y2 += model.unmatched_y2_shift(unmatched, measured[0]);
-        }
-        let step = match ctl.step(&x_hat, flat_used, &reference, f_hat) {
-            Ok(s) => s,
-            Err(_) => {
-                outcome = Outcome::FlatnessSingular { t_s: t };
+    // The panic boundary (as in `sim::run`): a panic in a step ends the run as
+    // `internal_error` with the rows so far.
+    let inject = super::guard::injected_panic_time();
+    let mut t_now = 0.0;
+    let looped = super::guard::catch(|| {
+        for k in 0..=steps {
+            #[allow(clippy::cast_precision_loss)]
+            let t = k as f64 * dt;
+            t_now = t;
+            super::guard::maybe_inject(inject, t);
+            let truth = velocity_of(plant.truth());
+            if !truth.iter().all(|v| v.is_finite()) {
+                outcome = Outcome::NonFiniteState { t_s: t };
                 break;
             }
+            let mut fresh = false;
+            for reading in sensors.sample(k, plant.truth()) {
+                match kinds.get(reading.sensor) {
+                    Some(SensorKind::Velocity) => {
+                        measured[0] = reading.y[0];
+                        measured[1] = reading.y[1];
+                        fresh = true;
+                    }
+                    Some(SensorKind::YawRate) => {
+                        measured[2] = reading.y[0];
+                        fresh = true;
+                    }
+                    _ => {}
+                }
+            }
+            if fresh {
+                obs.correct([measured[0], lfm * measured[1] - p.iz_kgm2 * measured[2]]);
+            }
+            let (flat_used, f_hat) = if scenario.run.compensate {
+                let z = obs.state();
+                // The part of ẏ₂ the nominal model does not explain (forces entering at the
+                // ẏ₂ level, which the steering cannot cancel), low-passed.
+                let raw = z[2] - flat_of(measured).y2_dot;
+                if raw.is_finite() {
+                    unmatched += unmatched_gain * (raw - unmatched);
+                }
+                (
+                    Some(FlatOutputs {
+                        y1: z[0],
+                        y2: z[1],
+                        y2_dot: z[2],
+                    }),
+                    obs.disturbance(),
+                )
+            } else {
+                (None, [0.0, 0.0])
+            };
+            let x_hat = DVector::from_column_slice(&measured);
+            let mut reference = refs.flat.get(k).copied().unwrap_or_default();
+            if scenario.run.compensate {
+                // Move the y₂ reference so that the yaw rate, not V_y, keeps its setpoint.
+                reference.y2 += model.unmatched_y2_shift(unmatched, measured[0]);
+            }
+            let step = match ctl.step(&x_hat, flat_used, &reference, f_hat) {
+                Ok(s) => s,
+                Err(_) => {
+                    outcome = Outcome::FlatnessSingular { t_s: t };
+                    break;
+                }
+            };
+            if step.saturated {
+                saturated_steps += 1;
+            }
+            let u = actuators.apply(&step.u, dt).clone();
+            // What the applied (limited) input does on the nominal model.
+            let v_now = ctl.virtual_input(&x_hat, &u).unwrap_or(step.v_applied);
+            v_applied.push(v_now);
+            rows.push(VelocityRow {
+                t_s: t,
+                truth,
+                reference: refs.states.get(k).copied().unwrap_or([f64::NAN; 3]),
+                measured,
+                input: [u[0], u[1]],
+                f_true: [f64::NAN; 2],
+                f_hat: obs.disturbance(),
+            });
+            observer.step(t, plant.as_ref());
+            if k == steps {
+                break;
+            }
+            #[allow(clippy::cast_precision_loss)]
+            let t_next = (k + 1) as f64 * dt;
+            if let Some(o) = super::advance_plant(plant.as_mut(), &u, h, sub, t_next) {
+                outcome = o;
+                break;
+            }
+            obs.predict(v_now, dt);
+        }
+    });
+    let internal_error = looped.err();
+    if let Some(c) = &internal_error {
+        outcome = Outcome::InternalError {
+            t_s: t_now,
+            message: c.message.clone(),
         };
-        if step.saturated {
-            saturated_steps += 1;
-        }
-        let u = actuators.apply(&step.u, dt).clone();
-        // What the applied (limited) input does on the nominal model.
-        let v_now = ctl.virtual_input(&x_hat, &u).unwrap_or(step.v_applied);
-        v_applied.push(v_now);
-        rows.push(VelocityRow {
-            t_s: t,
-            truth,
-            reference: refs.states.get(k).copied().unwrap_or([f64::NAN; 3]),
-            measured,
-            input: [u[0], u[1]],
-            f_true: [f64::NAN; 2],
-            f_hat: obs.disturbance(),
-        });
-        observer.step(t, plant.as_ref());
-        if k == steps {
-            break;
-        }
-        #[allow(clippy::cast_precision_loss)]
-        let t_next = (k + 1) as f64 * dt;
-        if let Some(o) = super::advance_plant(plant.as_mut(), &u, h, sub, t_next) {
-            outcome = o;
-            break;
-        }
-        obs.predict(v_now, dt);
     }
+    // f_true of the last rows needs rows k ± 1 of the same length as v_applied.
+    v_applied.truncate(rows.len());
     // True lumped disturbances: f_a(k) = (y₁(k+1) − y₁(k))/dt − v₁(k),
     // f_b(k) = (y₂(k+1) − 2y₂(k) + y₂(k−1))/dt² − (v₂(k−1) + v₂(k))/2.
     let y: Vec<(f64, f64)> = rows
@@ -386,11 +407,13 @@ pub fn run_observed(
             .map(|i| rms(rows.iter().map(|r| r.input[i])))
             .collect(),
         saturated_steps,
+        warnings: scenario.warnings(),
     };
     Ok(VelocityResult {
         summary,
         rows,
         wall_s: wall.elapsed().as_secs_f64(),
+        internal_error,
     })
 }
 
@@ -440,5 +463,8 @@ pub fn write(
     write_atomic(dir, "series.csv", series_csv(result).as_bytes())?;
     let resolved = toml::to_string(scenario).unwrap_or_default();
     write_atomic(dir, "scenario.resolved.toml", resolved.as_bytes())?;
+    if let Some(c) = &result.internal_error {
+        write_atomic(dir, "internal_error.txt", c.report().as_bytes())?;
+    }
     Ok(())
 }

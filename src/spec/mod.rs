@@ -6,6 +6,7 @@
 //! finite numbers, positive rates, known path names). Either way the result is one
 //! [`SpecError`] whose message reads `file:line: table.key = value: what is wrong`.
 
+pub mod params;
 pub mod vehicle;
 pub mod world;
 
@@ -22,6 +23,18 @@ pub enum SpecError {
         file: PathBuf,
         /// The operating system's reason.
         reason: String,
+    },
+    /// Neither a file nor a known name.
+    #[error("{}", format_not_found(.given, .what, .dir, .available))]
+    NotFound {
+        /// What was given.
+        given: PathBuf,
+        /// What kind of file (`vehicle`, `world`, `sweep`).
+        what: &'static str,
+        /// Where names are looked up.
+        dir: PathBuf,
+        /// The names there.
+        available: Vec<String>,
     },
     /// The file is malformed or holds a non-physical value.
     #[error("{}", format_invalid(.file, *.line, .key, .value, .message))]
@@ -55,6 +68,71 @@ fn format_invalid(
         (false, true) => format!("{loc}: {key}: {message}"),
         (false, false) => format!("{loc}: {key} = {value}: {message}"),
     }
+}
+
+fn format_not_found(given: &Path, what: &str, dir: &Path, available: &[String]) -> String {
+    let list = if available.is_empty() {
+        "none".to_owned()
+    } else {
+        available.join(", ")
+    };
+    format!(
+        "{}: no such file, and no {what} of that name in {}/ (available: {list})",
+        given.display(),
+        dir.display()
+    )
+}
+
+/// Where files of each kind are found by name.
+#[must_use]
+pub fn default_dir(kind: params::FileKind) -> (&'static str, PathBuf) {
+    match kind {
+        params::FileKind::Vehicle => ("vehicle", PathBuf::from("vehicles")),
+        params::FileKind::World => ("world", PathBuf::from("worlds")),
+        params::FileKind::Sweep => ("sweep", Path::new("worlds").join("sweeps")),
+    }
+}
+
+/// The `.toml` stems in `dir`, sorted.
+#[must_use]
+pub fn names_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.filter_map(Result::ok)
+                .map(|e| e.path())
+                .filter(|p| p.is_file() && p.extension().is_some_and(|e| e == "toml"))
+                .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// A command-line file argument: a path, or a name (file stem) looked up in the kind's
+/// directory (`car` → `vehicles/car.toml`, `car_path_2` → `worlds/car_path_2.toml`,
+/// `smoke` → `worlds/sweeps/smoke.toml`), relative to the working directory.
+///
+/// # Errors
+/// [`SpecError::NotFound`] listing the available names when neither exists.
+pub fn resolve(kind: params::FileKind, given: &Path) -> Result<PathBuf, SpecError> {
+    if given.is_file() {
+        return Ok(given.to_owned());
+    }
+    let (what, dir) = default_dir(kind);
+    let is_name = given.components().count() == 1 && given.extension().is_none();
+    if is_name {
+        let candidate = dir.join(given).with_extension("toml");
+        if candidate.is_file() {
+            return Ok(candidate);
+        }
+    }
+    Err(SpecError::NotFound {
+        given: given.to_owned(),
+        what,
+        available: names_in(&dir),
+        dir,
+    })
 }
 
 /// Reads a file to a string.
@@ -253,6 +331,77 @@ impl<'a> Check<'a> {
         if !(value.is_finite() && value >= lo && value <= hi) {
             self.fail(table, key, value, format!("must be within [{lo}, {hi}]"));
         }
+    }
+
+    /// `value` must lie in the documented range of `table.key` ([`params`]).
+    pub fn range(&mut self, table: &str, key: &str, value: f64) {
+        match params::lookup(table, key).map(|p| p.rule) {
+            Some(params::Rule::Range(lo, hi) | params::Rule::List(lo, hi, _)) => {
+                if !(value.is_finite() && value >= lo && value <= hi) {
+                    self.fail(
+                        table,
+                        key,
+                        value,
+                        format!(
+                            "must be within [{}, {}] (the documented range)",
+                            params::show(lo),
+                            params::show(hi)
+                        ),
+                    );
+                }
+            }
+            _ => self.fail(
+                table,
+                key,
+                value,
+                "has no documented range (a bug in agvlab)",
+            ),
+        }
+    }
+
+    /// `values` must have `len` entries (`len` = `None`: any number), each in the
+    /// documented range of `table.key`.
+    pub fn range_list(&mut self, table: &str, key: &str, values: &[f64], len: Option<usize>) {
+        if let Some(len) = len
+            && values.len() != len
+        {
+            let what = params::lookup(table, key).map_or("", |p| match p.rule {
+                params::Rule::List(_, _, t) => t,
+                _ => "",
+            });
+            self.fail(
+                table,
+                key,
+                format!("{values:?}"),
+                format!("must have {len} entries ({what})"),
+            );
+            return;
+        }
+        let Some(params::Rule::List(lo, hi, _)) = params::lookup(table, key).map(|p| p.rule) else {
+            self.fail(table, key, "", "has no documented range (a bug in agvlab)");
+            return;
+        };
+        if let Some(bad) = values
+            .iter()
+            .find(|v| !(v.is_finite() && **v >= lo && **v <= hi))
+        {
+            self.fail(
+                table,
+                key,
+                format!("{values:?}"),
+                format!(
+                    "every entry must be within [{}, {}] (found {bad})",
+                    params::show(lo),
+                    params::show(hi)
+                ),
+            );
+        }
+    }
+
+    /// Whether a failure has been recorded.
+    #[must_use]
+    pub fn failed(&self) -> bool {
+        self.error.is_some()
     }
 
     /// `values` must have `len` entries, each finite and `≥ 0` (`> 0` if `strict`).

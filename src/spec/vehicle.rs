@@ -357,27 +357,34 @@ impl VehicleSpec {
     #[allow(clippy::too_many_lines)]
     fn validate(&self, c: &mut Check<'_>) {
         let ch = &self.chassis;
-        c.positive("chassis", "mass_kg", ch.mass_kg);
-        c.positive("chassis", "iz_kgm2", ch.iz_kgm2);
-        c.non_negative("chassis", "cog_height_m", ch.cog_height_m);
-        c.positive("chassis", "lf_m", ch.lf_m);
-        c.positive("chassis", "lr_m", ch.lr_m);
-        c.positive("chassis", "track_m", ch.track_m);
-        c.positive(
+        c.range("chassis", "mass_kg", ch.mass_kg);
+        c.range("chassis", "iz_kgm2", ch.iz_kgm2);
+        c.range("chassis", "cog_height_m", ch.cog_height_m);
+        c.range("chassis", "lf_m", ch.lf_m);
+        c.range("chassis", "lr_m", ch.lr_m);
+        c.range("chassis", "track_m", ch.track_m);
+        // The dynamic index k² = I_z / (m l_f l_r) of real vehicles is near 1 (0.8–1.2
+        // for cars); outside [0.3, 3] the inertia does not belong to this body.
+        let index = ch.iz_kgm2 / (ch.mass_kg * ch.lf_m * ch.lr_m);
+        if !c.failed() && !(0.3..=3.0).contains(&index) {
+            c.fail(
+                "chassis",
+                "iz_kgm2",
+                ch.iz_kgm2,
+                format!(
+                    "the dynamic index iz_kgm2 / (mass_kg lf_m lr_m) = {index:.3} must be within [0.3, 3]"
+                ),
+            );
+        }
+        c.range(
             "tires",
             "friction_coefficient",
             self.tires.friction_coefficient,
         );
-        c.positive("wheels", "radius_m", self.wheels.radius_m);
-        c.positive("wheels", "inertia_kgm2", self.wheels.inertia_kgm2);
-        c.within(
-            "steering",
-            "max_steer_deg",
-            self.steering.max_steer_deg,
-            0.1,
-            80.0,
-        );
-        c.positive("steering", "max_rate_degps", self.steering.max_rate_degps);
+        c.range("wheels", "radius_m", self.wheels.radius_m);
+        c.range("wheels", "inertia_kgm2", self.wheels.inertia_kgm2);
+        c.range("steering", "max_steer_deg", self.steering.max_steer_deg);
+        c.range("steering", "max_rate_degps", self.steering.max_rate_degps);
         if !["fwd", "rwd", "awd"].contains(&self.drive.layout.as_str()) {
             c.fail(
                 "drive",
@@ -386,28 +393,24 @@ impl VehicleSpec {
                 "must be one of \"fwd\", \"rwd\", \"awd\"",
             );
         }
-        c.positive("model", "min_speed_mps", self.model.min_speed_mps);
+        c.range("model", "min_speed_mps", self.model.min_speed_mps);
         let su = &self.suspension;
-        c.positive("suspension", "wheel_mass_kg", su.wheel_mass_kg);
-        c.within(
-            "suspension",
-            "natural_frequency_hz",
-            su.natural_frequency_hz,
-            0.3,
-            10.0,
-        );
-        c.within("suspension", "damping_ratio", su.damping_ratio, 0.01, 2.0);
-        c.within("suspension", "travel_m", su.travel_m, 0.01, 0.5);
-        c.positive(
-            "suspension",
-            "tire_vertical_stiffness_n_per_m",
-            su.tire_vertical_stiffness_n_per_m,
-        );
-        c.non_negative(
-            "suspension",
-            "tire_vertical_damping_ns_per_m",
-            su.tire_vertical_damping_ns_per_m,
-        );
+        for (key, v) in [
+            ("wheel_mass_kg", su.wheel_mass_kg),
+            ("natural_frequency_hz", su.natural_frequency_hz),
+            ("damping_ratio", su.damping_ratio),
+            ("travel_m", su.travel_m),
+            (
+                "tire_vertical_stiffness_n_per_m",
+                su.tire_vertical_stiffness_n_per_m,
+            ),
+            (
+                "tire_vertical_damping_ns_per_m",
+                su.tire_vertical_damping_ns_per_m,
+            ),
+        ] {
+            c.range("suspension", key, v);
+        }
         if 4.0 * (su.wheel_mass_kg + 8.0) >= 0.5 * self.chassis.mass_kg {
             c.fail(
                 "suspension",
@@ -418,7 +421,7 @@ impl VehicleSpec {
         }
         let kind = self.vehicle.kind;
         let need = |c: &mut Check<'_>, table: &str, key: &str, v: Option<f64>| match v {
-            Some(v) => c.positive(table, key, v),
+            Some(v) => c.range(table, key, v),
             None => c.fail(
                 table,
                 key,
@@ -475,7 +478,7 @@ impl VehicleSpec {
                     self.steering.max_rear_steer_deg,
                 );
                 match &self.aero {
-                    Some(a) => c.non_negative("aero", "drag_kg_per_m", a.drag_kg_per_m),
+                    Some(a) => c.range("aero", "drag_kg_per_m", a.drag_kg_per_m),
                     None => c.fail(
                         "vehicle",
                         "kind",
@@ -486,6 +489,18 @@ impl VehicleSpec {
                 forbid(c, "trailer", "", self.trailer.is_some());
             }
             VehicleKind::TruckTrailer => {
+                need(
+                    c,
+                    "tires",
+                    "front_cornering_stiffness_n_per_rad",
+                    self.tires.front_cornering_stiffness_n_per_rad,
+                );
+                need(
+                    c,
+                    "tires",
+                    "rear_cornering_stiffness_n_per_rad",
+                    self.tires.rear_cornering_stiffness_n_per_rad,
+                );
                 need(c, "drive", "max_speed_mps", self.drive.max_speed_mps);
                 need(
                     c,
@@ -495,20 +510,25 @@ impl VehicleSpec {
                 );
                 match &self.trailer {
                     Some(t) => {
-                        c.positive("trailer", "hitch_to_axle_m", t.hitch_to_axle_m);
-                        c.positive("trailer", "mass_kg", t.mass_kg);
-                        c.within(
-                            "trailer",
-                            "cog_to_axle_m",
-                            t.cog_to_axle_m,
-                            0.0,
-                            0.9 * t.hitch_to_axle_m,
-                        );
+                        c.range("trailer", "hitch_to_axle_m", t.hitch_to_axle_m);
+                        c.range("trailer", "mass_kg", t.mass_kg);
+                        c.range("trailer", "cog_to_axle_m", t.cog_to_axle_m);
+                        if t.cog_to_axle_m > 0.9 * t.hitch_to_axle_m {
+                            c.fail(
+                                "trailer",
+                                "cog_to_axle_m",
+                                t.cog_to_axle_m,
+                                format!(
+                                    "must be within [0, {}] (0.9 hitch_to_axle_m)",
+                                    0.9 * t.hitch_to_axle_m
+                                ),
+                            );
+                        }
                         if let Some(v) = t.cornering_stiffness_n_per_rad {
-                            c.positive("trailer", "cornering_stiffness_n_per_rad", v);
+                            c.range("trailer", "cornering_stiffness_n_per_rad", v);
                         }
                         if let Some(v) = t.cog_height_m {
-                            c.positive("trailer", "cog_height_m", v);
+                            c.range("trailer", "cog_height_m", v);
                         }
                     }
                     None => c.fail(
@@ -519,56 +539,40 @@ impl VehicleSpec {
                     ),
                 }
                 if let Some(h) = &self.hitch {
-                    c.non_negative("hitch", "offset_m", h.offset_m);
+                    c.range("hitch", "offset_m", h.offset_m);
                 }
                 forbid(c, "aero", "", self.aero.is_some());
             }
         }
         let (n, m) = self.design_dims();
-        c.weights("controller", "q_diag", &self.controller.q_diag, n, false);
-        c.positive("controller", "r", self.controller.r);
-        c.weights(
-            "controller",
-            "r_weights",
-            &self.controller.r_weights,
-            m,
-            true,
-        );
-        c.positive("controller", "rho", self.controller.rho);
-        c.weights(
+        let ctl = &self.controller;
+        c.range_list("controller", "q_diag", &ctl.q_diag, Some(n));
+        c.range("controller", "r", ctl.r);
+        c.range_list("controller", "r_weights", &ctl.r_weights, Some(m));
+        c.range("controller", "rho", ctl.rho);
+        let est = &self.estimator;
+        c.range_list(
             "estimator",
             "process_noise_density",
-            &self.estimator.process_noise_density,
-            n,
-            false,
+            &est.process_noise_density,
+            Some(n),
         );
-        c.weights(
+        c.range_list(
             "estimator",
             "initial_variance",
-            &self.estimator.initial_variance,
-            n,
-            true,
+            &est.initial_variance,
+            Some(n),
         );
-        c.non_negative("estimator", "theta", self.estimator.theta);
-        for (i, p) in self.flatness.poles.iter().enumerate() {
-            c.within("flatness", &format!("poles[{i}]"), *p, 1e-3, 100.0);
-        }
-        for (i, q) in self.flatness.disturbance_jerk_density.iter().enumerate() {
-            c.within(
-                "flatness",
-                &format!("disturbance_jerk_density[{i}]"),
-                *q,
-                1e-9,
-                1e9,
-            );
-        }
-        c.within(
+        c.range("estimator", "theta", est.theta);
+        let fl = &self.flatness;
+        c.range_list("flatness", "poles", &fl.poles, None);
+        c.range_list(
             "flatness",
-            "unmatched_filter_s",
-            self.flatness.unmatched_filter_s,
-            1e-3,
-            100.0,
+            "disturbance_jerk_density",
+            &fl.disturbance_jerk_density,
+            None,
         );
+        c.range("flatness", "unmatched_filter_s", fl.unmatched_filter_s);
     }
 
     /// The design-model form.

@@ -554,10 +554,10 @@ impl WorldSpec {
         c.finish()
     }
 
+    #[allow(clippy::too_many_lines)]
     fn validate(&self, c: &mut Check<'_>) {
-        c.positive("world", "duration_s", self.world.duration_s);
-        // Bounds that keep a run's memory and time finite (series rows, physics steps).
-        c.within("world", "duration_s", self.world.duration_s, 0.0, 3600.0);
+        use super::params::{MAX_CONTROL_STEPS, MAX_PHYSICS_STEPS};
+        c.range("world", "duration_s", self.world.duration_s);
         if self.world.vehicle.is_empty() || self.world.vehicle.contains(['/', '\\', '.']) {
             c.fail(
                 "world",
@@ -566,34 +566,59 @@ impl WorldSpec {
                 "must be a file stem under vehicles/ (e.g. \"car\")",
             );
         }
-        c.positive("rates", "physics_hz", self.rates.physics_hz);
-        c.within("rates", "physics_hz", self.rates.physics_hz, 0.0, 100_000.0);
-        c.positive("rates", "control_hz", self.rates.control_hz);
-        let ratio = self.rates.physics_hz / self.rates.control_hz;
+        let rates = &self.rates;
+        c.range("rates", "physics_hz", rates.physics_hz);
+        c.range("rates", "control_hz", rates.control_hz);
+        let ratio = rates.physics_hz / rates.control_hz;
         if ratio.is_finite() && (ratio < 1.0 || (ratio - ratio.round()).abs() > 1e-9) {
             c.fail(
                 "rates",
                 "control_hz",
-                self.rates.control_hz,
+                rates.control_hz,
                 "physics_hz must be an integer multiple of control_hz",
             );
         }
+        // Bounds that keep a run's memory and time finite (series rows, physics steps).
+        let d = self.world.duration_s;
+        if !c.failed() && d * rates.control_hz > MAX_CONTROL_STEPS {
+            c.fail(
+                "world",
+                "duration_s",
+                d,
+                format!(
+                    "duration_s × control_hz = {:.3e} control steps; at most {MAX_CONTROL_STEPS:e} (series memory)",
+                    d * rates.control_hz
+                ),
+            );
+        }
+        if !c.failed() && d * rates.physics_hz > MAX_PHYSICS_STEPS {
+            c.fail(
+                "world",
+                "duration_s",
+                d,
+                format!(
+                    "duration_s × physics_hz = {:.3e} physics steps; at most {MAX_PHYSICS_STEPS:e}",
+                    d * rates.physics_hz
+                ),
+            );
+        }
         let r = &self.reference;
-        c.positive("reference", "speed_mps", r.speed_mps);
-        c.finite("reference", "speed_change_mps", r.speed_change_mps);
-        if r.speed_mps + r.speed_change_mps <= 0.0 {
+        c.range("reference", "speed_mps", r.speed_mps);
+        c.range("reference", "speed_change_mps", r.speed_change_mps);
+        let final_speed = r.speed_mps + r.speed_change_mps;
+        if !(final_speed > 0.0 && final_speed <= 70.0) {
             c.fail(
                 "reference",
                 "speed_change_mps",
                 r.speed_change_mps,
-                "the final speed speed_mps + speed_change_mps must be > 0",
+                "the final speed speed_mps + speed_change_mps must be > 0 and <= 70",
             );
         }
-        c.positive("reference", "max_accel_mps2", r.max_accel_mps2);
-        c.non_negative("reference", "start_s", r.start_s);
-        c.positive("reference", "ramp_s", r.ramp_s);
+        c.range("reference", "max_accel_mps2", r.max_accel_mps2);
+        c.range("reference", "start_s", r.start_s);
+        c.range("reference", "ramp_s", r.ramp_s);
         let need = |c: &mut Check<'_>, key: &str, v: Option<f64>| match v {
-            Some(v) => c.positive("reference", key, v),
+            Some(v) => c.range("reference", key, v),
             None => c.fail(
                 "reference",
                 key,
@@ -604,7 +629,7 @@ impl WorldSpec {
         match r.path {
             PathKind::Straight => {}
             PathKind::Velocity => {
-                c.positive("reference", "setpoint_filter_s", r.setpoint_filter_s);
+                c.range("reference", "setpoint_filter_s", r.setpoint_filter_s);
                 let lists = [
                     ("setpoint_times_s", &r.setpoint_times_s),
                     ("setpoint_vx_mps", &r.setpoint_vx_mps),
@@ -614,27 +639,21 @@ impl WorldSpec {
                 for (key, v) in lists {
                     match v {
                         None => c.fail("reference", key, "", "required for path = \"velocity\""),
-                        Some(v) if v.is_empty() || v.iter().any(|x| !x.is_finite()) => c.fail(
+                        Some(v) if v.is_empty() => c.fail(
                             "reference",
                             key,
-                            format!("{v:?}"),
+                            "[]",
                             "must be a non-empty list of finite numbers",
                         ),
-                        Some(v) => match len {
-                            None => len = Some(v.len()),
-                            Some(n) if n != v.len() => c.fail(
-                                "reference",
-                                key,
-                                format!("{v:?}"),
-                                format!("must have as many entries as setpoint_times_s ({n})"),
-                            ),
-                            Some(_) => {}
-                        },
+                        Some(v) => {
+                            c.range_list("reference", key, v, len);
+                            len = len.or(Some(v.len()));
+                        }
                     }
                 }
                 if let Some(t) = &r.setpoint_times_s
                     && (t.first().is_some_and(|t0| *t0 != 0.0)
-                        || t.windows(2).any(|w| w[1] <= w[0]))
+                        || t.windows(2).any(|w| !(w[1] > w[0])))
                 {
                     c.fail(
                         "reference",
@@ -643,63 +662,40 @@ impl WorldSpec {
                         "must start at 0 and increase",
                     );
                 }
-                if let Some(v) = &r.setpoint_vx_mps
-                    && v.iter().any(|x| *x < 1.0)
-                {
-                    c.fail(
-                        "reference",
-                        "setpoint_vx_mps",
-                        format!("{v:?}"),
-                        "every V_x setpoint must be >= 1 m/s (flatness is singular at standstill)",
-                    );
-                }
             }
             PathKind::Circle | PathKind::FigureEight => need(c, "radius_m", r.radius_m),
             PathKind::LaneChange | PathKind::ParallelShift => {
-                match r.lateral_offset_m {
-                    Some(v) => c.finite("reference", "lateral_offset_m", v),
-                    None => c.fail(
-                        "reference",
-                        "lateral_offset_m",
-                        "",
-                        format!("required for path = \"{}\"", r.path.as_str()),
-                    ),
-                }
+                need(c, "lateral_offset_m", r.lateral_offset_m);
                 need(c, "period_s", r.period_s);
             }
             PathKind::Slalom => {
                 need(c, "period_s", r.period_s);
                 need(c, "heading_amplitude_deg", r.heading_amplitude_deg);
-                if r.cycles.is_none_or(|n| n == 0) {
-                    c.fail(
+                match r.cycles {
+                    Some(n) => c.range("reference", "cycles", f64::from(n)),
+                    None => c.fail(
                         "reference",
                         "cycles",
-                        format!("{:?}", r.cycles),
+                        "",
                         "required for path = \"slalom\", >= 1",
-                    );
+                    ),
                 }
             }
-            PathKind::Turn => match r.heading_change_deg {
-                Some(v) => c.within("reference", "heading_change_deg", v, -180.0, 180.0),
-                None => c.fail(
-                    "reference",
-                    "heading_change_deg",
-                    "",
-                    "required for path = \"turn\"",
-                ),
-            },
+            PathKind::Turn => need(c, "heading_change_deg", r.heading_change_deg),
         }
         let o = &self.initial_offset;
-        c.finite("initial_offset", "x_m", o.x_m);
-        c.finite("initial_offset", "y_m", o.y_m);
-        c.within(
-            "initial_offset",
-            "heading_rad",
-            o.heading_rad,
-            -std::f64::consts::PI,
-            std::f64::consts::PI,
-        );
-        c.finite("initial_offset", "speed_mps", o.speed_mps);
+        c.range("initial_offset", "x_m", o.x_m);
+        c.range("initial_offset", "y_m", o.y_m);
+        c.range("initial_offset", "heading_rad", o.heading_rad);
+        c.range("initial_offset", "speed_mps", o.speed_mps);
+        if r.speed_mps + o.speed_mps < 0.0 {
+            c.fail(
+                "initial_offset",
+                "speed_mps",
+                o.speed_mps,
+                "the initial speed speed_mps + initial_offset.speed_mps must be >= 0",
+            );
+        }
         if self.sensors.is_empty() {
             c.fail(
                 "",
@@ -710,8 +706,8 @@ impl WorldSpec {
         }
         for (i, s) in self.sensors.iter().enumerate() {
             let t = format!("sensors[{i}]");
-            c.positive(&t, "rate_hz", s.rate_hz);
-            let div = self.rates.control_hz / s.rate_hz;
+            c.range(&t, "rate_hz", s.rate_hz);
+            let div = rates.control_hz / s.rate_hz;
             if s.rate_hz > 0.0 && div.is_finite() && (div < 1.0 || (div - div.round()).abs() > 1e-9)
             {
                 c.fail(
@@ -721,10 +717,10 @@ impl WorldSpec {
                     "control_hz must be an integer multiple of the sensor rate",
                 );
             }
-            c.non_negative(&t, "noise_std", s.noise_std);
-            c.finite(&t, "bias", s.bias);
-            c.non_negative(&t, "dropout_start_s", s.dropout_start_s);
-            c.non_negative(&t, "dropout_s", s.dropout_s);
+            c.range(&t, "noise_std", s.noise_std);
+            c.range(&t, "bias", s.bias);
+            c.range(&t, "dropout_start_s", s.dropout_start_s);
+            c.range(&t, "dropout_s", s.dropout_s);
         }
         let m = &self.mismatch;
         for (k, v) in [
@@ -733,25 +729,19 @@ impl WorldSpec {
             ("cf_scale", m.cf_scale),
             ("cr_scale", m.cr_scale),
         ] {
-            c.within("mismatch", k, v, 0.1, 10.0);
+            c.range("mismatch", k, v);
         }
         let g = &self.ground;
-        c.within(
-            "ground",
-            "roughness_amplitude_m",
-            g.roughness_amplitude_m,
-            0.0,
-            0.5,
-        );
-        c.within(
-            "ground",
-            "roughness_wavelength_m",
-            g.roughness_wavelength_m,
-            0.5,
-            1000.0,
-        );
-        c.within("ground", "size_m", g.size_m, 1.0, 5000.0);
-        c.within("ground", "cell_m", g.cell_m, 0.05, 50.0);
+        for (k, v) in [
+            ("roughness_amplitude_m", g.roughness_amplitude_m),
+            ("roughness_wavelength_m", g.roughness_wavelength_m),
+            ("size_m", g.size_m),
+            ("cell_m", g.cell_m),
+            ("center_x_m", g.center_x_m),
+            ("center_y_m", g.center_y_m),
+        ] {
+            c.range("ground", k, v);
+        }
         if g.roughness_amplitude_m > 0.0 && g.size_m / g.cell_m > 4000.0 {
             c.fail(
                 "ground",
@@ -763,8 +753,6 @@ impl WorldSpec {
                 ),
             );
         }
-        c.finite("ground", "center_x_m", g.center_x_m);
-        c.finite("ground", "center_y_m", g.center_y_m);
         for (i, p) in g.patches.iter().enumerate() {
             let t = format!("ground.patches[{i}]");
             for (k, v) in [
@@ -772,35 +760,29 @@ impl WorldSpec {
                 ("x_max_m", p.x_max_m),
                 ("y_min_m", p.y_min_m),
                 ("y_max_m", p.y_max_m),
+                ("friction_coefficient", p.friction_coefficient),
+                ("cornering_scale", p.cornering_scale),
             ] {
-                c.finite(&t, k, v);
+                c.range(&t, k, v);
             }
-            if p.x_max_m <= p.x_min_m {
+            if !(p.x_max_m > p.x_min_m) {
                 c.fail(&t, "x_max_m", p.x_max_m, "must be > x_min_m");
             }
-            if p.y_max_m <= p.y_min_m {
+            if !(p.y_max_m > p.y_min_m) {
                 c.fail(&t, "y_max_m", p.y_max_m, "must be > y_min_m");
             }
-            c.within(
-                &t,
-                "friction_coefficient",
-                p.friction_coefficient,
-                0.01,
-                2.0,
-            );
-            c.within(&t, "cornering_scale", p.cornering_scale, 0.01, 2.0);
         }
         let a = &self.actuators;
-        c.within("actuators", "lag_s", a.lag_s, 0.0, 2.0);
-        c.within("actuators", "delay_s", a.delay_s, 0.0, 1.0);
+        c.range("actuators", "lag_s", a.lag_s);
+        c.range("actuators", "delay_s", a.delay_s);
         for (i, e) in self.events.iter().enumerate() {
             let t = format!("events[{i}]");
-            c.within(&t, "t_s", e.t_s, 0.0, 3600.0);
+            c.range(&t, "t_s", e.t_s);
             if let Some(p) = e.payload_kg {
-                c.within(&t, "payload_kg", p, 0.0, 5000.0);
+                c.range(&t, "payload_kg", p);
             }
             if let Some(k) = e.cornering_scale {
-                c.within(&t, "cornering_scale", k, 0.05, 2.0);
+                c.range(&t, "cornering_scale", k);
             }
             if e.payload_kg.is_none() && e.cornering_scale.is_none() {
                 c.fail(
@@ -813,15 +795,16 @@ impl WorldSpec {
         }
         for (i, d) in self.disturbances.iter().enumerate() {
             let t = format!("disturbances[{i}]");
-            c.within(&t, "magnitude", d.magnitude, -1e6, 1e6);
-            c.non_negative(&t, "start_s", d.start_s);
-            if let Some(e) = d.end_s
-                && !(e > d.start_s)
-            {
-                c.fail(&t, "end_s", e, "must be > start_s");
+            c.range(&t, "magnitude", d.magnitude);
+            c.range(&t, "start_s", d.start_s);
+            if let Some(e) = d.end_s {
+                c.range(&t, "end_s", e);
+                if !(e > d.start_s) {
+                    c.fail(&t, "end_s", e, "must be > start_s");
+                }
             }
             let need = |c: &mut Check<'_>, key: &str, v: Option<f64>, what: &str| match v {
-                Some(v) => c.positive(&t, key, v),
+                Some(v) => c.range(&t, key, v),
                 None => c.fail(&t, key, "", format!("required for kind = \"{what}\"")),
             };
             match d.kind {

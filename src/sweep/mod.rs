@@ -244,7 +244,25 @@ impl Sweep {
             env!("CARGO_PKG_VERSION"),
             toml::to_string(&spec).unwrap_or_default()
         );
-        for f in &world_files {
+        for (f, name) in world_files.iter().zip(&spec.sweep.worlds) {
+            if !f.is_file() {
+                // A name the sweep file gives: its error, at its line.
+                let text = crate::spec::read(path).map_err(Box::new)?;
+                let dir = f.parent().unwrap_or_else(|| Path::new("worlds"));
+                let mut c = crate::spec::Check::new(path, &text);
+                c.fail(
+                    "sweep",
+                    "worlds",
+                    name,
+                    format!(
+                        "no world file {} (available in {}/: {})",
+                        f.display(),
+                        dir.display(),
+                        crate::spec::names_in(dir).join(", ")
+                    ),
+                );
+                c.finish().map_err(Box::new)?;
+            }
             let s = Scenario::load(
                 f,
                 None,
@@ -505,20 +523,21 @@ pub fn run_case(
             .iter()
             .map(|(p, v)| (p.name().to_owned(), *v))
             .collect(),
-        outcome: "panic".to_owned(),
+        outcome: "internal_error".to_owned(),
         broken: true,
         ..CaseRecord::default()
     };
     let resolved = toml::to_string(&scenario).unwrap_or_default();
     write_atomic(&dir, "scenario.resolved.toml", resolved.as_bytes())?;
-    // A panic is a bug: catch it so the sweep goes on, and classify it.
-    let ran = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+    // A panic is a bug: catch it so the sweep goes on, and classify it (the loops
+    // catch panics in a step themselves; this catches the rest).
+    let ran = crate::sim::guard::catch(|| {
         if case.controller == ControllerChoice::Flatness {
             velocity::run(&scenario).map(|r| Ran::Velocity(Box::new(r)))
         } else {
             sim::run(&scenario).map(|r| Ran::Path(Box::new(r)))
         }
-    }));
+    });
     let keep_series = |broken: bool| match series {
         SeriesPolicy::All => true,
         SeriesPolicy::Failed => broken,
@@ -553,6 +572,9 @@ pub fn run_case(
                 s.outcome != Outcome::Completed || judged.is_none_or(|e| e > h.rmse_threshold_m);
             let json = serde_json::to_string_pretty(s).unwrap_or_default();
             write_atomic(&dir, "summary.json", json.as_bytes())?;
+            if let Some(c) = &r.internal_error {
+                write_atomic(&dir, "internal_error.txt", c.report().as_bytes())?;
+            }
             if keep_series(record.broken) {
                 write_atomic(
                     &dir,
@@ -575,6 +597,9 @@ pub fn run_case(
                     .is_none_or(|e| e > h.rmse_threshold_radps);
             let json = serde_json::to_string_pretty(s).unwrap_or_default();
             write_atomic(&dir, "summary.json", json.as_bytes())?;
+            if let Some(c) = &r.internal_error {
+                write_atomic(&dir, "internal_error.txt", c.report().as_bytes())?;
+            }
             if keep_series(record.broken) {
                 write_atomic(&dir, "series.csv", velocity::series_csv(&r).as_bytes())?;
             }
@@ -583,13 +608,8 @@ pub fn run_case(
             record.outcome = "unavailable".to_owned();
             write_atomic(&dir, "error.txt", e.to_string().as_bytes())?;
         }
-        Err(payload) => {
-            let why = payload
-                .downcast_ref::<&str>()
-                .map(|s| (*s).to_owned())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_default();
-            write_atomic(&dir, "error.txt", format!("panic: {why}").as_bytes())?;
+        Err(caught) => {
+            write_atomic(&dir, "internal_error.txt", caught.report().as_bytes())?;
         }
     }
     record.wall_s = wall.elapsed().as_secs_f64();
@@ -606,10 +626,7 @@ enum Ran {
 /// The `kind` of an outcome (`completed`, `diverged`, …).
 #[must_use]
 pub fn outcome_kind(o: &Outcome) -> String {
-    serde_json::to_value(o)
-        .ok()
-        .and_then(|v| v.get("kind").and_then(|k| k.as_str().map(str::to_owned)))
-        .unwrap_or_else(|| "unknown".to_owned())
+    o.kind().to_owned()
 }
 
 /// What a sweep (or a merge) produced.

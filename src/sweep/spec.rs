@@ -144,21 +144,49 @@ impl Parameter {
     /// The admissible range `[lo, hi]` of a value.
     #[must_use]
     pub fn range(self) -> (f64, f64) {
+        // Each range lies inside the documented range of the file key it edits
+        // (`spec::params`), so every case is a scenario the files could describe.
         match self {
             Self::DesignIzScale
             | Self::DesignMassScale
             | Self::DesignCfScale
-            | Self::DesignCrScale
-            | Self::CorneringScale => (0.05, 20.0),
+            | Self::DesignCrScale => (0.1, 10.0),
+            Self::CorneringScale => (0.05, 5.0),
             Self::SensorNoiseScale => (0.0, 1000.0),
             Self::PayloadKg => (0.0, 20_000.0),
-            Self::CogHeightM => (0.05, 5.0),
-            Self::FrictionCoefficient => (0.01, 3.0),
+            Self::CogHeightM => (0.05, 3.0),
+            Self::FrictionCoefficient => (0.05, 2.0),
             Self::WindGustN => (-1e5, 1e5),
-            Self::RoughnessM => (0.0, 1.0),
+            Self::RoughnessM => (0.0, 0.5),
             Self::GnssBiasM => (-100.0, 100.0),
-            Self::GnssDropoutS | Self::ActuatorLagS | Self::ActuatorDelayS => (0.0, 60.0),
+            Self::GnssDropoutS => (0.0, 60.0),
+            Self::ActuatorLagS => (0.0, 2.0),
+            Self::ActuatorDelayS => (0.0, 1.0),
             Self::SpeedMps => (0.5, 60.0),
+        }
+    }
+
+    /// The file key this parameter sets, when it sets one value directly
+    /// (`(table, key)` in `spec::params`).
+    #[must_use]
+    pub fn file_key(self) -> Option<(&'static str, &'static str)> {
+        match self {
+            Self::DesignIzScale => Some(("mismatch", "iz_scale")),
+            Self::DesignMassScale => Some(("mismatch", "mass_scale")),
+            Self::DesignCfScale => Some(("mismatch", "cf_scale")),
+            Self::DesignCrScale => Some(("mismatch", "cr_scale")),
+            Self::PayloadKg => Some(("events", "payload_kg")),
+            Self::CogHeightM => Some(("chassis", "cog_height_m")),
+            Self::CorneringScale => Some(("events", "cornering_scale")),
+            Self::FrictionCoefficient => Some(("tires", "friction_coefficient")),
+            Self::WindGustN => Some(("disturbances", "magnitude")),
+            Self::RoughnessM => Some(("ground", "roughness_amplitude_m")),
+            Self::GnssBiasM => Some(("sensors", "bias")),
+            Self::GnssDropoutS => Some(("sensors", "dropout_s")),
+            Self::ActuatorLagS => Some(("actuators", "lag_s")),
+            Self::ActuatorDelayS => Some(("actuators", "delay_s")),
+            Self::SpeedMps => Some(("reference", "speed_mps")),
+            Self::SensorNoiseScale => None,
         }
     }
 
@@ -222,6 +250,30 @@ impl Parameter {
             Self::SpeedMps => w.reference.speed_mps = value,
         }
     }
+}
+
+/// The Markdown table of the sweep parameters, their ranges and the file keys they
+/// edit (README).
+#[must_use]
+pub fn parameters_markdown() -> String {
+    use std::fmt::Write as _;
+    let show = crate::spec::params::show;
+    let mut out = String::from("| parameter | range | sets |\n|---|---|---|\n");
+    for p in Parameter::ALL {
+        let (lo, hi) = p.range();
+        let sets = match p.file_key() {
+            Some((t, k)) => format!("`{t}.{k}`"),
+            None => "every `sensors.noise_std` × this".to_owned(),
+        };
+        let _ = writeln!(
+            out,
+            "| `{}` | [{}, {}] | {sets} |",
+            p.name(),
+            show(lo),
+            show(hi)
+        );
+    }
+    out
 }
 
 /// Sweep-wide settings (`[sweep]`).
@@ -379,10 +431,10 @@ impl SweepSpec {
             );
         }
         if let Some(d) = h.duration_s {
-            c.within("sweep", "duration_s", d, 0.1, 3600.0);
+            c.range("sweep", "duration_s", d);
         }
-        c.positive("sweep", "rmse_threshold_m", h.rmse_threshold_m);
-        c.positive("sweep", "rmse_threshold_radps", h.rmse_threshold_radps);
+        c.range("sweep", "rmse_threshold_m", h.rmse_threshold_m);
+        c.range("sweep", "rmse_threshold_radps", h.rmse_threshold_radps);
         if h.samples > 1_000_000 {
             c.fail("sweep", "samples", h.samples, "at most 1000000");
         }
@@ -440,7 +492,7 @@ impl SweepSpec {
                 Distribution::Normal => match (r.mean, r.std) {
                     (Some(m), Some(s)) => {
                         c.within(&t, "mean", m, lo, hi);
-                        c.non_negative(&t, "std", s);
+                        c.range(&t, "std", s);
                     }
                     _ => c.fail(&t, "", "", "a normal draw needs mean and std"),
                 },
@@ -646,6 +698,27 @@ max = 10.0
                 p.apply(&mut s, n);
                 assert_eq!(s, base, "{} = {n} (neutral) changed the scenario", p.name());
             }
+        }
+    }
+
+    #[test]
+    fn every_parameter_range_lies_in_the_file_range_it_edits() {
+        for p in Parameter::ALL {
+            let Some((table, key)) = p.file_key() else {
+                continue;
+            };
+            let rule = crate::spec::params::lookup(table, key)
+                .map(|r| r.rule)
+                .unwrap_or_else(|| panic!("{table}.{key} is not registered"));
+            let crate::spec::params::Rule::Range(flo, fhi) = rule else {
+                panic!("{table}.{key} is not a range");
+            };
+            let (lo, hi) = p.range();
+            assert!(
+                flo <= lo && hi <= fhi,
+                "{}: [{lo}, {hi}] is not inside {table}.{key} [{flo}, {fhi}]",
+                p.name()
+            );
         }
     }
 }

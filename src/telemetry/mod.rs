@@ -36,6 +36,7 @@ use rerun::blueprint::{
 };
 use rerun::{RecordingStream, TimeColumn};
 
+use crate::math::angle::wrap_pi;
 use crate::plant::rapier::ground::Roughness;
 use crate::plant::{BodyPose, Plant};
 use crate::sim::scenario::Scenario;
@@ -315,9 +316,14 @@ impl RerunRecorder {
                 format!("plots/state/{name}/estimate"),
                 col(&|r| r.estimate[i]),
             )?;
+            // Angles are continuous in every series; their errors are wrapped.
+            let angle = result.angle_states.contains(&i);
             series(
                 format!("plots/estimation_error/{name}"),
-                col(&|r| r.estimate[i] - r.truth[i]),
+                col(&|r| {
+                    let e = r.estimate[i] - r.truth[i];
+                    if angle { wrap_pi(e) } else { e }
+                }),
             )?;
         }
         for (i, name) in result.input_names.iter().enumerate() {

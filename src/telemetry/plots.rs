@@ -11,6 +11,7 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::TelemetryError;
+use crate::math::angle::wrap_pi;
 use crate::sim::output::write_atomic;
 
 /// The figures of a velocity run (flatness control, §8.5): states, inputs, the
@@ -92,6 +93,11 @@ const REFERENCE: RGBColor = RGBColor(30, 30, 30);
 const ESTIMATE: RGBColor = RGBColor(40, 110, 220);
 
 /// Unit of a design-state or input name from its suffix.
+/// Whether a series column holds an angle (its unit is rad: `psi_rad`, `theta_rad`).
+fn is_angle(name: &str) -> bool {
+    unit(name) == "rad"
+}
+
 fn unit(name: &str) -> &'static str {
     for (suffix, unit) in [
         ("_mps", "m/s"),
@@ -360,7 +366,11 @@ pub fn plot_run(dir: &Path) -> Result<Vec<String>, TelemetryError> {
                 (Some(e), Some(x)) => t
                     .iter()
                     .zip(e.iter().zip(x))
-                    .map(|(t, (e, x))| (*t, e - x))
+                    .map(|(t, (e, x))| {
+                        // Angle columns (unit rad) are continuous; errors are wrapped.
+                        let d = e - x;
+                        (*t, if is_angle(n) { wrap_pi(d) } else { d })
+                    })
                     .collect(),
                 _ => Vec::new(),
             };

@@ -449,6 +449,7 @@ impl RapierPlant {
         // Rigid-body velocities follow the multibody's only after a step: the initial
         // truth is the requested state (its positions are where the bodies were placed).
         let mut truth = plant.read_truth();
+        plant.unwrap_headings(x0, &mut truth);
         if matches!(plant.readout, Readout::Planar { .. }) {
             truth[2] = speed;
             truth[3] = 0.0;
@@ -482,7 +483,26 @@ impl RapierPlant {
         Some((u, self.bodies.get(u.chassis)?))
     }
 
-    /// The design-coordinate truth.
+    /// Indices of the headings in the plant's state (car, 4WS: ψ; truck: θ, ψ).
+    fn heading_indices(&self) -> &'static [usize] {
+        match self.readout {
+            Readout::Planar { .. } => &[4],
+            Readout::Truck { .. } => &[2, 5],
+        }
+    }
+
+    /// Makes the headings of `next` (read as `atan2`, in `(−π, π]`) continuous with
+    /// those of `prev`: the plant's headings count whole turns, like the design model's.
+    fn unwrap_headings(&self, prev: &DVector<f64>, next: &mut DVector<f64>) {
+        for &i in self.heading_indices() {
+            if prev[i].is_finite() {
+                next[i] = crate::math::angle::unwrap_near(prev[i], next[i]);
+            }
+        }
+    }
+
+    /// The design-coordinate truth, headings in `(−π, π]` ([`Self::unwrap_headings`]
+    /// makes them continuous).
     fn read_truth(&self) -> DVector<f64> {
         let heading = |rb: &RigidBody| {
             let fwd = *rb.rotation() * Vector::X;
@@ -837,10 +857,11 @@ impl Plant for RapierPlant {
         self.apply_disturbances();
         self.raw_step();
         self.t_s += dt_secs;
-        let next = self.read_truth();
+        let mut next = self.read_truth();
         if !next.iter().all(|v| v.is_finite()) {
             return Err(PlantFault::NonFinite);
         }
+        self.unwrap_headings(&self.truth, &mut next);
         self.prev_truth = std::mem::replace(&mut self.truth, next);
         self.last_dt = dt_secs;
         if self.rolled_over() {
@@ -850,16 +871,9 @@ impl Plant for RapierPlant {
     }
 
     fn derivative(&self, _u: &DVector<f64>) -> DVector<f64> {
-        // The plant's own rate of change over the last physics step (headings wrapped).
-        let mut rate = &self.truth - &self.prev_truth;
-        let angles: &[usize] = match self.readout {
-            Readout::Planar { .. } => &[4],
-            Readout::Truck { .. } => &[2, 5],
-        };
-        for &i in angles {
-            rate[i] = wrap_pi(rate[i]);
-        }
-        rate / self.last_dt
+        // The plant's own rate of change over the last physics step (headings are
+        // continuous, so the difference needs no wrapping).
+        (&self.truth - &self.prev_truth) / self.last_dt
     }
 
     fn name(&self) -> &'static str {
