@@ -1091,6 +1091,11 @@ pub fn run_velocity(
     if s.outcome != Outcome::Completed {
         return Err(incomplete(scenario, &s.outcome, dir));
     }
+    let nan = DisturbancePairView::default();
+    let (rms, err) = (
+        s.disturbance_rms.map_or(nan, DisturbancePairView::from),
+        s.disturbance_rmse.map_or(nan, DisturbancePairView::from),
+    );
     Ok(format!(
         "{} / {} / flatness + dfkf / compensate {} / plant {} / seed {}\n\
          RMSE  V_x {:.4} m/s  V_y {:.4} m/s  r {:.5} rad/s\n\
@@ -1105,15 +1110,40 @@ pub fn run_velocity(
         s.rmse.vx_mps,
         s.rmse.vy_mps,
         s.rmse.yaw_rate_radps,
-        s.disturbance_rms.f_a,
-        s.disturbance_rmse.f_a,
-        100.0 * s.disturbance_rmse.f_a / s.disturbance_rms.f_a,
-        s.disturbance_rms.f_b,
-        s.disturbance_rmse.f_b,
-        100.0 * s.disturbance_rmse.f_b / s.disturbance_rms.f_b,
+        rms.f_a,
+        err.f_a,
+        100.0 * err.f_a / rms.f_a,
+        rms.f_b,
+        err.f_b,
+        100.0 * err.f_b / rms.f_b,
         dir.display(),
         r.wall_s
     ))
+}
+
+/// The disturbance figures for printing (NaN when the run was too short to have them).
+#[derive(Clone, Copy)]
+struct DisturbancePairView {
+    f_a: f64,
+    f_b: f64,
+}
+
+impl Default for DisturbancePairView {
+    fn default() -> Self {
+        Self {
+            f_a: f64::NAN,
+            f_b: f64::NAN,
+        }
+    }
+}
+
+impl From<sim::velocity::DisturbancePair> for DisturbancePairView {
+    fn from(p: sim::velocity::DisturbancePair) -> Self {
+        Self {
+            f_a: p.f_a,
+            f_b: p.f_b,
+        }
+    }
 }
 
 /// [`run_one`] with rerun sinks and figures.

@@ -38,6 +38,10 @@ fn compensation_cuts_the_speed_error_on_every_profile() {
         let off = velocity::run(&scenario(profile, false))
             .expect("runs")
             .summary;
+        let d_rms = on
+            .disturbance_rms
+            .expect("a long run has the true disturbance");
+        let d_err = on.disturbance_rmse.expect("and its estimation error");
         eprintln!(
             "profile {profile}: RMSE V_x {:.4}/{:.4}, V_y {:.4}/{:.4}, r {:.4}/{:.4} (on/off); f_a RMS {:.3}, est. RMSE {:.3}",
             on.rmse.vx_mps,
@@ -46,8 +50,8 @@ fn compensation_cuts_the_speed_error_on_every_profile() {
             off.rmse.vy_mps,
             on.rmse.yaw_rate_radps,
             off.rmse.yaw_rate_radps,
-            on.disturbance_rms.f_a,
-            on.disturbance_rmse.f_a
+            d_rms.f_a,
+            d_err.f_a
         );
         assert_eq!(on.outcome, Outcome::Completed, "profile {profile}");
         assert_eq!(off.outcome, Outcome::Completed, "profile {profile}");
@@ -67,10 +71,8 @@ fn compensation_cuts_the_speed_error_on_every_profile() {
         }
         if profile < 4 {
             assert!(
-                on.disturbance_rmse.f_a < 0.25 * on.disturbance_rms.f_a,
-                "profile {profile}: {:?} vs {:?}",
-                on.disturbance_rmse,
-                on.disturbance_rms
+                d_err.f_a < 0.25 * d_rms.f_a,
+                "profile {profile}: {d_err:?} vs {d_rms:?}"
             );
         }
     }

@@ -247,6 +247,43 @@ fn mutations_of(v: &Value) -> Vec<(String, Option<Value>)> {
     out
 }
 
+/// Values at the two ends of the key's documented range: legal, extreme, and run.
+fn bounds_of(path: &[Seg], v: &Value) -> Vec<(String, Option<Value>)> {
+    use agvlab::spec::params::{Rule, lookup};
+    let keys: Vec<&str> = path
+        .iter()
+        .filter_map(|s| match s {
+            Seg::Key(k) => Some(k.as_str()),
+            Seg::Index(_) => None,
+        })
+        .collect();
+    let Some((key, table)) = keys.split_last() else {
+        return Vec::new();
+    };
+    let Some(param) = lookup(&table.join("."), key) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    match (param.rule, v) {
+        (Rule::Range(lo, hi), Value::Float(_)) if lo.is_finite() && hi.is_finite() => {
+            for b in [lo, hi] {
+                out.push((format!("= {b:?} (range bound)"), Some(Value::Float(b))));
+            }
+        }
+        (Rule::List(lo, hi, _), Value::Array(a))
+            if lo.is_finite() && hi.is_finite() && a.first().is_some_and(Value::is_float) =>
+        {
+            for b in [lo, hi] {
+                let mut e = a.clone();
+                e[0] = Value::Float(b);
+                out.push((format!("[0] = {b:?} (range bound)"), Some(Value::Array(e))));
+            }
+        }
+        _ => {}
+    }
+    out
+}
+
 /// Text-level mutations TOML values cannot express: a key or a table header repeated.
 fn text_mutations(text: &str) -> Vec<(String, String)> {
     let lines: Vec<&str> = text.lines().collect();
@@ -302,7 +339,9 @@ fn cases() -> Vec<Case> {
         let mut all = Vec::new();
         leaves(&doc, &mut Vec::new(), &mut all);
         for (path, value) in &all {
-            for (what, new) in mutations_of(value) {
+            let mut muts = mutations_of(value);
+            muts.extend(bounds_of(path, value));
+            for (what, new) in muts {
                 let mutated = edit(&doc, path, new);
                 out.push(Case {
                     kind,

@@ -125,15 +125,64 @@ impl Timing {
     }
 }
 
+/// A root-mean-square accumulator over the finite samples it is given: a sample whose
+/// square is not finite (NaN, or beyond 1e154 in magnitude) is left out, so a metric is
+/// never NaN or infinite once it has one sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Rms {
+    sum: f64,
+    n: f64,
+    max: f64,
+}
+
+impl Rms {
+    /// Adds a sample (left out when its square is not finite).
+    pub fn add(&mut self, x: f64) {
+        let sq = x * x;
+        if (self.sum + sq).is_finite() {
+            self.sum += sq;
+            self.n += 1.0;
+            self.max = self.max.max(x.abs());
+        }
+    }
+
+    /// The RMS of the samples so far (NaN with none).
+    #[must_use]
+    pub fn rms(&self) -> f64 {
+        if self.n > 0.0 {
+            (self.sum / self.n).sqrt()
+        } else {
+            f64::NAN
+        }
+    }
+
+    /// The largest magnitude so far (0 with none).
+    #[must_use]
+    pub fn max(&self) -> f64 {
+        self.max
+    }
+
+    /// Samples kept.
+    #[must_use]
+    pub fn count(&self) -> f64 {
+        self.n
+    }
+}
+
+/// Adds `x` to `acc` when the sum stays finite.
+fn add_finite(acc: &mut f64, x: f64) {
+    if (*acc + x).is_finite() {
+        *acc += x;
+    }
+}
+
 /// Accumulators over a run.
 #[derive(Debug, Clone)]
 pub struct Metrics {
     n: usize,
-    sq: DVector<f64>,
-    max: DVector<f64>,
-    est_sq: DVector<f64>,
-    effort_sq: DVector<f64>,
-    count: f64,
+    err: Vec<Rms>,
+    est: Vec<Rms>,
+    effort: Vec<Rms>,
     q: DVector<f64>,
     rho: f64,
     // H∞ inequality terms.
@@ -144,10 +193,8 @@ pub struct Metrics {
     prev: Option<(DVector<f64>, DVector<f64>)>, // (A e + B ũ, e) of the previous step
     // Truck: hitch-angle error e_θ − e_ψ (design coordinates [x_i, y_i, θ, ψ]).
     hitch: bool,
-    hitch_sq: f64,
-    hitch_max: f64,
-    gap_sq: DVector<f64>,
-    gap_count: f64,
+    hitch_err: Rms,
+    gap: Vec<Rms>,
     // Indices of the angle states (differences of errors are wrapped there).
     angles: Vec<usize>,
 }
@@ -166,11 +213,9 @@ impl Metrics {
     ) -> Self {
         Self {
             n,
-            sq: DVector::zeros(n),
-            max: DVector::zeros(n),
-            est_sq: DVector::zeros(n),
-            effort_sq: DVector::zeros(m),
-            count: 0.0,
+            err: vec![Rms::default(); n],
+            est: vec![Rms::default(); n],
+            effort: vec![Rms::default(); m],
             q: DVector::from_column_slice(q_diag),
             rho,
             v0: None,
@@ -179,10 +224,8 @@ impl Metrics {
             int_d2: 0.0,
             prev: None,
             hitch,
-            hitch_sq: 0.0,
-            hitch_max: 0.0,
-            gap_sq: DVector::zeros(n),
-            gap_count: 0.0,
+            hitch_err: Rms::default(),
+            gap: vec![Rms::default(); n],
             angles: angles.to_vec(),
         }
     }
@@ -202,39 +245,39 @@ impl Metrics {
         b: &DMatrix<f64>,
         dt: f64,
     ) {
-        self.count += 1.0;
         for i in 0..self.n {
-            self.sq[i] += e[i] * e[i];
-            self.max[i] = self.max[i].max(e[i].abs());
-            self.est_sq[i] += est_err[i] * est_err[i];
+            self.err[i].add(e[i]);
+            self.est[i].add(est_err[i]);
         }
         if self.hitch {
-            let eh = crate::math::angle::wrap_pi(e[2] - e[3]);
-            self.hitch_sq += eh * eh;
-            self.hitch_max = self.hitch_max.max(eh.abs());
+            self.hitch_err.add(crate::math::angle::wrap_pi(e[2] - e[3]));
         }
-        for (s, v) in self.effort_sq.iter_mut().zip(u.iter()) {
-            *s += v * v;
+        for (acc, v) in self.effort.iter_mut().zip(u.iter()) {
+            acc.add(*v);
         }
         if let Some(p) = p {
             let v = 0.5 * e.dot(&(p * e));
-            if self.v0.is_none() {
-                self.v0 = Some(v);
+            if v.is_finite() {
+                if self.v0.is_none() {
+                    self.v0 = Some(v);
+                }
+                self.v_last = v;
             }
-            self.v_last = v;
         }
         // ∫eᵀQe and ∫‖d̃‖² with d̃ = ė − (A e + B ũ), ė by the forward difference of
-        // the truth's error over the control period.
-        self.int_eqe += e
-            .iter()
-            .zip(self.q.iter())
-            .map(|(x, q)| q * x * x)
-            .sum::<f64>()
-            * dt;
+        // the truth's error over the control period (non-finite terms left out).
+        add_finite(
+            &mut self.int_eqe,
+            e.iter()
+                .zip(self.q.iter())
+                .map(|(x, q)| q * x * x)
+                .sum::<f64>()
+                * dt,
+        );
         if let Some((pred, e_prev)) = self.prev.take() {
             let e_dot = crate::math::angle::state_difference(e, &e_prev, &self.angles) / dt;
             let d = e_dot - pred;
-            self.int_d2 += d.norm_squared() * dt;
+            add_finite(&mut self.int_d2, d.norm_squared() * dt);
         }
         let u_tilde = u - u_d;
         self.prev = Some((a * e + b * u_tilde, e.clone()));
@@ -254,17 +297,8 @@ impl Metrics {
 
     /// Records one sample of the model–plant gap `ẋ_truth − f_design(x_truth, u)`.
     pub fn record_gap(&mut self, gap: &DVector<f64>) {
-        for (s, g) in self.gap_sq.iter_mut().zip(gap.iter()) {
-            *s += g * g;
-        }
-        self.gap_count += 1.0;
-    }
-
-    fn rms(sum: f64, count: f64) -> f64 {
-        if count > 0.0 {
-            (sum / count).sqrt()
-        } else {
-            f64::NAN
+        for (acc, g) in self.gap.iter_mut().zip(gap.iter()) {
+            acc.add(*g);
         }
     }
 
@@ -282,8 +316,7 @@ impl Metrics {
         state_names: &[String],
         input_names: &[String],
     ) -> Summary {
-        let c = self.count;
-        let rms = |i: usize| Self::rms(self.sq[i], c);
+        let rms = |i: usize| self.err[i].rms();
         let pose_idx: [usize; 3] = match s.vehicle.vehicle.kind {
             VehicleKind::Car | VehicleKind::Ws4 => [0, 1, 4],
             VehicleKind::TruckTrailer => [0, 1, 2],
@@ -293,13 +326,13 @@ impl Metrics {
             x_m: rms(pose_idx[0]),
             y_m: rms(pose_idx[1]),
             heading_rad: rms(pose_idx[2]),
-            hitch_rad: hitch.then(|| Self::rms(self.hitch_sq, c)),
+            hitch_rad: hitch.then(|| self.hitch_err.rms()),
         };
         let max_abs_error = PoseErrors {
-            x_m: self.max[pose_idx[0]],
-            y_m: self.max[pose_idx[1]],
-            heading_rad: self.max[pose_idx[2]],
-            hitch_rad: hitch.then_some(self.hitch_max),
+            x_m: self.err[pose_idx[0]].max(),
+            y_m: self.err[pose_idx[1]].max(),
+            heading_rad: self.err[pose_idx[2]].max(),
+            hitch_rad: hitch.then_some(self.hitch_err.max()),
         };
         let hinf_bound = self.hinf_terms().map(|(lhs, rhs)| HinfBound {
             lhs,
@@ -318,11 +351,9 @@ impl Metrics {
             sim_s,
             rmse,
             max_abs_error,
-            control_effort: input_names
-                .iter()
-                .zip(self.effort_sq.iter())
-                .map(|(n, v)| (n.clone(), Self::rms(*v, c)))
-                .collect(),
+            // Per-quantity maps list what has samples (a run that ended at its first
+            // step has no model–plant gap; a non-finite input has no effort).
+            control_effort: named_rms(input_names, &self.effort),
             riccati: RiccatiSummary {
                 solves: stats.solves,
                 failures: stats.failures,
@@ -330,21 +361,23 @@ impl Metrics {
                 residual_max: stats.residual_max,
             },
             hinf_bound,
-            estimation_rmse: state_names
-                .iter()
-                .zip(self.est_sq.iter())
-                .map(|(n, v)| (n.clone(), Self::rms(*v, c)))
-                .collect(),
+            estimation_rmse: named_rms(state_names, &self.est),
             theta_bound_violations: theta_violations,
             cross_track_rmse_m: f64::NAN,
             warnings: s.warnings(),
-            model_plant_gap_rms: state_names
-                .iter()
-                .zip(self.gap_sq.iter())
-                .map(|(n, v)| (n.clone(), Self::rms(*v, self.gap_count)))
-                .collect(),
+            model_plant_gap_rms: named_rms(state_names, &self.gap),
         }
     }
+}
+
+/// `name → RMS` for the accumulators that have samples.
+fn named_rms(names: &[String], acc: &[Rms]) -> BTreeMap<String, f64> {
+    names
+        .iter()
+        .zip(acc)
+        .filter(|(_, a)| a.count() > 0.0)
+        .map(|(n, a)| (n.clone(), a.rms()))
+        .collect()
 }
 
 /// RMS over `truth` of the distance from each point to the polyline through `path`,
@@ -365,7 +398,7 @@ pub fn cross_track_rms(truth: &[[f64; 2]], path: &[[f64; 2]], window: usize) -> 
         };
         (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
     };
-    let mut sum = 0.0;
+    let mut acc = Rms::default();
     for (k, p) in truth.iter().enumerate() {
         let lo = k.saturating_sub(window).min(path.len() - 1);
         let hi = (k + window).min(path.len() - 1);
@@ -376,11 +409,9 @@ pub fn cross_track_rms(truth: &[[f64; 2]], path: &[[f64; 2]], window: usize) -> 
                 .map(|i| seg(*p, path[i], path[i + 1]))
                 .fold(f64::INFINITY, f64::min)
         };
-        sum += d * d;
+        acc.add(d);
     }
-    #[allow(clippy::cast_precision_loss)]
-    let n = truth.len() as f64;
-    (sum / n).sqrt()
+    acc.rms()
 }
 
 #[cfg(test)]

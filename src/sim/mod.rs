@@ -519,17 +519,26 @@ pub fn run_observed(
                 outcome = Outcome::NonFiniteState { t_s: t };
                 break;
             }
+            // The step that ends a run (divergence, a non-finite command) is still a
+            // row, so every run has its first row and every metric a sample.
             let err_m = position_error(&e_truth);
-            if err_m > 25.0 {
-                outcome = Outcome::Diverged {
-                    t_s: t,
-                    error_m: err_m,
-                };
-                break;
-            }
-            // Controller (linearizes at (x̂, u_prev)), then actuators.
+            let mut ended = (err_m > 25.0).then_some(Outcome::Diverged {
+                t_s: t,
+                error_m: err_m,
+            });
+            // Controller (linearizes at (x̂, u_prev)), then actuators; a lost vehicle
+            // keeps the input it had.
             let (a, b) = design.ab(&x_hat, actuators.applied());
-            let step = controller.step(&x_hat, &setup.reference, k, dt);
+            let step = if ended.is_some() {
+                ControlStep {
+                    u: actuators.applied().clone(),
+                    solve_time_s: None,
+                    lyapunov_v: f64::NAN,
+                    residual: f64::NAN,
+                }
+            } else {
+                controller.step(&x_hat, &setup.reference, k, dt)
+            };
             if let Some(s) = step.solve_time_s {
                 solve_times.push(s);
                 riccati_failing = if step.residual.is_nan() {
@@ -541,11 +550,15 @@ pub fn run_observed(
                     infeasible = Some(Outcome::RiccatiInfeasible { t_s: t });
                 }
             }
-            let u = actuators.apply(&step.u, dt).clone();
-            controller.set_applied_input(&u);
-            if !u.iter().all(|v| v.is_finite()) {
-                outcome = Outcome::NonFiniteState { t_s: t };
-                break;
+            let u = if ended.is_some() {
+                step.u.clone()
+            } else {
+                let u = actuators.apply(&step.u, dt).clone();
+                controller.set_applied_input(&u);
+                u
+            };
+            if ended.is_none() && !u.iter().all(|v| v.is_finite()) {
+                ended = Some(Outcome::NonFiniteState { t_s: t });
             }
             let p = controller.riccati_solution().cloned();
             metrics.record(&e_truth, &est_err, &u, u_d, p.as_ref(), &a, &b, dt);
@@ -563,6 +576,10 @@ pub fn run_observed(
             });
             if let Some(row) = rows.last() {
                 observer.step(row.t_s, plant.as_ref());
+            }
+            if let Some(o) = ended {
+                outcome = o;
+                break;
             }
             if k == steps {
                 break;

@@ -94,10 +94,11 @@ pub struct VelocitySummary {
     pub sim_s: f64,
     /// Velocity tracking RMSE.
     pub rmse: VelocityErrors,
-    /// RMS of `f̂ − f` after the first second.
-    pub disturbance_rmse: DisturbancePair,
-    /// RMS of the true `f` after the first second.
-    pub disturbance_rms: DisturbancePair,
+    /// RMS of `f̂ − f` after the first second (null for a run of fewer than three
+    /// rows: the true `f` takes a step on each side).
+    pub disturbance_rmse: Option<DisturbancePair>,
+    /// RMS of the true `f` after the first second (null likewise).
+    pub disturbance_rms: Option<DisturbancePair>,
     /// RMS of each input.
     pub control_effort: Vec<f64>,
     /// Control steps where saturation clipped the input.
@@ -145,11 +146,13 @@ fn observer_config(scenario: &Scenario, model: &Velocity3Model) -> DfkfConfig {
     }
 }
 
+/// RMS of the finite samples (NaN with none): [`super::metrics::Rms`].
 fn rms(v: impl Iterator<Item = f64>) -> f64 {
-    let (s, n) = v
-        .filter(|x| x.is_finite())
-        .fold((0.0, 0.0), |(s, n), x| (s + x * x, n + 1.0));
-    if n > 0.0 { (s / n).sqrt() } else { f64::NAN }
+    let mut acc = super::metrics::Rms::default();
+    for x in v {
+        acc.add(x);
+    }
+    acc.rms()
 }
 
 /// Runs a velocity scenario (`--controller flatness --estimator dfkf`).
@@ -319,19 +322,24 @@ pub fn run_observed(
                 // Move the y₂ reference so that the yaw rate, not V_y, keeps its setpoint.
                 reference.y2 += model.unmatched_y2_shift(unmatched, measured[0]);
             }
-            let step = match ctl.step(&x_hat, flat_used, &reference, f_hat) {
-                Ok(s) => s,
+            // A singular flat map ends the run; its step is still a row, with the
+            // input held (every run has its first row).
+            let (u, v_now, singular) = match ctl.step(&x_hat, flat_used, &reference, f_hat) {
+                Ok(step) => {
+                    if step.saturated {
+                        saturated_steps += 1;
+                    }
+                    let u = actuators.apply(&step.u, dt).clone();
+                    // What the applied (limited) input does on the nominal model.
+                    let v_now = ctl.virtual_input(&x_hat, &u).unwrap_or(step.v_applied);
+                    (u, v_now, false)
+                }
                 Err(_) => {
-                    outcome = Outcome::FlatnessSingular { t_s: t };
-                    break;
+                    let u = actuators.applied().clone();
+                    let v_now = ctl.virtual_input(&x_hat, &u).unwrap_or([f64::NAN; 2]);
+                    (u, v_now, true)
                 }
             };
-            if step.saturated {
-                saturated_steps += 1;
-            }
-            let u = actuators.apply(&step.u, dt).clone();
-            // What the applied (limited) input does on the nominal model.
-            let v_now = ctl.virtual_input(&x_hat, &u).unwrap_or(step.v_applied);
             v_applied.push(v_now);
             rows.push(VelocityRow {
                 t_s: t,
@@ -343,6 +351,10 @@ pub fn run_observed(
                 f_hat: obs.disturbance(),
             });
             observer.step(t, plant.as_ref());
+            if singular {
+                outcome = Outcome::FlatnessSingular { t_s: t };
+                break;
+            }
             if k == steps {
                 break;
             }
@@ -376,20 +388,31 @@ pub fn run_observed(
             - 0.5 * (v_applied[k - 1][1] + v_applied[k][1]);
         rows[k].f_true = [fa, fb];
     }
-    let after = |r: &&VelocityRow| r.t_s >= SETTLE_S;
+    // The disturbance errors after the observer settles (all rows if the run was
+    // shorter).
+    let settle = if rows
+        .iter()
+        .any(|r| r.t_s >= SETTLE_S && r.f_true[0].is_finite())
+    {
+        SETTLE_S
+    } else {
+        0.0
+    };
+    let after = |r: &&VelocityRow| r.t_s >= settle;
     let rmse = VelocityErrors {
         vx_mps: rms(rows.iter().map(|r| r.truth[0] - r.reference[0])),
         vy_mps: rms(rows.iter().map(|r| r.truth[1] - r.reference[1])),
         yaw_rate_radps: rms(rows.iter().map(|r| r.truth[2] - r.reference[2])),
     };
-    let disturbance_rmse = DisturbancePair {
+    let has_truth = rows.iter().any(|r| r.f_true[0].is_finite());
+    let disturbance_rmse = has_truth.then(|| DisturbancePair {
         f_a: rms(rows.iter().filter(after).map(|r| r.f_hat[0] - r.f_true[0])),
         f_b: rms(rows.iter().filter(after).map(|r| r.f_hat[1] - r.f_true[1])),
-    };
-    let disturbance_rms = DisturbancePair {
+    });
+    let disturbance_rms = has_truth.then(|| DisturbancePair {
         f_a: rms(rows.iter().filter(after).map(|r| r.f_true[0])),
         f_b: rms(rows.iter().filter(after).map(|r| r.f_true[1])),
-    };
+    });
     let summary = VelocitySummary {
         vehicle: scenario.vehicle.vehicle.name.clone(),
         world: w.world.name.clone(),
