@@ -50,6 +50,12 @@ impl SensorModel {
         }
     }
 
+    /// What it measures.
+    #[must_use]
+    pub fn kind(&self) -> SensorKind {
+        self.kind
+    }
+
     /// The noise-free reading of the truth state (plant coordinates).
     #[must_use]
     pub fn of_truth(&self, x: &DVector<f64>) -> DVector<f64> {

@@ -62,6 +62,15 @@ impl LateralLaw {
     pub fn stanley() -> Self {
         Self::Stanley { k: 2.5, k_s: 1.0 }
     }
+
+    /// The name in outputs.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::PurePursuit { .. } => "pure-pursuit",
+            Self::Stanley { .. } => "stanley",
+        }
+    }
 }
 
 /// The vehicle a geometric law steers, from its design model.
@@ -255,6 +264,21 @@ impl GeometricController {
         match &self.limits {
             Some(lim) => lim.saturate(&u),
             None => (u, false),
+        }
+    }
+}
+
+/// Pure pursuit and Stanley as loop blocks (no diagnostics; no Riccati equation).
+impl super::Controller for GeometricController {
+    fn name(&self) -> &str {
+        self.law.name()
+    }
+    fn step(&mut self, c: &super::ControlContext<'_>) -> super::Command {
+        super::Command {
+            u: GeometricController::step(self, c.x_hat, c.reference, c.k, c.dt_s).0,
+            diagnostics: Vec::new(),
+            solve_time_s: None,
+            solve_failed: false,
         }
     }
 }

@@ -451,3 +451,39 @@ impl<M: DynamicModel> HinfController<M> {
         }
     }
 }
+
+/// The H∞ controller as a loop block (`hinf`, `hinf-literal`, and `lqr` with ρ = ∞).
+/// Diagnostics: `lyapunov_v` (`V = ½ eᵀPe`) and `riccati_residual` (NaN when the solve
+/// failed and the last good gain was used).
+impl<M: DynamicModel> super::Controller for HinfController<M> {
+    fn name(&self) -> &str {
+        if !self.tuning.rho.is_finite() {
+            "lqr"
+        } else if self.tuning.law == ControlLaw::Literal {
+            "hinf-literal"
+        } else {
+            "hinf"
+        }
+    }
+    fn step(&mut self, c: &super::ControlContext<'_>) -> super::Command {
+        let s = HinfController::step(self, c.x_hat, c.x_d, c.u_d);
+        super::Command {
+            diagnostics: vec![s.lyapunov_v, s.residual],
+            solve_time_s: Some(s.solve_time_s),
+            solve_failed: s.residual.is_nan(),
+            u: s.u,
+        }
+    }
+    fn set_applied_input(&mut self, u: &DVector<f64>) {
+        HinfController::set_applied_input(self, u.clone());
+    }
+    fn diagnostic_names(&self) -> Vec<String> {
+        vec!["lyapunov_v".to_owned(), "riccati_residual".to_owned()]
+    }
+    fn lyapunov_matrix(&self) -> Option<&DMatrix<f64>> {
+        self.riccati_solution()
+    }
+    fn riccati_stats(&self) -> Option<RiccatiStats> {
+        Some(self.stats().clone())
+    }
+}

@@ -7,13 +7,107 @@
 //! - [`flatness::FlatnessController`]: flatness-based velocity control of the 3-DOF
 //!   model (§8.5.3), with the disturbance observer's compensation.
 //! - [`geometric::GeometricController`]: the pure-pursuit and Stanley baselines with a
-//!   PI speed loop (not yet wired into the loop; issue 7).
+//!   PI speed loop.
+//!
+//! Every path controller implements [`Controller`], the block the loop
+//! ([`crate::sim::run_blocks`]) holds: bring your own by implementing it.
 
 pub mod flatness;
 pub mod geometric;
 pub mod hinf;
 
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
+
+use crate::reference::Reference;
+
+/// What a controller sees at one control instant.
+#[derive(Debug, Clone, Copy)]
+pub struct ControlContext<'a> {
+    /// Time, s.
+    pub t_s: f64,
+    /// Control step index (`t_s = k · dt_s`).
+    pub k: usize,
+    /// Control period, s.
+    pub dt_s: f64,
+    /// The estimate `x̂` in design coordinates (the design model's state order).
+    pub x_hat: &'a DVector<f64>,
+    /// The estimator's covariance of `x̂`, when it has one.
+    pub covariance: Option<&'a DMatrix<f64>>,
+    /// The reference state `x_d(t_k)`.
+    pub x_d: &'a DVector<f64>,
+    /// The feed-forward input `u_d(t_k)`.
+    pub u_d: &'a DVector<f64>,
+    /// The whole sampled reference (path followers look ahead along it).
+    pub reference: &'a Reference,
+}
+
+/// A controller's answer for one control step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Command {
+    /// The command in the design model's input order (the actuators rate-limit and
+    /// saturate it before it reaches the plant).
+    pub u: DVector<f64>,
+    /// Values of [`Controller::diagnostic_names`], in that order (NaN where a value
+    /// does not exist this step); they become `series.csv` columns and rerun series.
+    pub diagnostics: Vec<f64>,
+    /// Wall-clock time of the step's own computation, s (`timing.json`; never in the
+    /// deterministic outputs). `None`: not measured.
+    pub solve_time_s: Option<f64>,
+    /// The step's own solve (Riccati, optimization, …) failed and the controller fell
+    /// back (e.g. to its last good gain). A second of consecutive failures classifies
+    /// the run `riccati_infeasible`.
+    pub solve_failed: bool,
+}
+
+/// A feedback controller: the block between the estimator and the actuators.
+///
+/// The loop calls [`Controller::step`] at the control rate, then tells the controller
+/// the input that was actually applied after the actuators' rate and box limits
+/// ([`Controller::set_applied_input`]). Everything else is optional.
+///
+/// A proportional steering law on the lateral error, as a sketch:
+///
+/// ```
+/// use agvlab::control::{Command, ControlContext, Controller};
+///
+/// struct Proportional;
+///
+/// impl Controller for Proportional {
+///     fn name(&self) -> &str {
+///         "proportional"
+///     }
+///     fn step(&mut self, c: &ControlContext<'_>) -> Command {
+///         let mut u = c.u_d.clone();
+///         u[1] -= 0.1 * (c.x_hat[1] - c.x_d[1]); // car: [torque, steer]
+///         Command { u, diagnostics: Vec::new(), solve_time_s: None, solve_failed: false }
+///     }
+/// }
+/// ```
+///
+/// `examples/custom_controller.rs` runs a complete one on the Rapier car.
+pub trait Controller {
+    /// A short name for outputs (`hinf`, `stanley`, …).
+    fn name(&self) -> &str;
+    /// The command at this control instant.
+    fn step(&mut self, ctx: &ControlContext<'_>) -> Command;
+    /// The input actually applied after the actuators' limits (H∞ linearizes at it).
+    fn set_applied_input(&mut self, _u: &DVector<f64>) {}
+    /// Names of the per-step diagnostics (`series.csv` columns), with units in the
+    /// name as elsewhere (`riccati_residual`, `lyapunov_v`).
+    fn diagnostic_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+    /// `P` of the quadratic Lyapunov function `V = ½ eᵀPe` the controller works with,
+    /// when it has one (the H∞ inequality (8.63) is checked against it).
+    fn lyapunov_matrix(&self) -> Option<&DMatrix<f64>> {
+        None
+    }
+    /// Riccati statistics, for controllers that solve Riccati equations
+    /// (`summary.json` `riccati`).
+    fn riccati_stats(&self) -> Option<hinf::RiccatiStats> {
+        None
+    }
+}
 
 /// Box limits on the inputs (saturation), in the model's input units.
 #[derive(Debug, Clone, PartialEq)]

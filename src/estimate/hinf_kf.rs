@@ -156,6 +156,7 @@ pub struct HinfKalmanFilter<M: DynamicModel> {
     p: DMatrix<f64>,
     config: FilterConfig,
     stats: FilterStats,
+    label: &'static str,
 }
 
 impl<M: DynamicModel> HinfKalmanFilter<M> {
@@ -169,7 +170,16 @@ impl<M: DynamicModel> HinfKalmanFilter<M> {
             p,
             config,
             stats: FilterStats::default(),
+            label: "hinf-kf",
         }
+    }
+
+    /// The name the filter reports as a loop block (`hinf-kf` unless set; the CLI's
+    /// `ekf` is this filter with θ = 0).
+    #[must_use]
+    pub fn with_label(mut self, label: &'static str) -> Self {
+        self.label = label;
+        self
     }
 
     /// The current estimate (a posteriori after [`correct`](Self::correct), a priori
@@ -345,5 +355,34 @@ impl<M: DynamicModel> ExtendedKalmanFilter<M> {
         self.p =
             linalg::symmetric_part(&(&ikc * &self.p * ikc.transpose() + &k * r * k.transpose()));
         Ok(nu)
+    }
+}
+
+/// The H∞ Kalman filter as a loop block (`--estimator hinf-kf`, and `ekf` with θ = 0).
+/// A rejected update (a non-finite reading, a singular innovation) keeps the estimate;
+/// θ-bound failures are counted.
+impl<M: DynamicModel> super::Estimator for HinfKalmanFilter<M> {
+    fn name(&self) -> &str {
+        self.label
+    }
+    fn start(&mut self, x0: &DVector<f64>) {
+        self.x.clone_from(x0);
+    }
+    fn correct(&mut self, measurements: &[super::Measurement<'_>]) {
+        for m in measurements {
+            let _ = HinfKalmanFilter::correct(self, m.model, m.y, m.covariance);
+        }
+    }
+    fn predict(&mut self, u: &DVector<f64>, dt_s: f64) {
+        HinfKalmanFilter::predict(self, u, dt_s);
+    }
+    fn estimate(&self) -> &DVector<f64> {
+        &self.x
+    }
+    fn covariance(&self) -> Option<&DMatrix<f64>> {
+        Some(&self.p)
+    }
+    fn counters(&self) -> Vec<(&'static str, u64)> {
+        vec![("theta_bound_violations", self.stats.theta_bound_violations)]
     }
 }

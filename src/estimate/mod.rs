@@ -7,12 +7,129 @@
 //!   update), kept as an independent implementation the `θ = 0` case is tested against.
 //! - [`dfkf::DisturbanceObserver`]: the derivative-free Kalman filter on the flat form
 //!   of the velocity model (§8.5.4), estimating the lumped disturbances `f_a, f_b`.
+//! - [`FullState`]: perfect state feedback, for diagnosis (`--estimator truth`).
 //! - [`measurement`]: sensor models `y = h(x)` with Jacobians `C = ∂h/∂x`.
 //! - [`observability`]: rank tests that show which sensor sets can estimate what.
+//!
+//! Every path estimator implements [`Estimator`], the block the loop
+//! ([`crate::sim::run_blocks`]) holds: bring your own by implementing it.
 
 pub mod dfkf;
 pub mod hinf_kf;
 pub mod measurement;
 pub mod observability;
 
+use nalgebra::{DMatrix, DVector};
+
 pub use measurement::MeasurementModel;
+
+use crate::spec::world::SensorKind;
+
+/// Where a measurement comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Source {
+    /// A world's `[[sensors]]` entry of this kind.
+    Sensor(SensorKind),
+    /// The whole design state, noise-free (only for an estimator whose
+    /// [`Estimator::wants_full_state`] is true: perfect feedback, for diagnosis).
+    FullState,
+}
+
+/// One measurement due at a control instant.
+#[derive(Clone, Copy)]
+pub struct Measurement<'a> {
+    /// What produced it.
+    pub source: Source,
+    /// The sensor's name (`sensors[1]:heading`), or `full_state`.
+    pub name: &'a str,
+    /// Its model `y = h(x)` on the design state, with the Jacobian and which outputs
+    /// are angles (innovations in them are wrapped).
+    pub model: &'a dyn MeasurementModel,
+    /// The reading.
+    pub y: &'a DVector<f64>,
+    /// Its declared noise covariance `R` (a sensor's bias is not in it: the
+    /// estimator does not know the bias).
+    pub covariance: &'a DMatrix<f64>,
+}
+
+impl std::fmt::Debug for Measurement<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Measurement")
+            .field("source", &self.source)
+            .field("name", &self.name)
+            .field("y", &self.y)
+            .finish_non_exhaustive()
+    }
+}
+
+/// A state estimator: the block between the sensors and the controller.
+///
+/// At each control instant the loop hands it the measurements due
+/// ([`Estimator::correct`]) and reads [`Estimator::estimate`]; after the plant has
+/// advanced one control period it calls [`Estimator::predict`] with the input that was
+/// applied. The estimate is in the design model's state order and units; angle states
+/// are continuous (they count whole turns), like every series agvlab writes.
+pub trait Estimator {
+    /// A short name for outputs (`hinf-kf`, `ekf`, …).
+    fn name(&self) -> &str;
+    /// Starts from `x0`, the true initial state in design coordinates (the loop calls
+    /// this once before the first step: the shipped worlds start the estimate at the
+    /// true pose, since `X, Y` are unobservable from the car's sensors).
+    fn start(&mut self, _x0: &DVector<f64>) {}
+    /// Measurement update with the readings due now (possibly none).
+    fn correct(&mut self, measurements: &[Measurement<'_>]);
+    /// Time update over `dt_s` with the applied input `u` held.
+    fn predict(&mut self, u: &DVector<f64>, dt_s: f64);
+    /// The current estimate `x̂`.
+    fn estimate(&self) -> &DVector<f64>;
+    /// Its covariance, when the estimator has one (NEES and the consistency check use
+    /// it).
+    fn covariance(&self) -> Option<&DMatrix<f64>> {
+        None
+    }
+    /// Counters for `summary.json` (the H∞ filter: `theta_bound_violations`).
+    fn counters(&self) -> Vec<(&'static str, u64)> {
+        Vec::new()
+    }
+    /// Whether this estimator is fed the true design state ([`Source::FullState`])
+    /// instead of the world's sensors: perfect feedback, for diagnosis only.
+    fn wants_full_state(&self) -> bool {
+        false
+    }
+}
+
+/// Perfect state feedback: the estimate is the true design state, handed over as a
+/// [`Source::FullState`] measurement (`--estimator truth`; for diagnosis only).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FullState {
+    x: DVector<f64>,
+}
+
+impl FullState {
+    /// Starting at `x0`.
+    #[must_use]
+    pub fn new(x0: DVector<f64>) -> Self {
+        Self { x: x0 }
+    }
+}
+
+impl Estimator for FullState {
+    fn name(&self) -> &str {
+        "truth"
+    }
+    fn start(&mut self, x0: &DVector<f64>) {
+        self.x.clone_from(x0);
+    }
+    fn correct(&mut self, measurements: &[Measurement<'_>]) {
+        if let Some(m) = measurements.iter().find(|m| m.source == Source::FullState) {
+            self.x.clone_from(m.y);
+        }
+    }
+    fn predict(&mut self, _u: &DVector<f64>, _dt_s: f64) {}
+    fn estimate(&self) -> &DVector<f64> {
+        &self.x
+    }
+    fn wants_full_state(&self) -> bool {
+        true
+    }
+}

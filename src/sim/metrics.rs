@@ -9,6 +9,8 @@ use serde::Serialize;
 use super::Outcome;
 use super::scenario::Scenario;
 use crate::control::hinf::RiccatiStats;
+use crate::model::DynamicModel;
+use crate::model::any::AnyModel;
 use crate::spec::vehicle::VehicleKind;
 
 /// Errors of the table metrics: position, heading (and the truck's hitch angle).
@@ -197,6 +199,8 @@ pub struct Metrics {
     gap: Vec<Rms>,
     // Indices of the angle states (differences of errors are wrapped there).
     angles: Vec<usize>,
+    // The design model the H∞ inequality linearizes (None: not tracked).
+    hinf_model: Option<AnyModel>,
 }
 
 impl Metrics {
@@ -227,12 +231,41 @@ impl Metrics {
             hitch_err: Rms::default(),
             gap: vec![Rms::default(); n],
             angles: angles.to_vec(),
+            hinf_model: None,
         }
     }
 
+    /// The accumulators of a run of `scenario` on design model `design` with
+    /// `controller`: the H∞ inequality (8.63) is tracked for the controllers that solve
+    /// Riccati equations at a finite ρ (H∞ and its literal law; not LQR, not the
+    /// geometric baselines).
+    #[must_use]
+    pub fn for_scenario(
+        scenario: &Scenario,
+        design: &AnyModel,
+        controller: &dyn crate::control::Controller,
+    ) -> Self {
+        let tuning = scenario.tuning();
+        let truck = scenario.vehicle.vehicle.kind == VehicleKind::TruckTrailer;
+        let mut m = Self::new(
+            design.nx(),
+            design.nu(),
+            &tuning.q_diag,
+            tuning.rho,
+            truck,
+            design.angle_states(),
+        );
+        if tuning.rho.is_finite() && controller.riccati_stats().is_some() {
+            m.hinf_model = Some(*design);
+        }
+        m
+    }
+
     /// Records control step: tracking error `e` (truth − reference) and estimation
-    /// error (estimate − truth), both with angles wrapped; applied input and feed-forward, the `P` in use and the
-    /// linearization `(A, B)` of this step, over period `dt`.
+    /// error (estimate − truth), both with angles wrapped; applied input and
+    /// feed-forward, the controller's `P` in use, the point `(x̂, u_prev)` the controller
+    /// linearized at, over period `dt`. Returns the two sides of the H∞ inequality so
+    /// far (NaN when not tracked).
     #[allow(clippy::too_many_arguments)]
     pub fn record(
         &mut self,
@@ -241,10 +274,9 @@ impl Metrics {
         u: &DVector<f64>,
         u_d: &DVector<f64>,
         p: Option<&DMatrix<f64>>,
-        a: &DMatrix<f64>,
-        b: &DMatrix<f64>,
+        linearized_at: (&DVector<f64>, &DVector<f64>),
         dt: f64,
-    ) {
+    ) -> (f64, f64) {
         for i in 0..self.n {
             self.err[i].add(e[i]);
             self.est[i].add(est_err[i]);
@@ -255,6 +287,24 @@ impl Metrics {
         for (acc, v) in self.effort.iter_mut().zip(u.iter()) {
             acc.add(*v);
         }
+        if let Some(model) = self.hinf_model {
+            let (a, b) = model.ab(linearized_at.0, linearized_at.1);
+            self.record_hinf(e, u, u_d, p, &a, &b, dt);
+        }
+        self.hinf_terms().unwrap_or((f64::NAN, f64::NAN))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn record_hinf(
+        &mut self,
+        e: &DVector<f64>,
+        u: &DVector<f64>,
+        u_d: &DVector<f64>,
+        p: Option<&DMatrix<f64>>,
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        dt: f64,
+    ) {
         if let Some(p) = p {
             let v = 0.5 * e.dot(&(p * e));
             if v.is_finite() {
@@ -284,10 +334,11 @@ impl Metrics {
     }
 
     /// The two sides of the H∞ inequality (8.63) so far, `(2V(t) + ∫eᵀQe,
-    /// 2V(0) + ρ²∫‖d̃‖²)`; `None` for LQR (ρ = ∞).
+    /// 2V(0) + ρ²∫‖d̃‖²)`; `None` when not tracked (LQR, ρ = ∞; controllers without a
+    /// Riccati equation).
     #[must_use]
     pub fn hinf_terms(&self) -> Option<(f64, f64)> {
-        self.rho.is_finite().then(|| {
+        (self.rho.is_finite() && self.hinf_model.is_some()).then(|| {
             (
                 2.0 * self.v_last + self.int_eqe,
                 2.0 * self.v0.unwrap_or(0.0) + self.rho * self.rho * self.int_d2,
@@ -311,11 +362,17 @@ impl Metrics {
         plant: &str,
         outcome: Outcome,
         sim_s: f64,
-        stats: &RiccatiStats,
-        theta_violations: u64,
+        controller: &dyn crate::control::Controller,
+        estimator: &dyn crate::estimate::Estimator,
         state_names: &[String],
         input_names: &[String],
     ) -> Summary {
+        let stats: RiccatiStats = controller.riccati_stats().unwrap_or_default();
+        let theta_violations = estimator
+            .counters()
+            .iter()
+            .find(|(n, _)| *n == "theta_bound_violations")
+            .map_or(0, |(_, v)| *v);
         let rms = |i: usize| self.err[i].rms();
         let pose_idx: [usize; 3] = match s.vehicle.vehicle.kind {
             VehicleKind::Car | VehicleKind::Ws4 => [0, 1, 4],
@@ -343,8 +400,8 @@ impl Metrics {
             vehicle: s.vehicle.vehicle.name.clone(),
             vehicle_kind: s.vehicle.vehicle.kind.as_str().to_owned(),
             world: s.world.world.name.clone(),
-            controller: s.run.controller.as_str().to_owned(),
-            estimator: s.run.estimator.as_str().to_owned(),
+            controller: controller.name().to_owned(),
+            estimator: estimator.name().to_owned(),
             plant: plant.to_owned(),
             seed: s.run.seed,
             outcome,

@@ -17,10 +17,15 @@ use std::time::Instant;
 use nalgebra::DVector;
 use serde::Serialize;
 
+use nalgebra::DMatrix;
+
 use crate::actuators::Actuators;
 use crate::control::geometric::{GeometricController, LateralLaw, Platform};
 use crate::control::hinf::HinfController;
+use crate::control::{Command, ControlContext, Controller};
 use crate::estimate::hinf_kf::HinfKalmanFilter;
+use crate::estimate::measurement::LinearMeasurement;
+use crate::estimate::{Estimator, FullState, Measurement, Source};
 use crate::math::angle::state_difference;
 use crate::model::DynamicModel;
 use crate::model::any::AnyModel;
@@ -126,10 +131,9 @@ pub struct Row {
     pub estimate: DVector<f64>,
     /// Applied input.
     pub input: DVector<f64>,
-    /// `V = ½ eᵀPe` (NaN before the first gain).
-    pub lyapunov_v: f64,
-    /// Riccati residual of this step (NaN on failure).
-    pub riccati_residual: f64,
+    /// The controller's diagnostics ([`RunResult::diagnostic_names`]; H∞: `V = ½ eᵀPe`,
+    /// NaN before the first gain, and the Riccati residual, NaN on failure).
+    pub diagnostics: Vec<f64>,
     /// The H∞ inequality's left side so far, `2V(t) + ∫eᵀQe` (NaN for LQR).
     pub hinf_lhs: f64,
     /// Its right side so far, `2V(0) + ρ²∫‖d̃‖²` (NaN for LQR).
@@ -163,6 +167,8 @@ pub struct RunResult {
     pub state_names: Vec<String>,
     /// Input names.
     pub input_names: Vec<String>,
+    /// Names of the controller's per-step diagnostics (`series.csv` columns).
+    pub diagnostic_names: Vec<String>,
     /// Indices of the angle states (continuous in `rows`; their errors are wrapped).
     pub angle_states: Vec<usize>,
     /// The time series.
@@ -172,112 +178,6 @@ pub struct RunResult {
     pub solve_times_s: Vec<f64>,
     /// The caught panic of an `internal_error` outcome (`internal_error.txt`).
     pub internal_error: Option<guard::Caught>,
-}
-
-/// The controller of a path-tracking run: the model-based block (H∞, its literal law,
-/// LQR) or a geometric baseline.
-enum ControllerBlock {
-    /// Linearize, solve the Riccati equation, `u = u_d − K e`.
-    Model(Box<HinfController<AnyModel>>),
-    /// Pure pursuit or Stanley with a speed loop.
-    Geometric(GeometricController),
-}
-
-/// One controller step's command and diagnostics (NaN / `None` where a controller has
-/// no such quantity).
-struct ControlStep {
-    u: DVector<f64>,
-    solve_time_s: Option<f64>,
-    lyapunov_v: f64,
-    residual: f64,
-}
-
-impl ControllerBlock {
-    fn new(
-        scenario: &Scenario,
-        setup: &Setup,
-        tuning: crate::control::hinf::HinfTuning,
-        limits: &crate::control::InputLimits,
-    ) -> Result<Self, ScenarioError> {
-        let law = match scenario.run.controller {
-            ControllerChoice::PurePursuit => Some(LateralLaw::pure_pursuit()),
-            ControllerChoice::Stanley => Some(LateralLaw::stanley()),
-            _ => None,
-        };
-        let (_, u0) = setup.reference.at(0);
-        match law {
-            Some(law) => {
-                let platform = Platform::of(&setup.design).ok_or_else(|| {
-                    ScenarioError::Unavailable(
-                        "geometric baselines need a path-tracking design model".to_owned(),
-                    )
-                })?;
-                Ok(Self::Geometric(GeometricController::new(
-                    platform,
-                    law,
-                    Some(limits.clone()),
-                )))
-            }
-            None => {
-                let mut c = HinfController::new(setup.design, tuning, Some(limits.clone()))
-                    .map_err(|e| ScenarioError::Unavailable(format!("controller tuning: {e}")))?;
-                c.reset(u0.clone());
-                Ok(Self::Model(Box::new(c)))
-            }
-        }
-    }
-
-    fn step(
-        &mut self,
-        x_hat: &DVector<f64>,
-        reference: &crate::reference::Reference,
-        k: usize,
-        dt: f64,
-    ) -> ControlStep {
-        match self {
-            Self::Model(c) => {
-                let (x_d, u_d) = reference.at(k);
-                let s = c.step(x_hat, x_d, u_d);
-                ControlStep {
-                    u: s.u,
-                    solve_time_s: Some(s.solve_time_s),
-                    lyapunov_v: s.lyapunov_v,
-                    residual: s.residual,
-                }
-            }
-            Self::Geometric(g) => ControlStep {
-                u: g.step(x_hat, reference, k, dt).0,
-                solve_time_s: None,
-                lyapunov_v: f64::NAN,
-                residual: f64::NAN,
-            },
-        }
-    }
-
-    fn set_applied_input(&mut self, u: &DVector<f64>) {
-        if let Self::Model(c) = self {
-            c.set_applied_input(u.clone());
-        }
-    }
-
-    fn riccati_solution(&self) -> Option<&nalgebra::DMatrix<f64>> {
-        match self {
-            Self::Model(c) => c.riccati_solution(),
-            Self::Geometric(_) => None,
-        }
-    }
-
-    fn stats(&self) -> crate::control::hinf::RiccatiStats {
-        match self {
-            Self::Model(c) => c.stats().clone(),
-            Self::Geometric(_) => crate::control::hinf::RiccatiStats::default(),
-        }
-    }
-}
-
-enum EstimatorBlock {
-    Filter(Box<HinfKalmanFilter<AnyModel>>),
-    Truth,
 }
 
 /// Advances `plant` over one control period: `sub` physics steps of `h` with `u` held.
@@ -366,6 +266,66 @@ impl WindowMean {
     }
 }
 
+/// The controller and estimator of a run: the blocks a user can replace. The plant,
+/// the sensors, the actuators and the reference come from the scenario's files.
+pub struct Blocks {
+    /// Maps the estimate and the reference to a command.
+    pub controller: Box<dyn Controller>,
+    /// Maps the measurements and the applied input to the estimate.
+    pub estimator: Box<dyn Estimator>,
+}
+
+impl Blocks {
+    /// The blocks the scenario's choices name: H∞ (its literal law, LQR), pure pursuit
+    /// or Stanley; the H∞ Kalman filter (EKF), or perfect state feedback.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Unavailable`] when the tuning does not fit the design model or
+    /// the choice belongs to the velocity loop.
+    pub fn of(scenario: &Scenario, setup: &Setup) -> Result<Self, ScenarioError> {
+        let limits = scenario.limits();
+        let (_, u0) = setup.reference.at(0);
+        let geometric = match scenario.run.controller {
+            ControllerChoice::PurePursuit => Some(LateralLaw::pure_pursuit()),
+            ControllerChoice::Stanley => Some(LateralLaw::stanley()),
+            _ => None,
+        };
+        let controller: Box<dyn Controller> = match geometric {
+            Some(law) => {
+                let platform = Platform::of(&setup.design).ok_or_else(|| {
+                    ScenarioError::Unavailable(
+                        "geometric baselines need a path-tracking design model".to_owned(),
+                    )
+                })?;
+                Box::new(GeometricController::new(platform, law, Some(limits)))
+            }
+            None => {
+                let mut c = HinfController::new(setup.design, scenario.tuning(), Some(limits))
+                    .map_err(|e| ScenarioError::Unavailable(format!("controller tuning: {e}")))?;
+                c.reset(u0.clone());
+                Box::new(c)
+            }
+        };
+        let estimator: Box<dyn Estimator> = match scenario.run.estimator {
+            EstimatorChoice::Truth => Box::new(FullState::new(setup.x0_design())),
+            EstimatorChoice::Dfkf => {
+                return Err(ScenarioError::Unavailable(
+                    "the dfkf observer runs in the velocity loop (--controller flatness)"
+                        .to_owned(),
+                ));
+            }
+            EstimatorChoice::HinfKf | EstimatorChoice::Ekf => Box::new(
+                HinfKalmanFilter::new(setup.design, setup.x0_design(), scenario.filter_config())
+                    .with_label(scenario.run.estimator.as_str()),
+            ),
+        };
+        Ok(Self {
+            controller,
+            estimator,
+        })
+    }
+}
+
 /// Runs a scenario.
 ///
 /// # Errors
@@ -379,90 +339,236 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
 ///
 /// # Errors
 /// As [`run`].
-#[allow(clippy::too_many_lines)]
 pub fn run_observed(
     scenario: &Scenario,
     observer: &mut dyn Observer,
 ) -> Result<RunResult, ScenarioError> {
-    let wall = Instant::now();
     let setup = Setup::new(scenario);
-    let w = &scenario.world;
-    let dt = 1.0 / w.rates.control_hz;
-    let sub = w.substeps();
-    let h = dt / f64::from(u32::try_from(sub).unwrap_or(u32::MAX));
-    let steps = w.control_steps();
+    let blocks = Blocks::of(scenario, &setup)?;
+    Ok(run_setup(scenario, setup, blocks, observer))
+}
 
-    let design = setup.design;
-    let tuning = scenario.tuning();
-    let rho = tuning.rho;
-    let q_diag = tuning.q_diag.clone();
-    let limits = scenario.limits();
-    let mut controller = ControllerBlock::new(scenario, &setup, tuning, &limits)?;
-    let mut plant: Box<dyn Plant> = match scenario.run.plant {
-        PlantChoice::Model => Box::new(ModelPlant::new(setup.truth, setup.x0_truth.clone())),
-        PlantChoice::Rapier => {
-            let world = PlantWorld {
+/// Runs a scenario with your own controller and estimator (see [`Blocks`]): the plant,
+/// sensors, actuators, reference, metrics and outputs are the scenario's, as for
+/// `agvlab run`.
+#[must_use]
+pub fn run_blocks(scenario: &Scenario, blocks: Blocks, observer: &mut dyn Observer) -> RunResult {
+    run_setup(scenario, Setup::new(scenario), blocks, observer)
+}
+
+/// The truth plant the scenario names, at physics step `h`.
+pub(crate) fn build_plant(
+    scenario: &Scenario,
+    x0_truth: &DVector<f64>,
+    truth_model: AnyModel,
+    v0: f64,
+    h: f64,
+) -> Box<dyn Plant> {
+    let w = &scenario.world;
+    match scenario.run.plant {
+        PlantChoice::Model => Box::new(ModelPlant::new(truth_model, x0_truth.clone())),
+        PlantChoice::Rapier => Box::new(RapierPlant::with_world(
+            &scenario.vehicle,
+            &PlantWorld {
                 ground: w.ground.clone(),
                 actuators: w.actuators.clone(),
                 seed: scenario.run.seed,
                 disturbances: w.disturbances.clone(),
                 events: w.events.clone(),
-            };
-            // The truck's kinematic state has no speed: it starts rolling at v_d(0).
-            let v0 = setup.reference.at(0).1.get(0).copied().unwrap_or(0.0);
-            Box::new(RapierPlant::with_world(
-                &scenario.vehicle,
-                &world,
-                &setup.x0_truth,
-                v0,
-                h,
-            ))
-        }
-    };
-    let mut sensors = SensorSuite::new(
-        &w.sensors,
-        setup.coords,
-        w.rates.control_hz,
-        scenario.run.seed,
-    );
-    let x0_design = setup.design_state(plant.truth());
-    let mut estimator = match scenario.run.estimator {
-        EstimatorChoice::Truth => EstimatorBlock::Truth,
-        EstimatorChoice::Dfkf => {
-            return Err(ScenarioError::Unavailable(
-                "the dfkf observer runs in the velocity loop (--controller flatness)".to_owned(),
-            ));
-        }
-        EstimatorChoice::HinfKf | EstimatorChoice::Ekf => EstimatorBlock::Filter(Box::new(
-            HinfKalmanFilter::new(design, x0_design, scenario.filter_config()),
+            },
+            x0_truth,
+            v0,
+            h,
         )),
-    };
-    let (_, u0) = setup.reference.at(0);
-    let mut actuators = Actuators::new(limits.clone(), scenario.vehicle.rate_limits(), u0.clone());
+    }
+}
 
-    let is_truck = matches!(setup.coords, crate::sensors::Coordinates::Truck { .. });
-    let mut metrics = Metrics::new(
-        design.nx(),
-        design.nu(),
-        &q_diag,
-        rho,
-        is_truck,
-        design.angle_states(),
+/// The measurements due at step `k`: the world's sensors, or the true design state for
+/// an estimator that asks for it.
+struct Measurements {
+    sensors: SensorSuite,
+    names: Vec<String>,
+    full_state: LinearMeasurement,
+    zero: DMatrix<f64>,
+}
+
+impl Measurements {
+    fn new(scenario: &Scenario, setup: &Setup) -> Self {
+        let w = &scenario.world;
+        let design = &setup.design;
+        let nx = design.nx();
+        let all: Vec<usize> = (0..nx).collect();
+        Self {
+            sensors: SensorSuite::new(
+                &w.sensors,
+                setup.coords,
+                w.rates.control_hz,
+                scenario.run.seed,
+            ),
+            names: w
+                .sensors
+                .iter()
+                .enumerate()
+                .map(|(i, s)| format!("sensors[{i}]:{}", s.kind.as_str()))
+                .collect(),
+            full_state: LinearMeasurement::select(
+                nx,
+                &all,
+                design.state_names(),
+                design.angle_states(),
+            ),
+            zero: DMatrix::zeros(nx, nx),
+        }
+    }
+
+    /// Hands the estimator what is due at step `k` (`truth`: plant coordinates;
+    /// `design_truth`: design coordinates).
+    fn correct(
+        &mut self,
+        estimator: &mut dyn Estimator,
+        k: usize,
+        truth: &DVector<f64>,
+        design_truth: &DVector<f64>,
+    ) {
+        if estimator.wants_full_state() {
+            estimator.correct(&[Measurement {
+                source: Source::FullState,
+                name: "full_state",
+                model: &self.full_state,
+                y: design_truth,
+                covariance: &self.zero,
+            }]);
+            return;
+        }
+        let readings = self.sensors.sample(k, truth);
+        let sensors = self.sensors.sensors();
+        let due: Vec<Measurement<'_>> = readings
+            .iter()
+            .map(|r| Measurement {
+                source: Source::Sensor(sensors[r.sensor].model.kind()),
+                name: &self.names[r.sensor],
+                model: &sensors[r.sensor].model,
+                y: &r.y,
+                covariance: self.sensors.covariance(r.sensor),
+            })
+            .collect();
+        estimator.correct(&due);
+    }
+}
+
+/// The loop's failure checks: stuck, estimator consistency, Riccati feasibility. The
+/// algorithmic ones do not stop the run (a physical failure may follow, and is the
+/// outcome then); they classify a run that otherwise completes.
+struct Judge {
+    stuck: StuckDetector,
+    window: usize,
+    nees: WindowMean,
+    solve_failing: usize,
+    infeasible: Option<Outcome>,
+    inconsistent: Option<Outcome>,
+    nx: usize,
+}
+
+impl Judge {
+    fn new(dt: f64, nx: usize) -> Self {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let window = ((FAILURE_WINDOW_S / dt).round() as usize).max(1);
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let stuck = StuckDetector::new((STUCK_WINDOW_S / dt).round() as usize);
+        Self {
+            stuck,
+            window,
+            nees: WindowMean::new(window),
+            solve_failing: 0,
+            infeasible: None,
+            inconsistent: None,
+            nx,
+        }
+    }
+
+    /// The estimation error against the estimator's covariance (mean NEES over 1 s).
+    fn estimate(&mut self, t: f64, est_err: &DVector<f64>, covariance: Option<&DMatrix<f64>>) {
+        let Some(p) = covariance else {
+            return;
+        };
+        let nees = p
+            .clone()
+            .cholesky()
+            .map_or(f64::INFINITY, |c| est_err.dot(&c.solve(est_err)));
+        if let Some(mean) = self.nees.push(nees) {
+            #[allow(clippy::cast_precision_loss)]
+            if mean > NEES_LIMIT * self.nx as f64 && self.inconsistent.is_none() {
+                self.inconsistent = Some(Outcome::EstimatorInconsistent {
+                    t_s: t,
+                    mean_nees: mean,
+                });
+            }
+        }
+    }
+
+    /// A controller step: a second of failed solves is `riccati_infeasible`.
+    fn control(&mut self, t: f64, cmd: &Command) {
+        if cmd.solve_time_s.is_none() {
+            return;
+        }
+        self.solve_failing = if cmd.solve_failed {
+            self.solve_failing + 1
+        } else {
+            0
+        };
+        if self.solve_failing >= self.window && self.infeasible.is_none() {
+            self.infeasible = Some(Outcome::RiccatiInfeasible { t_s: t });
+        }
+    }
+
+    /// The outcome of a run that ended as `outcome`.
+    fn verdict(&self, outcome: Outcome) -> Outcome {
+        match (&outcome, &self.infeasible, &self.inconsistent) {
+            (Outcome::Completed, Some(o), _) | (Outcome::Completed, None, Some(o)) => o.clone(),
+            _ => outcome,
+        }
+    }
+}
+
+/// The loop: at each control instant sensors → estimator → controller → actuators →
+/// row and observers → plant over the control period → estimator prediction.
+fn run_setup(
+    scenario: &Scenario,
+    setup: Setup,
+    blocks: Blocks,
+    observer: &mut dyn Observer,
+) -> RunResult {
+    let wall = Instant::now();
+    let w = &scenario.world;
+    let dt = 1.0 / w.rates.control_hz;
+    let sub = w.substeps();
+    let h = dt / f64::from(u32::try_from(sub).unwrap_or(u32::MAX));
+    let steps = w.control_steps();
+    let design = setup.design;
+    let angles = design.angle_states();
+    let Blocks {
+        mut controller,
+        mut estimator,
+    } = blocks;
+    // The truck's kinematic state has no speed: it starts rolling at v_d(0).
+    let v0 = setup.reference.at(0).1.get(0).copied().unwrap_or(0.0);
+    let mut plant = build_plant(scenario, &setup.x0_truth, setup.truth, v0, h);
+    let mut measurements = Measurements::new(scenario, &setup);
+    // The estimator starts at the true initial state (X, Y are unobservable from the
+    // car's sensors, so an initial position error would never be corrected).
+    estimator.start(&setup.design_state(plant.truth()));
+    let (_, u0) = setup.reference.at(0);
+    let mut actuators = Actuators::new(
+        scenario.limits(),
+        scenario.vehicle.rate_limits(),
+        u0.clone(),
     );
+    let mut metrics = Metrics::for_scenario(scenario, &design, controller.as_ref());
+    let mut judge = Judge::new(dt, design.nx());
+    let n_diagnostics = controller.diagnostic_names().len();
     let mut rows = Vec::with_capacity(steps + 1);
     let mut solve_times = Vec::with_capacity(steps);
     let mut outcome = Outcome::Completed;
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let mut stuck = StuckDetector::new((STUCK_WINDOW_S / dt).round() as usize);
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let window = ((FAILURE_WINDOW_S / dt).round() as usize).max(1);
-    let mut nees_window = WindowMean::new(window);
-    let mut riccati_failing = 0usize;
-    // Algorithmic failures do not stop the run (a physical failure may follow, and is
-    // the outcome then); they classify a run that otherwise completes.
-    let mut infeasible: Option<Outcome> = None;
-    let mut inconsistent: Option<Outcome> = None;
-
     // The panic boundary: a panic in a step (a bug) ends the run as `internal_error`
     // with the rows so far.
     let inject = guard::injected_panic_time();
@@ -474,47 +580,19 @@ pub fn run_observed(
             t_now = t;
             guard::maybe_inject(inject, t);
             let truth = setup.design_state(plant.truth());
-            // Model–plant gap d̃ = ẋ_truth − f_design(x_truth, u) with the input held over the
-            // last period (the truth's own rate of change, in design coordinates).
             if k > 0 {
+                // Model–plant gap ẋ_truth − f_design(x_truth, u), the input held over
+                // the last period.
                 let gap = setup.design_state(&plant.derivative(actuators.applied()))
                     - design.f(&truth, actuators.applied());
                 metrics.record_gap(&gap);
             }
-            // Sensors and estimator correction.
-            let x_hat = match &mut estimator {
-                EstimatorBlock::Truth => truth.clone(),
-                EstimatorBlock::Filter(kf) => {
-                    for reading in sensors.sample(k, plant.truth()) {
-                        let model = &sensors.sensors()[reading.sensor].model;
-                        // A rejected update (non-finite reading, singular) keeps the estimate;
-                        // θ-bound failures are counted in the filter's stats.
-                        let _ = kf.correct(model, &reading.y, sensors.covariance(reading.sensor));
-                    }
-                    kf.estimate().clone()
-                }
-            };
-            // Estimation error, angles wrapped (the one error every estimator metric uses).
-            let est_err = state_difference(&x_hat, &truth, design.angle_states());
-            if let EstimatorBlock::Filter(kf) = &estimator {
-                let e = &est_err;
-                let nees = kf
-                    .covariance()
-                    .clone()
-                    .cholesky()
-                    .map_or(f64::INFINITY, |c| e.dot(&c.solve(e)));
-                if let Some(mean) = nees_window.push(nees) {
-                    #[allow(clippy::cast_precision_loss)]
-                    if mean > NEES_LIMIT * design.nx() as f64 && inconsistent.is_none() {
-                        inconsistent = Some(Outcome::EstimatorInconsistent {
-                            t_s: t,
-                            mean_nees: mean,
-                        });
-                    }
-                }
-            }
+            measurements.correct(estimator.as_mut(), k, plant.truth(), &truth);
+            let x_hat = estimator.estimate().clone();
+            let est_err = state_difference(&x_hat, &truth, angles);
+            judge.estimate(t, &est_err, estimator.covariance());
             let (x_d, u_d) = setup.reference.at(k);
-            let e_truth = state_difference(&truth, x_d, design.angle_states());
+            let e_truth = state_difference(&truth, x_d, angles);
             if !x_hat.iter().chain(truth.iter()).all(|v| v.is_finite()) {
                 outcome = Outcome::NonFiniteState { t_s: t };
                 break;
@@ -526,57 +604,56 @@ pub fn run_observed(
                 t_s: t,
                 error_m: err_m,
             });
-            // Controller (linearizes at (x̂, u_prev)), then actuators; a lost vehicle
-            // keeps the input it had.
-            let (a, b) = design.ab(&x_hat, actuators.applied());
-            let step = if ended.is_some() {
-                ControlStep {
-                    u: actuators.applied().clone(),
+            let u_prev = actuators.applied().clone();
+            let cmd = if ended.is_some() {
+                // A lost vehicle keeps the input it had.
+                Command {
+                    u: u_prev.clone(),
+                    diagnostics: vec![f64::NAN; n_diagnostics],
                     solve_time_s: None,
-                    lyapunov_v: f64::NAN,
-                    residual: f64::NAN,
+                    solve_failed: false,
                 }
             } else {
-                controller.step(&x_hat, &setup.reference, k, dt)
-            };
-            if let Some(s) = step.solve_time_s {
-                solve_times.push(s);
-                riccati_failing = if step.residual.is_nan() {
-                    riccati_failing + 1
-                } else {
-                    0
+                let ctx = ControlContext {
+                    t_s: t,
+                    k,
+                    dt_s: dt,
+                    x_hat: &x_hat,
+                    covariance: estimator.covariance(),
+                    x_d,
+                    u_d,
+                    reference: &setup.reference,
                 };
-                if riccati_failing >= window && infeasible.is_none() {
-                    infeasible = Some(Outcome::RiccatiInfeasible { t_s: t });
-                }
-            }
-            let u = if ended.is_some() {
-                step.u.clone()
-            } else {
-                let u = actuators.apply(&step.u, dt).clone();
+                let cmd = controller.step(&ctx);
+                let u = actuators.apply(&cmd.u, dt).clone();
                 controller.set_applied_input(&u);
-                u
+                Command { u, ..cmd }
             };
-            if ended.is_none() && !u.iter().all(|v| v.is_finite()) {
+            solve_times.extend(cmd.solve_time_s);
+            judge.control(t, &cmd);
+            if ended.is_none() && !cmd.u.iter().all(|v| v.is_finite()) {
                 ended = Some(Outcome::NonFiniteState { t_s: t });
             }
-            let p = controller.riccati_solution().cloned();
-            metrics.record(&e_truth, &est_err, &u, u_d, p.as_ref(), &a, &b, dt);
-            let (hinf_lhs, hinf_rhs) = metrics.hinf_terms().unwrap_or((f64::NAN, f64::NAN));
+            let (hinf_lhs, hinf_rhs) = metrics.record(
+                &e_truth,
+                &est_err,
+                &cmd.u,
+                u_d,
+                controller.lyapunov_matrix(),
+                (&x_hat, &u_prev),
+                dt,
+            );
             rows.push(Row {
                 t_s: t,
                 truth: truth.clone(),
                 reference: x_d.clone(),
                 estimate: x_hat,
-                input: u,
-                lyapunov_v: step.lyapunov_v,
-                riccati_residual: step.residual,
+                input: cmd.u,
+                diagnostics: cmd.diagnostics,
                 hinf_lhs,
                 hinf_rhs,
             });
-            if let Some(row) = rows.last() {
-                observer.step(row.t_s, plant.as_ref());
-            }
+            observer.step(t, plant.as_ref());
             if let Some(o) = ended {
                 outcome = o;
                 break;
@@ -584,20 +661,17 @@ pub fn run_observed(
             if k == steps {
                 break;
             }
-            // Plant over one control period, then the estimator's prediction.
             #[allow(clippy::cast_precision_loss)]
             let t_next = (k + 1) as f64 * dt;
             if let Some(o) = advance_plant(plant.as_mut(), actuators.applied(), h, sub, t_next) {
                 outcome = o;
                 break;
             }
-            if let Some(moved_m) = stuck.update(&truth, x_d) {
+            if let Some(moved_m) = judge.stuck.update(&truth, x_d) {
                 outcome = Outcome::Stuck { t_s: t, moved_m };
                 break;
             }
-            if let EstimatorBlock::Filter(kf) = &mut estimator {
-                kf.predict(actuators.applied(), dt);
-            }
+            estimator.predict(actuators.applied(), dt);
         }
     });
     let internal_error = looped.err();
@@ -607,31 +681,21 @@ pub fn run_observed(
             message: c.message.clone(),
         };
     }
-    if outcome == Outcome::Completed
-        && let Some(o) = infeasible.or(inconsistent)
-    {
-        outcome = o;
-    }
-    let stats = controller.stats();
-    let theta_violations = match &estimator {
-        EstimatorBlock::Filter(kf) => kf.stats().theta_bound_violations,
-        EstimatorBlock::Truth => 0,
-    };
+    let outcome = judge.verdict(outcome);
     let names = |v: &[&str]| v.iter().map(|s| (*s).to_owned()).collect::<Vec<_>>();
     let state_names = names(design.state_names());
     let input_names = names(design.input_names());
     let sim_s = rows.last().map_or(0.0, |r| r.t_s);
-    let summary = metrics.summary(
+    let mut summary = metrics.summary(
         scenario,
         plant.name(),
         outcome,
         sim_s,
-        &stats,
-        theta_violations,
+        controller.as_ref(),
+        estimator.as_ref(),
         &state_names,
         &input_names,
     );
-    let mut summary = summary;
     // Path following whatever the timing: ±10 s of reference around each instant.
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let window = (10.0 / dt).round() as usize;
@@ -642,16 +706,17 @@ pub fn run_observed(
         window,
     );
     let timing = Timing::new(wall.elapsed().as_secs_f64(), &solve_times);
-    Ok(RunResult {
+    RunResult {
         summary,
         timing,
         state_names,
         input_names,
-        angle_states: design.angle_states().to_vec(),
+        diagnostic_names: controller.diagnostic_names(),
+        angle_states: angles.to_vec(),
         rows,
         solve_times_s: solve_times,
         internal_error,
-    })
+    }
 }
 
 #[cfg(test)]

@@ -60,7 +60,7 @@ fn num(v: f64) -> String {
 }
 
 /// The series as CSV: `t_s`, then `truth_*`, `ref_*`, `est_*` per design state, `u_*`
-/// per input, `lyapunov_v`, `riccati_residual`. Numbers use Rust's shortest round-trip
+/// per input, then the controller's diagnostics (H∞: `lyapunov_v`, `riccati_residual`). Numbers use Rust's shortest round-trip
 /// formatting, so equal runs give equal bytes.
 #[must_use]
 pub fn series_csv(result: &RunResult) -> String {
@@ -73,7 +73,10 @@ pub fn series_csv(result: &RunResult) -> String {
     for n in &result.input_names {
         let _ = write!(out, ",u_{n}");
     }
-    out.push_str(",lyapunov_v,riccati_residual\n");
+    for n in &result.diagnostic_names {
+        let _ = write!(out, ",{n}");
+    }
+    out.push('\n');
     for r in &result.rows {
         out.push_str(&num(r.t_s));
         for v in r
@@ -86,7 +89,11 @@ pub fn series_csv(result: &RunResult) -> String {
             out.push(',');
             out.push_str(&num(*v));
         }
-        let _ = writeln!(out, ",{},{}", num(r.lyapunov_v), num(r.riccati_residual));
+        for v in &r.diagnostics {
+            out.push(',');
+            out.push_str(&num(*v));
+        }
+        out.push('\n');
     }
     out
 }

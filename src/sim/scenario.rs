@@ -490,7 +490,13 @@ impl Setup {
         }
     }
 
-    /// The truth in design coordinates.
+    /// The initial truth in design coordinates.
+    #[must_use]
+    pub fn x0_design(&self) -> DVector<f64> {
+        self.design_state(&self.x0_truth)
+    }
+
+    /// The design-coordinate state of a plant-coordinate truth.
     #[must_use]
     pub fn design_state(&self, truth: &DVector<f64>) -> DVector<f64> {
         match self.coords {

@@ -185,6 +185,20 @@ pub enum SensorKind {
     Hitch,
 }
 
+impl SensorKind {
+    /// The file-format name.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Velocity => "velocity",
+            Self::Heading => "heading",
+            Self::YawRate => "yaw_rate",
+            Self::Gnss => "gnss",
+            Self::Hitch => "hitch",
+        }
+    }
+}
+
 /// One `[[sensors]]` entry.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

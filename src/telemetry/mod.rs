@@ -329,25 +329,27 @@ impl RerunRecorder {
         for (i, name) in result.input_names.iter().enumerate() {
             series(format!("plots/input/{name}"), col(&|r| r.input[i]))?;
         }
-        series("plots/lyapunov_v".to_owned(), col(&|r| r.lyapunov_v))?;
         series("plots/hinf/lhs".to_owned(), col(&|r| r.hinf_lhs))?;
         series("plots/hinf/rhs".to_owned(), col(&|r| r.hinf_rhs))?;
-        // The Riccati series exist for the model-based controllers only.
+        // The controller's diagnostics: the H∞ family's at their documented paths,
+        // anyone else's under plots/controller/.
+        for (i, name) in result.diagnostic_names.iter().enumerate() {
+            let path = match name.as_str() {
+                "lyapunov_v" => "plots/lyapunov_v".to_owned(),
+                "riccati_residual" => "plots/riccati/residual".to_owned(),
+                other => format!("plots/controller/{other}"),
+            };
+            let value = |r: &Row| r.diagnostics.get(i).copied().unwrap_or(f64::NAN);
+            series(path, col(&value))?;
+            if name == "riccati_residual" {
+                series(
+                    "plots/riccati/failure".to_owned(),
+                    col(&|r| if value(r).is_nan() { 1.0 } else { 0.0 }),
+                )?;
+            }
+        }
+        // Solve times exist for the controllers that report them.
         if !result.solve_times_s.is_empty() {
-            series(
-                "plots/riccati/residual".to_owned(),
-                col(&|r| r.riccati_residual),
-            )?;
-            series(
-                "plots/riccati/failure".to_owned(),
-                col(&|r| {
-                    if r.riccati_residual.is_nan() {
-                        1.0
-                    } else {
-                        0.0
-                    }
-                }),
-            )?;
             let solve_us: Vec<f64> = result
                 .solve_times_s
                 .iter()
