@@ -194,6 +194,16 @@ fn truth_plant(c: &mut Criterion) {
         })
     });
     let _ = std::fs::remove_file(&rrd);
+    // The same run with an external controller in Python
+    // (examples/controllers/pd_steer.py over the JSON-lines protocol).
+    let mut exec = scenario.clone();
+    exec.run.controller_exec = Some(format!(
+        "python3 {}/examples/controllers/pd_steer.py",
+        env!("CARGO_MANIFEST_DIR")
+    ));
+    group.bench_function("car 20 s on rapier, exec: python3 pd_steer.py", |b| {
+        b.iter(|| sim::run(black_box(&exec)).expect("runs"))
+    });
     // Baseline in the same run: the same loop on the design-model plant (RK4).
     let mut model = scenario.clone();
     model.run.plant = PlantChoice::Model;
@@ -201,6 +211,63 @@ fn truth_plant(c: &mut Criterion) {
         b.iter(|| sim::run(black_box(&model)).expect("runs"))
     });
     group.finish();
+}
+
+/// One control step's round trip to an external controller (JSON lines over pipes)
+/// with a minimal child that answers the feed-forward.
+fn exec_protocol(c: &mut Criterion) {
+    use agvlab::control::exec::{ExecController, Hello, Named, PROTOCOL};
+    use agvlab::control::{ControlContext, Controller};
+    let child = "python3 -u -c 'import sys, json\n\
+                 sys.stdin.readline(); print(json.dumps({\"type\": \"ready\"}), flush=True)\n\
+                 for line in sys.stdin:\n    m = json.loads(line)\n    \
+                 print(json.dumps({\"u\": m[\"u_d\"]}), flush=True)'";
+    let names = |v: &[&str]| v.iter().map(|n| Named::of(n)).collect::<Vec<_>>();
+    let hello = Hello {
+        kind: "hello",
+        protocol: PROTOCOL,
+        role: "controller",
+        vehicle_kind: "car".into(),
+        vehicle: serde_json::Value::Null,
+        world: "bench".into(),
+        states: names(&["x_m", "y_m", "vx_mps", "vy_mps", "psi_rad", "r_radps"]),
+        angle_states: vec![4],
+        inputs: names(&["torque_nm", "steer_rad"]),
+        sensors: Vec::new(),
+        control_hz: 100.0,
+        physics_hz: 1000.0,
+        input_limits: [vec![-3000.0, -0.5], vec![3000.0, 0.5]],
+        seed: 1,
+    };
+    let u0 = DVector::from_column_slice(&[100.0, 0.0]);
+    let mut ctl = ExecController::start(child, &hello, &u0, std::time::Duration::from_secs(30));
+    let x = DVector::from_column_slice(&[1.0, 0.1, 10.0, 0.0, 0.01, 0.0]);
+    let reference = agvlab::reference::Reference {
+        x: vec![x.clone()],
+        u: vec![u0.clone()],
+        dt_s: 0.01,
+    };
+    c.bench_function("exec/round trip per control step (python3 child)", |b| {
+        let mut k = 0usize;
+        b.iter(|| {
+            k += 1;
+            let ctx = ControlContext {
+                #[allow(clippy::cast_precision_loss)]
+                t_s: k as f64 * 0.01,
+                k,
+                dt_s: 0.01,
+                x_hat: &x,
+                covariance: None,
+                x_d: &x,
+                u_d: &u0,
+                reference: &reference,
+            };
+            let cmd = ctl.step(black_box(&ctx));
+            assert!(cmd.failure.is_none(), "{:?}", cmd.failure);
+            cmd
+        });
+    });
+    ctl.finish("completed");
 }
 
 /// A sweep on one worker and on two (the parallel speed-up; the ratio of the medians):
@@ -244,6 +311,7 @@ criterion_group!(
     riccati,
     controller_and_filter,
     truth_plant,
+    exec_protocol,
     sweep_parallel
 );
 criterion_main!(benches);

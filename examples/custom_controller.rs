@@ -169,12 +169,8 @@ impl Controller for LqrIntegral {
         self.int_along = (self.int_along + e_x * self.dt).clamp(-10.0, 10.0);
         let accel = 1.5 * (xd[2] - x[2]) - 0.5 * e_x - 0.1 * self.int_along;
         let torque = c.u_d[0] + self.params.mass_kg * self.params.wheel_radius_m * accel;
-        Command {
-            u: DVector::from_column_slice(&[torque, steer]),
-            diagnostics: vec![e_y, self.gain[(0, 0)]],
-            solve_time_s: None,
-            solve_failed: false,
-        }
+        Command::new(DVector::from_column_slice(&[torque, steer]))
+            .with_diagnostics(vec![e_y, self.gain[(0, 0)]])
     }
 
     fn diagnostic_names(&self) -> Vec<String> {

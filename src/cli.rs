@@ -99,9 +99,14 @@ pub enum Command {
         /// Vehicle file (default: `vehicles/<world vehicle>.toml`).
         #[arg(long)]
         vehicle: Option<PathBuf>,
-        /// Controller.
-        #[arg(long, value_enum, default_value_t = ControllerChoice::Hinf)]
-        controller: ControllerChoice,
+        /// Controller: hinf, hinf-literal, lqr, pure-pursuit, stanley, flatness, or
+        /// exec:CMD — an external controller speaking JSON lines on stdin/stdout (see
+        /// the README, "Bring your own controller").
+        #[arg(long, default_value = "hinf", value_parser = parse_controller)]
+        controller: ControllerArg,
+        /// Per-step answer timeout of an exec: controller, s.
+        #[arg(long, default_value_t = 10.0)]
+        exec_timeout_s: f64,
         /// Estimator.
         #[arg(long, value_enum, default_value_t = EstimatorChoice::HinfKf)]
         estimator: EstimatorChoice,
@@ -317,6 +322,35 @@ pub enum SweepAction {
     },
 }
 
+/// `--controller`: a built-in controller, or `exec:CMD`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ControllerArg {
+    /// The built-in choice (`hinf` for an exec controller: its tuning names the weights
+    /// nobody uses, and the scenario records the command).
+    pub choice: ControllerChoice,
+    /// The command of `exec:CMD`.
+    pub exec: Option<String>,
+}
+
+fn parse_controller(s: &str) -> Result<ControllerArg, String> {
+    if let Some(cmd) = s.strip_prefix("exec:") {
+        if cmd.trim().is_empty() {
+            return Err("exec: needs a command, e.g. exec:\"python3 ctl.py\"".to_owned());
+        }
+        return Ok(ControllerArg {
+            choice: ControllerChoice::Hinf,
+            exec: Some(cmd.to_owned()),
+        });
+    }
+    <ControllerChoice as ValueEnum>::from_str(s, false)
+        .map(|choice| ControllerArg { choice, exec: None })
+        .map_err(|_| {
+            format!(
+                "unknown controller {s:?} (hinf, hinf-literal, lqr, pure-pursuit, stanley, flatness, exec:CMD)"
+            )
+        })
+}
+
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     let bad = || format!("{s}: a shard is i/N with 0 <= i < N (e.g. 0/4)");
     let (i, n) = s.split_once('/').ok_or_else(bad)?;
@@ -451,6 +485,7 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
             plots,
             compensate,
             rerun,
+            exec_timeout_s,
         } => {
             let mut scenario = match resolved {
                 Some(path) => load_resolved(path, *seed)?,
@@ -459,7 +494,7 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
                     Scenario::load(
                         world,
                         vehicle.as_deref(),
-                        *controller,
+                        controller.choice,
                         *estimator,
                         *plant,
                         *seed,
@@ -468,6 +503,8 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
             };
             if resolved.is_none() {
                 scenario.run.compensate = *compensate == OnOff::On;
+                scenario.run.controller_exec.clone_from(&controller.exec);
+                scenario.run.exec_timeout_s = *exec_timeout_s;
             }
             let dir = out
                 .clone()
@@ -1182,11 +1219,13 @@ pub fn run_one_with(
         "max   X {:.4} m  Y {:.4} m  heading {:.5} rad",
         s.max_abs_error.x_m, s.max_abs_error.y_m, s.max_abs_error.heading_rad
     );
-    let _ = writeln!(
-        out,
-        "Riccati: {} solves, {} failures, max residual {:.1e}",
-        s.riccati.solves, s.riccati.failures, s.riccati.residual_max
-    );
+    if s.riccati.solves > 0 {
+        let _ = writeln!(
+            out,
+            "Riccati: {} solves, {} failures, max residual {:.1e}",
+            s.riccati.solves, s.riccati.failures, s.riccati.residual_max
+        );
+    }
     if let Some(b) = &s.hinf_bound {
         let _ = writeln!(
             out,

@@ -274,12 +274,7 @@ impl super::Controller for GeometricController {
         self.law.name()
     }
     fn step(&mut self, c: &super::ControlContext<'_>) -> super::Command {
-        super::Command {
-            u: GeometricController::step(self, c.x_hat, c.reference, c.k, c.dt_s).0,
-            diagnostics: Vec::new(),
-            solve_time_s: None,
-            solve_failed: false,
-        }
+        super::Command::new(GeometricController::step(self, c.x_hat, c.reference, c.k, c.dt_s).0)
     }
 }
 

@@ -471,6 +471,7 @@ impl<M: DynamicModel> super::Controller for HinfController<M> {
             diagnostics: vec![s.lyapunov_v, s.residual],
             solve_time_s: Some(s.solve_time_s),
             solve_failed: s.residual.is_nan(),
+            failure: None,
             u: s.u,
         }
     }

@@ -12,6 +12,7 @@
 //! Every path controller implements [`Controller`], the block the loop
 //! ([`crate::sim::run_blocks`]) holds: bring your own by implementing it.
 
+pub mod exec;
 pub mod flatness;
 pub mod geometric;
 pub mod hinf;
@@ -57,6 +58,30 @@ pub struct Command {
     /// back (e.g. to its last good gain). A second of consecutive failures classifies
     /// the run `riccati_infeasible`.
     pub solve_failed: bool,
+    /// The controller cannot go on (an external controller exited, answered garbage,
+    /// …): the run ends as `controller_failed` with this message, its files written.
+    pub failure: Option<String>,
+}
+
+impl Command {
+    /// The command `u`, with no diagnostics, no timing and no failure.
+    #[must_use]
+    pub fn new(u: DVector<f64>) -> Self {
+        Self {
+            u,
+            diagnostics: Vec::new(),
+            solve_time_s: None,
+            solve_failed: false,
+            failure: None,
+        }
+    }
+
+    /// With the values of [`Controller::diagnostic_names`].
+    #[must_use]
+    pub fn with_diagnostics(mut self, diagnostics: Vec<f64>) -> Self {
+        self.diagnostics = diagnostics;
+        self
+    }
 }
 
 /// A feedback controller: the block between the estimator and the actuators.
@@ -79,7 +104,7 @@ pub struct Command {
 ///     fn step(&mut self, c: &ControlContext<'_>) -> Command {
 ///         let mut u = c.u_d.clone();
 ///         u[1] -= 0.1 * (c.x_hat[1] - c.x_d[1]); // car: [torque, steer]
-///         Command { u, diagnostics: Vec::new(), solve_time_s: None, solve_failed: false }
+///         Command::new(u)
 ///     }
 /// }
 /// ```
@@ -107,6 +132,9 @@ pub trait Controller {
     fn riccati_stats(&self) -> Option<hinf::RiccatiStats> {
         None
     }
+    /// The run is over (`outcome`: its `kind`); an external controller is told and
+    /// stopped.
+    fn finish(&mut self, _outcome: &str) {}
 }
 
 /// Box limits on the inputs (saturation), in the model's input units.

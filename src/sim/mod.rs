@@ -20,6 +20,7 @@ use serde::Serialize;
 use nalgebra::DMatrix;
 
 use crate::actuators::Actuators;
+use crate::control::exec::{ExecController, Hello, Named};
 use crate::control::geometric::{GeometricController, LateralLaw, Platform};
 use crate::control::hinf::HinfController;
 use crate::control::{Command, ControlContext, Controller};
@@ -90,6 +91,14 @@ pub enum Outcome {
         /// Position error at that time, m.
         error_m: f64,
     },
+    /// The controller could not go on (an external controller exited, timed out or
+    /// answered garbage); the message names the step and what was wrong.
+    ControllerFailed {
+        /// Simulated time of the step, s.
+        t_s: f64,
+        /// What was wrong.
+        message: String,
+    },
     /// A panic inside the run: a bug in agvlab, never a property of the input. The
     /// rows up to the failing step are kept; `internal_error.txt` has the backtrace.
     InternalError {
@@ -113,6 +122,7 @@ impl Outcome {
             Self::RiccatiInfeasible { .. } => "riccati_infeasible",
             Self::EstimatorInconsistent { .. } => "estimator_inconsistent",
             Self::Diverged { .. } => "diverged",
+            Self::ControllerFailed { .. } => "controller_failed",
             Self::InternalError { .. } => "internal_error",
         }
     }
@@ -290,8 +300,14 @@ impl Blocks {
             ControllerChoice::Stanley => Some(LateralLaw::stanley()),
             _ => None,
         };
-        let controller: Box<dyn Controller> = match geometric {
-            Some(law) => {
+        let controller: Box<dyn Controller> = match (&scenario.run.controller_exec, geometric) {
+            (Some(command), _) => Box::new(ExecController::start(
+                command,
+                &hello(scenario, setup, "controller"),
+                u0,
+                std::time::Duration::from_secs_f64(scenario.run.exec_timeout_s.clamp(0.001, 1e6)),
+            )),
+            (None, Some(law)) => {
                 let platform = Platform::of(&setup.design).ok_or_else(|| {
                     ScenarioError::Unavailable(
                         "geometric baselines need a path-tracking design model".to_owned(),
@@ -299,7 +315,7 @@ impl Blocks {
                 })?;
                 Box::new(GeometricController::new(platform, law, Some(limits)))
             }
-            None => {
+            (None, None) => {
                 let mut c = HinfController::new(setup.design, scenario.tuning(), Some(limits))
                     .map_err(|e| ScenarioError::Unavailable(format!("controller tuning: {e}")))?;
                 c.reset(u0.clone());
@@ -323,6 +339,37 @@ impl Blocks {
             controller,
             estimator,
         })
+    }
+}
+
+/// The first message to an external block: what it controls or estimates.
+fn hello(scenario: &Scenario, setup: &Setup, role: &'static str) -> Hello {
+    let design = &setup.design;
+    let limits = scenario.limits();
+    let w = &scenario.world;
+    Hello {
+        kind: "hello",
+        protocol: crate::control::exec::PROTOCOL,
+        role,
+        vehicle_kind: scenario.vehicle.vehicle.kind.as_str().to_owned(),
+        vehicle: serde_json::to_value(&scenario.vehicle).unwrap_or_default(),
+        world: w.world.name.clone(),
+        states: design.state_names().iter().map(|n| Named::of(n)).collect(),
+        angle_states: design.angle_states().to_vec(),
+        inputs: design.input_names().iter().map(|n| Named::of(n)).collect(),
+        sensors: w
+            .sensors
+            .iter()
+            .enumerate()
+            .map(|(i, s)| format!("sensors[{i}]:{}", s.kind.as_str()))
+            .collect(),
+        control_hz: w.rates.control_hz,
+        physics_hz: w.rates.physics_hz,
+        input_limits: [
+            limits.lower.iter().copied().collect(),
+            limits.upper.iter().copied().collect(),
+        ],
+        seed: scenario.run.seed,
     }
 }
 
@@ -607,12 +654,7 @@ fn run_setup(
             let u_prev = actuators.applied().clone();
             let cmd = if ended.is_some() {
                 // A lost vehicle keeps the input it had.
-                Command {
-                    u: u_prev.clone(),
-                    diagnostics: vec![f64::NAN; n_diagnostics],
-                    solve_time_s: None,
-                    solve_failed: false,
-                }
+                Command::new(u_prev.clone()).with_diagnostics(vec![f64::NAN; n_diagnostics])
             } else {
                 let ctx = ControlContext {
                     t_s: t,
@@ -625,9 +667,21 @@ fn run_setup(
                     reference: &setup.reference,
                 };
                 let cmd = controller.step(&ctx);
-                let u = actuators.apply(&cmd.u, dt).clone();
-                controller.set_applied_input(&u);
-                Command { u, ..cmd }
+                if let Some(message) = &cmd.failure {
+                    // A controller that cannot go on: the input stays as it was.
+                    ended = Some(Outcome::ControllerFailed {
+                        t_s: t,
+                        message: message.clone(),
+                    });
+                    Command {
+                        u: u_prev.clone(),
+                        ..cmd
+                    }
+                } else {
+                    let u = actuators.apply(&cmd.u, dt).clone();
+                    controller.set_applied_input(&u);
+                    Command { u, ..cmd }
+                }
             };
             solve_times.extend(cmd.solve_time_s);
             judge.control(t, &cmd);
@@ -682,6 +736,7 @@ fn run_setup(
         };
     }
     let outcome = judge.verdict(outcome);
+    controller.finish(outcome.kind());
     let names = |v: &[&str]| v.iter().map(|s| (*s).to_owned()).collect::<Vec<_>>();
     let state_names = names(design.state_names());
     let input_names = names(design.input_names());

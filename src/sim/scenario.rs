@@ -103,7 +103,7 @@ impl PlantChoice {
 }
 
 /// The run's choices besides the files.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Choices {
     /// Controller.
     pub controller: ControllerChoice,
@@ -116,6 +116,17 @@ pub struct Choices {
     /// Flatness control: subtract the observer's disturbance estimate (`--compensate`).
     #[serde(default = "yes")]
     pub compensate: bool,
+    /// An external controller: the shell command of `--controller exec:CMD` (it
+    /// replaces the built-in controller; see `control::exec`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller_exec: Option<String>,
+    /// Per-step answer timeout of an external controller, s.
+    #[serde(default = "default_exec_timeout")]
+    pub exec_timeout_s: f64,
+}
+
+fn default_exec_timeout() -> f64 {
+    10.0
 }
 
 fn yes() -> bool {
@@ -216,6 +227,8 @@ impl Scenario {
                 plant,
                 seed,
                 compensate: true,
+                controller_exec: None,
+                exec_timeout_s: default_exec_timeout(),
             },
             vehicle_file: vehicle_path.display().to_string(),
             world_file: world_path.display().to_string(),

@@ -99,7 +99,7 @@ pub struct Case {
     /// Index of the world in `[sweep] worlds`.
     pub world: usize,
     /// The controller.
-    pub controller: ControllerChoice,
+    pub controller: spec::SweepController,
     /// Index of the parameter point within the world (axis points, then samples).
     pub point: usize,
     /// The parameters set (empty: the world as is).
@@ -212,9 +212,10 @@ pub struct Sweep {
 }
 
 /// Whether `controller` applies to a world: flatness needs velocity setpoints (and the
-/// car); the path controllers run everywhere.
-fn applies(controller: ControllerChoice, world: &Scenario) -> bool {
-    if controller == ControllerChoice::Flatness {
+/// car); the path controllers (an external one too) run everywhere, a velocity world
+/// giving them its path reference.
+fn applies(controller: &spec::SweepController, world: &Scenario) -> bool {
+    if controller.exec().is_none() && controller.choice() == ControllerChoice::Flatness {
         world.world.reference.path == PathKind::Velocity
             && world.vehicle.vehicle.kind == crate::spec::vehicle::VehicleKind::Car
     } else {
@@ -310,7 +311,7 @@ impl Sweep {
             if points.is_empty() {
                 points.push(BTreeMap::new());
             }
-            for &controller in &self.spec.sweep.controllers {
+            for controller in &self.spec.sweep.controllers {
                 if !applies(controller, world) {
                     continue;
                 }
@@ -319,7 +320,7 @@ impl Sweep {
                     cases.push(Case {
                         index: cases.len(),
                         world: wi,
-                        controller,
+                        controller: controller.clone(),
                         point: pi,
                         params: params.clone(),
                         seed: derive_seed(self.spec.sweep.seed, stream),
@@ -358,8 +359,9 @@ impl Sweep {
     #[must_use]
     pub fn scenario(&self, case: &Case) -> Scenario {
         let mut s = self.worlds[case.world].clone();
-        s.run.controller = case.controller;
-        s.run.estimator = estimator_for(case.controller);
+        s.run.controller = case.controller.choice();
+        s.run.estimator = estimator_for(case.controller.choice());
+        s.run.controller_exec = case.controller.exec().map(str::to_owned);
         s.run.seed = case.seed;
         if let Some(d) = self.spec.sweep.duration_s {
             s.world.world.duration_s = d.min(s.world.world.duration_s);
@@ -488,7 +490,7 @@ fn read_record_of(out: &Path, case: &Case, fingerprint: &str) -> Option<CaseReco
         .iter()
         .map(|(p, v)| (p.name().to_owned(), *v))
         .collect();
-    (r.controller == case.controller.as_str() && r.seed == case.seed && r.params == params)
+    (r.controller == case.controller.name() && r.seed == case.seed && r.params == params)
         .then_some(r)
 }
 
@@ -515,7 +517,7 @@ pub fn run_case(
         fingerprint: sweep.fingerprint.clone(),
         world: scenario.world.world.name.clone(),
         vehicle_kind: scenario.vehicle.vehicle.kind.as_str().to_owned(),
-        controller: case.controller.as_str().to_owned(),
+        controller: case.controller.name(),
         estimator: scenario.run.estimator.as_str().to_owned(),
         seed: case.seed,
         params: case
@@ -532,7 +534,7 @@ pub fn run_case(
     // A panic is a bug: catch it so the sweep goes on, and classify it (the loops
     // catch panics in a step themselves; this catches the rest).
     let ran = crate::sim::guard::catch(|| {
-        if case.controller == ControllerChoice::Flatness {
+        if case.controller.choice() == ControllerChoice::Flatness {
             velocity::run(&scenario).map(|r| Ran::Velocity(Box::new(r)))
         } else {
             sim::run(&scenario).map(|r| Ran::Path(Box::new(r)))

@@ -252,6 +252,66 @@ impl Parameter {
     }
 }
 
+/// A controller of a sweep: a built-in one by name, or an external one, `exec:CMD`
+/// (the command runs in the sweep file's working directory, one child per case).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum SweepController {
+    /// `hinf`, `lqr`, `stanley`, …
+    Builtin(ControllerChoice),
+    /// `exec:CMD`.
+    Exec(String),
+}
+
+impl SweepController {
+    /// The name in `cases.csv` and the summary (`hinf`, `exec:python3 ctl.py`).
+    #[must_use]
+    pub fn name(&self) -> String {
+        match self {
+            Self::Builtin(c) => c.as_str().to_owned(),
+            Self::Exec(cmd) => format!("exec:{cmd}"),
+        }
+    }
+
+    /// The built-in choice (an external controller runs in its place with the H∞
+    /// choice's files: the scenario records its command).
+    #[must_use]
+    pub fn choice(&self) -> ControllerChoice {
+        match self {
+            Self::Builtin(c) => *c,
+            Self::Exec(_) => ControllerChoice::Hinf,
+        }
+    }
+
+    /// The command of an external controller.
+    #[must_use]
+    pub fn exec(&self) -> Option<&str> {
+        match self {
+            Self::Builtin(_) => None,
+            Self::Exec(cmd) => Some(cmd),
+        }
+    }
+}
+
+impl Serialize for SweepController {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for SweepController {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(d)?;
+        if let Some(cmd) = text.strip_prefix("exec:") {
+            if cmd.trim().is_empty() {
+                return Err(serde::de::Error::custom("exec: needs a command"));
+            }
+            return Ok(Self::Exec(cmd.to_owned()));
+        }
+        ControllerChoice::deserialize(serde::de::value::StrDeserializer::<D::Error>::new(&text))
+            .map(Self::Builtin)
+    }
+}
+
 /// The Markdown table of the sweep parameters, their ranges and the file keys they
 /// edit (README).
 #[must_use]
@@ -290,8 +350,8 @@ pub struct SweepHeader {
     /// Worlds: names in `worlds/` or paths relative to the sweep file.
     pub worlds: Vec<String>,
     /// Controllers (`flatness` runs on velocity worlds only, with `dfkf`; the others
-    /// with the H∞ Kalman filter).
-    pub controllers: Vec<ControllerChoice>,
+    /// with the H∞ Kalman filter): built-in names, or `exec:CMD` (a path controller).
+    pub controllers: Vec<SweepController>,
     /// Cut every world to this duration, s.
     #[serde(default)]
     pub duration_s: Option<f64>,
