@@ -104,12 +104,13 @@ pub enum Command {
         /// the README, "Bring your own controller").
         #[arg(long, default_value = "hinf", value_parser = parse_controller)]
         controller: ControllerArg,
-        /// Per-step answer timeout of an exec: controller, s.
+        /// Per-step answer timeout of an exec: controller or estimator, s.
         #[arg(long, default_value_t = 10.0)]
         exec_timeout_s: f64,
-        /// Estimator.
-        #[arg(long, value_enum, default_value_t = EstimatorChoice::HinfKf)]
-        estimator: EstimatorChoice,
+        /// Estimator: hinf-kf, ekf, truth, dfkf, or exec:CMD — an external estimator
+        /// speaking JSON lines (see the README, "Bring your own controller").
+        #[arg(long, default_value = "hinf-kf", value_parser = parse_estimator)]
+        estimator: EstimatorArg,
         /// Truth plant.
         #[arg(long, value_enum, default_value_t = PlantChoice::Rapier)]
         plant: PlantChoice,
@@ -351,6 +352,30 @@ fn parse_controller(s: &str) -> Result<ControllerArg, String> {
         })
 }
 
+/// `--estimator`: a built-in estimator, or `exec:CMD`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct EstimatorArg {
+    /// The built-in choice (`hinf-kf` for an exec estimator).
+    pub choice: EstimatorChoice,
+    /// The command of `exec:CMD`.
+    pub exec: Option<String>,
+}
+
+fn parse_estimator(s: &str) -> Result<EstimatorArg, String> {
+    if let Some(cmd) = s.strip_prefix("exec:") {
+        if cmd.trim().is_empty() {
+            return Err("exec: needs a command, e.g. exec:\"python3 kf.py\"".to_owned());
+        }
+        return Ok(EstimatorArg {
+            choice: EstimatorChoice::HinfKf,
+            exec: Some(cmd.to_owned()),
+        });
+    }
+    <EstimatorChoice as ValueEnum>::from_str(s, false)
+        .map(|choice| EstimatorArg { choice, exec: None })
+        .map_err(|_| format!("unknown estimator {s:?} (hinf-kf, ekf, truth, dfkf, exec:CMD)"))
+}
+
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     let bad = || format!("{s}: a shard is i/N with 0 <= i < N (e.g. 0/4)");
     let (i, n) = s.split_once('/').ok_or_else(bad)?;
@@ -495,7 +520,7 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
                         world,
                         vehicle.as_deref(),
                         controller.choice,
-                        *estimator,
+                        estimator.choice,
                         *plant,
                         *seed,
                     )?
@@ -504,6 +529,7 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
             if resolved.is_none() {
                 scenario.run.compensate = *compensate == OnOff::On;
                 scenario.run.controller_exec.clone_from(&controller.exec);
+                scenario.run.estimator_exec.clone_from(&estimator.exec);
                 scenario.run.exec_timeout_s = *exec_timeout_s;
             }
             let dir = out

@@ -204,3 +204,92 @@ fn a_sweep_runs_an_external_controller_beside_the_built_in_ones() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+fn run_with(args: &[&str], out: &Path) -> (i32, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_agvlab"))
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .current_dir(root())
+        .output()
+        .expect("runs");
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn an_external_estimator_runs_beside_a_built_in_or_an_external_controller() {
+    let out = temp("estimator");
+    // H∞ with the Python observer, on the Rapier car.
+    let (code, err) = run_with(
+        &[
+            "run",
+            "car_path_3",
+            "--estimator",
+            "exec:python3 examples/estimators/luenberger.py",
+        ],
+        &out,
+    );
+    assert_eq!(code, 0, "{err}");
+    let s = summary(&out);
+    assert_eq!(s["estimator"], "luenberger.py", "{s}");
+    let (x, y) = (
+        s["rmse"]["x_m"].as_f64().expect("x"),
+        s["rmse"]["y_m"].as_f64().expect("y"),
+    );
+    eprintln!("hinf + luenberger.py on car_path_3 (Rapier): RMSE X {x:.4} m, Y {y:.4} m");
+    assert!(x < 0.1 && y < 0.1, "{s}");
+    // Both blocks in Python.
+    let both = temp("both");
+    let (code, err) = run_with(
+        &[
+            "run",
+            "car_path_3",
+            "--plant",
+            "model",
+            "--controller",
+            "exec:python3 examples/controllers/pd_steer.py",
+            "--estimator",
+            "exec:python3 examples/estimators/luenberger.py",
+        ],
+        &both,
+    );
+    assert_eq!(code, 0, "{err}");
+    let s = summary(&both);
+    assert_eq!(
+        (s["controller"].as_str(), s["estimator"].as_str()),
+        (Some("pd-steer.py"), Some("luenberger.py"))
+    );
+    // Failures: an estimator that exits, one that answers the wrong length.
+    let dir = temp("estimator-failures");
+    let script = dir.join("short.sh");
+    std::fs::write(
+        &script,
+        "read l; echo '{\"type\": \"ready\"}'; read l; echo '{\"x_hat\": [1.0]}'; read l\n",
+    )
+    .expect("script");
+    for (what, cmd, fragment) in [
+        ("exits", "exec:true".to_owned(), "at the hello"),
+        (
+            "short",
+            format!("exec:sh {}", script.display()),
+            "\"x_hat\" has 1 entries, not 6",
+        ),
+    ] {
+        let o = dir.join(what);
+        let (code, err) = run_with(
+            &["run", "car_path_3", "--plant", "model", "--estimator", &cmd],
+            &o,
+        );
+        assert_eq!(code, 3, "{what}: {err}");
+        let s = summary(&o);
+        assert_eq!(s["outcome"]["kind"], "estimator_failed", "{what}: {s}");
+        let m = s["outcome"]["message"].as_str().unwrap_or_default();
+        assert!(m.contains(fragment), "{what}: {m}");
+    }
+    for d in [out, both, dir] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

@@ -116,7 +116,7 @@ struct Step<'a> {
 /// A child process whose stdin and stdout are one end of a Unix socket pair: the
 /// parent reads answers with a timeout on its own thread (no reader thread, one
 /// context switch less per step than pipes).
-struct Pipe {
+pub(crate) struct Pipe {
     child: Child,
     writer: UnixStream,
     reader: BufReader<UnixStream>,
@@ -125,7 +125,7 @@ struct Pipe {
 }
 
 impl Pipe {
-    fn start(command: &str, timeout: Duration) -> Result<Self, String> {
+    pub(crate) fn start(command: &str, timeout: Duration) -> Result<Self, String> {
         let io = |e: std::io::Error| format!("cannot start `{command}`: {e}");
         let (parent, child_end) = UnixStream::pair().map_err(io)?;
         let child_in = child_end.try_clone().map_err(io)?;
@@ -151,7 +151,7 @@ impl Pipe {
         })
     }
 
-    fn send(&mut self, value: &impl Serialize) -> Result<(), String> {
+    pub(crate) fn send(&mut self, value: &impl Serialize) -> Result<(), String> {
         let mut line = serde_json::to_string(value).map_err(|e| e.to_string())?;
         line.push('\n');
         self.writer
@@ -170,7 +170,7 @@ impl Pipe {
         "the child is still running".to_owned()
     }
 
-    fn receive(&mut self) -> Result<serde_json::Value, String> {
+    pub(crate) fn receive(&mut self) -> Result<serde_json::Value, String> {
         let mut line = String::new();
         match self.reader.read_line(&mut line) {
             Ok(0) => return Err(format!("the child closed its stdout ({})", self.exited())),
@@ -218,7 +218,11 @@ impl Drop for Pipe {
     }
 }
 
-fn numbers(v: &serde_json::Value, what: &str, len: Option<usize>) -> Result<Vec<f64>, String> {
+pub(crate) fn numbers(
+    v: &serde_json::Value,
+    what: &str,
+    len: Option<usize>,
+) -> Result<Vec<f64>, String> {
     let a = v
         .as_array()
         .ok_or_else(|| format!("\"{what}\" is not an array of numbers: {v}"))?;

@@ -15,6 +15,7 @@
 //! ([`crate::sim::run_blocks`]) holds: bring your own by implementing it.
 
 pub mod dfkf;
+pub mod exec;
 pub mod hinf_kf;
 pub mod measurement;
 pub mod observability;
@@ -91,6 +92,14 @@ pub trait Estimator {
     fn counters(&self) -> Vec<(&'static str, u64)> {
         Vec::new()
     }
+    /// The estimator cannot go on (an external estimator exited, answered garbage, …):
+    /// the loop ends the run as `estimator_failed` with this message.
+    fn failure(&self) -> Option<String> {
+        None
+    }
+    /// The run is over (`outcome`: its `kind`); an external estimator is told and
+    /// stopped.
+    fn finish(&mut self, _outcome: &str) {}
     /// Whether this estimator is fed the true design state ([`Source::FullState`])
     /// instead of the world's sensors: perfect feedback, for diagnosis only.
     fn wants_full_state(&self) -> bool {

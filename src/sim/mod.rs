@@ -24,6 +24,7 @@ use crate::control::exec::{ExecController, Hello, Named};
 use crate::control::geometric::{GeometricController, LateralLaw, Platform};
 use crate::control::hinf::HinfController;
 use crate::control::{Command, ControlContext, Controller};
+use crate::estimate::exec::ExecEstimator;
 use crate::estimate::hinf_kf::HinfKalmanFilter;
 use crate::estimate::measurement::LinearMeasurement;
 use crate::estimate::{Estimator, FullState, Measurement, Source};
@@ -99,6 +100,14 @@ pub enum Outcome {
         /// What was wrong.
         message: String,
     },
+    /// The estimator could not go on (an external estimator exited, timed out or
+    /// answered garbage); the message names the step and what was wrong.
+    EstimatorFailed {
+        /// Simulated time of the step, s.
+        t_s: f64,
+        /// What was wrong.
+        message: String,
+    },
     /// A panic inside the run: a bug in agvlab, never a property of the input. The
     /// rows up to the failing step are kept; `internal_error.txt` has the backtrace.
     InternalError {
@@ -123,6 +132,7 @@ impl Outcome {
             Self::EstimatorInconsistent { .. } => "estimator_inconsistent",
             Self::Diverged { .. } => "diverged",
             Self::ControllerFailed { .. } => "controller_failed",
+            Self::EstimatorFailed { .. } => "estimator_failed",
             Self::InternalError { .. } => "internal_error",
         }
     }
@@ -322,19 +332,33 @@ impl Blocks {
                 Box::new(c)
             }
         };
-        let estimator: Box<dyn Estimator> = match scenario.run.estimator {
-            EstimatorChoice::Truth => Box::new(FullState::new(setup.x0_design())),
-            EstimatorChoice::Dfkf => {
-                return Err(ScenarioError::Unavailable(
-                    "the dfkf observer runs in the velocity loop (--controller flatness)"
-                        .to_owned(),
-                ));
-            }
-            EstimatorChoice::HinfKf | EstimatorChoice::Ekf => Box::new(
-                HinfKalmanFilter::new(setup.design, setup.x0_design(), scenario.filter_config())
+        let estimator: Box<dyn Estimator> =
+            match (&scenario.run.estimator_exec, scenario.run.estimator) {
+                (Some(command), _) => Box::new(ExecEstimator::start(
+                    command,
+                    &hello(scenario, setup, "estimator"),
+                    &setup.x0_design(),
+                    1.0 / scenario.world.rates.control_hz,
+                    std::time::Duration::from_secs_f64(
+                        scenario.run.exec_timeout_s.clamp(0.001, 1e6),
+                    ),
+                )),
+                (None, EstimatorChoice::Truth) => Box::new(FullState::new(setup.x0_design())),
+                (None, EstimatorChoice::Dfkf) => {
+                    return Err(ScenarioError::Unavailable(
+                        "the dfkf observer runs in the velocity loop (--controller flatness)"
+                            .to_owned(),
+                    ));
+                }
+                (None, EstimatorChoice::HinfKf | EstimatorChoice::Ekf) => Box::new(
+                    HinfKalmanFilter::new(
+                        setup.design,
+                        setup.x0_design(),
+                        scenario.filter_config(),
+                    )
                     .with_label(scenario.run.estimator.as_str()),
-            ),
-        };
+                ),
+            };
         Ok(Self {
             controller,
             estimator,
@@ -635,6 +659,10 @@ fn run_setup(
                 metrics.record_gap(&gap);
             }
             measurements.correct(estimator.as_mut(), k, plant.truth(), &truth);
+            if let Some(message) = estimator.failure() {
+                outcome = Outcome::EstimatorFailed { t_s: t, message };
+                break;
+            }
             let x_hat = estimator.estimate().clone();
             let est_err = state_difference(&x_hat, &truth, angles);
             judge.estimate(t, &est_err, estimator.covariance());
@@ -737,6 +765,7 @@ fn run_setup(
     }
     let outcome = judge.verdict(outcome);
     controller.finish(outcome.kind());
+    estimator.finish(outcome.kind());
     let names = |v: &[&str]| v.iter().map(|s| (*s).to_owned()).collect::<Vec<_>>();
     let state_names = names(design.state_names());
     let input_names = names(design.input_names());

@@ -120,7 +120,10 @@ pub struct Choices {
     /// replaces the built-in controller; see `control::exec`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub controller_exec: Option<String>,
-    /// Per-step answer timeout of an external controller, s.
+    /// An external estimator: the shell command of `--estimator exec:CMD`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator_exec: Option<String>,
+    /// Per-step answer timeout of an external controller or estimator, s.
     #[serde(default = "default_exec_timeout")]
     pub exec_timeout_s: f64,
 }
@@ -228,6 +231,7 @@ impl Scenario {
                 seed,
                 compensate: true,
                 controller_exec: None,
+                estimator_exec: None,
                 exec_timeout_s: default_exec_timeout(),
             },
             vehicle_file: vehicle_path.display().to_string(),
