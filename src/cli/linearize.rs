@@ -1,0 +1,127 @@
+//! `agvlab linearize`: one linearization, its Riccati solution and gain as JSON.
+
+use super::*;
+
+pub(super) fn json_matrix(m: &DMatrix<f64>) -> serde_json::Value {
+    serde_json::Value::Array(
+        (0..m.nrows())
+            .map(|i| {
+                serde_json::Value::Array(
+                    (0..m.ncols())
+                        .map(|j| serde_json::json!(m[(i, j)]))
+                        .collect(),
+                )
+            })
+            .collect(),
+    )
+}
+
+pub(super) fn linearize(
+    vehicle: &Path,
+    state: &[f64],
+    input: &[f64],
+    rho: Option<f64>,
+    r: Option<f64>,
+    form: Option<FormChoice>,
+) -> Result<String, CliError> {
+    let vehicle =
+        &spec::resolve(spec::params::FileKind::Vehicle, vehicle).map_err(ScenarioError::from)?;
+    let spec = VehicleSpec::load(vehicle).map_err(ScenarioError::from)?;
+    let mut spec = spec;
+    if let Some(f) = form {
+        spec.model.form = match f {
+            FormChoice::Full => crate::spec::vehicle::FormName::Full,
+            FormChoice::Affine => crate::spec::vehicle::FormName::Affine,
+        };
+    }
+    let model = match spec.vehicle.kind {
+        crate::spec::vehicle::VehicleKind::Car => {
+            crate::model::any::AnyModel::Car(CarModel::new(spec.car_params(), spec.form()))
+        }
+        crate::spec::vehicle::VehicleKind::Ws4 => {
+            crate::model::any::AnyModel::Ws4(Ws4Model::new(spec.ws4_params(), spec.form()))
+        }
+        crate::spec::vehicle::VehicleKind::TruckTrailer => {
+            crate::model::any::AnyModel::TrailerAxle(TrailerAxleModel {
+                params: spec.truck_params(),
+            })
+        }
+    };
+    let (n, m) = (model.nx(), model.nu());
+    if state.len() != n || state.iter().any(|v| !v.is_finite()) {
+        return Err(CliError::Input {
+            what: "--state",
+            value: format!("{state:?}"),
+            why: "needs one finite number per design state (see the vehicle's model)",
+        });
+    }
+    if input.len() != m || input.iter().any(|v| !v.is_finite()) {
+        return Err(CliError::Input {
+            what: "--input",
+            value: format!("{input:?}"),
+            why: "needs one finite number per input",
+        });
+    }
+    let mut tuning = spec.tuning();
+    if let Some(rho) = rho {
+        if !(rho > 0.0) {
+            return Err(CliError::Input {
+                what: "--rho",
+                value: rho.to_string(),
+                why: "must be > 0 (inf for LQR)",
+            });
+        }
+        tuning.rho = rho;
+    }
+    if let Some(r) = r {
+        if !(r.is_finite() && r > 0.0) {
+            return Err(CliError::Input {
+                what: "--r",
+                value: r.to_string(),
+                why: "must be a finite number > 0",
+            });
+        }
+        tuning.r = r;
+    }
+    let x = DVector::from_column_slice(state);
+    let u = DVector::from_column_slice(input);
+    let j = model.jacobians(&x, &u);
+    let problem = tuning.care_problem(j.a.clone(), j.b.clone());
+    let rdiag: Vec<f64> = problem.r.diagonal().iter().copied().collect();
+    let rho_json = if tuning.rho.is_finite() {
+        serde_json::json!(tuning.rho)
+    } else {
+        serde_json::json!("inf")
+    };
+    match crate::math::riccati::solve_care(&problem, &CareOptions::default(), None) {
+        Ok(sol) => {
+            let mut k = j.b.transpose() * &sol.p;
+            for (i, mut row) in k.row_iter_mut().enumerate() {
+                row /= rdiag[i];
+            }
+            let eig = linalg::eigenvalues(&(&j.a - &j.b * &k)).unwrap_or_default();
+            let v = serde_json::json!({
+                "states": model.state_names(),
+                "inputs": model.input_names(),
+                "A": json_matrix(&j.a),
+                "B": json_matrix(&j.b),
+                "Q": json_matrix(&problem.q),
+                "L": json_matrix(&problem.l),
+                "r": tuning.r,
+                "r_weights": tuning.r_weights,
+                "rho": rho_json,
+                "P": json_matrix(&sol.p),
+                "K": json_matrix(&k),
+                "residual": sol.residual,
+                "closed_loop_eigenvalues": eig.iter().map(|z| serde_json::json!([z.re, z.im])).collect::<Vec<_>>(),
+            });
+            Ok(format!(
+                "{}\n",
+                serde_json::to_string_pretty(&v).unwrap_or_default()
+            ))
+        }
+        Err(e) => Err(CliError::NoSolution {
+            json: serde_json::json!({ "error": e.to_string(), "rho": rho_json }).to_string(),
+        }),
+    }
+}

@@ -1,0 +1,267 @@
+//! `agvlab run`: one scenario, its outputs and report, behind the panic boundary.
+
+use super::*;
+
+/// Runs a scenario, writes its outputs, returns the printed report.
+///
+/// # Errors
+/// [`CliError`].
+pub fn run_one(scenario: &Scenario, dir: &Path) -> Result<String, CliError> {
+    run_one_with(scenario, dir, &RerunArgs::default(), false)
+}
+
+/// Runs `scenario`, recording it to the rerun sink if one is given; writes its outputs
+/// into `dir` (then the recording, then the figures if `plots`).
+///
+/// # Errors
+/// [`CliError`]: bad scenario, unwritable outputs, a sink that cannot be opened.
+pub fn execute(
+    scenario: &Scenario,
+    dir: &Path,
+    sink: Option<Sink>,
+    poses_hz: f64,
+    plots: bool,
+) -> Result<sim::RunResult, CliError> {
+    let result = match sink {
+        None => {
+            let r = sim::run(scenario)?;
+            output::write_run(dir, scenario, &r)?;
+            r
+        }
+        Some(sink) => {
+            let rec = telemetry::open(&sink, &recording_name(scenario, dir))?;
+            let mut recorder = RerunRecorder::new(rec, scenario, poses_hz)?;
+            let r = sim::run_observed(scenario, &mut recorder)?;
+            output::write_run(dir, scenario, &r)?;
+            recorder.finish(&r)?;
+            r
+        }
+    };
+    if plots {
+        telemetry::plots::plot_run(dir)?;
+    }
+    Ok(result)
+}
+
+/// The recording's name: the output directory's, else the world's.
+pub(super) fn recording_name(scenario: &Scenario, dir: &Path) -> String {
+    dir.file_name().map_or_else(
+        || scenario.world.world.name.clone(),
+        |n| n.to_string_lossy().into_owned(),
+    )
+}
+
+/// Runs a velocity scenario (flatness + DFKF), writes its outputs into `dir` (and to
+/// the rerun `sink`, poses at `poses_hz`), and returns the report.
+///
+/// # Errors
+/// [`CliError`]; an incomplete run is [`CliError::Incomplete`] after its files are
+/// written.
+pub fn run_velocity(
+    scenario: &Scenario,
+    dir: &Path,
+    sink: Option<Sink>,
+    poses_hz: f64,
+) -> Result<String, CliError> {
+    let r = match sink {
+        None => {
+            let r = sim::velocity::run(scenario)?;
+            sim::velocity::write(dir, scenario, &r)?;
+            r
+        }
+        Some(sink) => {
+            let rec = telemetry::open(&sink, &recording_name(scenario, dir))?;
+            let mut recorder = RerunRecorder::new(rec, scenario, poses_hz)?;
+            let r = sim::velocity::run_observed(scenario, &mut recorder)?;
+            sim::velocity::write(dir, scenario, &r)?;
+            recorder.finish_velocity(&r)?;
+            r
+        }
+    };
+    let s = &r.summary;
+    if s.outcome != Outcome::Completed {
+        return Err(incomplete(scenario, &s.outcome, dir));
+    }
+    let nan = DisturbancePairView::default();
+    let (rms, err) = (
+        s.disturbance_rms.map_or(nan, DisturbancePairView::from),
+        s.disturbance_rmse.map_or(nan, DisturbancePairView::from),
+    );
+    Ok(format!(
+        "{} / {} / flatness + dfkf / compensate {} / plant {} / seed {}\n\
+         RMSE  V_x {:.4} m/s  V_y {:.4} m/s  r {:.5} rad/s\n\
+         disturbance f_a: RMS {:.4}, estimation RMSE {:.4} ({:.1} %)\n\
+         disturbance f_b: RMS {:.1}, estimation RMSE {:.1} ({:.1} %)\n\
+         outputs in {} ({:.2} s wall)\n",
+        s.world,
+        s.vehicle,
+        if s.compensate { "on" } else { "off" },
+        s.plant,
+        s.seed,
+        s.rmse.vx_mps,
+        s.rmse.vy_mps,
+        s.rmse.yaw_rate_radps,
+        rms.f_a,
+        err.f_a,
+        100.0 * err.f_a / rms.f_a,
+        rms.f_b,
+        err.f_b,
+        100.0 * err.f_b / rms.f_b,
+        dir.display(),
+        r.wall_s
+    ))
+}
+
+/// The disturbance figures for printing (NaN when the run was too short to have them).
+#[derive(Clone, Copy)]
+struct DisturbancePairView {
+    f_a: f64,
+    f_b: f64,
+}
+
+impl Default for DisturbancePairView {
+    fn default() -> Self {
+        Self {
+            f_a: f64::NAN,
+            f_b: f64::NAN,
+        }
+    }
+}
+
+impl From<sim::velocity::DisturbancePair> for DisturbancePairView {
+    fn from(p: sim::velocity::DisturbancePair) -> Self {
+        Self {
+            f_a: p.f_a,
+            f_b: p.f_b,
+        }
+    }
+}
+
+/// [`run_one`] with rerun sinks and figures.
+///
+/// # Errors
+/// As [`run_one`], and [`CliError::Telemetry`].
+pub fn run_one_with(
+    scenario: &Scenario,
+    dir: &Path,
+    rerun: &RerunArgs,
+    plots: bool,
+) -> Result<String, CliError> {
+    let result = execute(scenario, dir, rerun.sink(None), rerun.rerun_hz, plots)?;
+    let s = &result.summary;
+    if s.outcome != Outcome::Completed {
+        return Err(incomplete(scenario, &s.outcome, dir));
+    }
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{} / {} / {} / {} / plant {} / seed {}",
+        s.world, s.vehicle, s.controller, s.estimator, s.plant, s.seed
+    );
+    let _ = writeln!(
+        out,
+        "RMSE  X {:.4} m  Y {:.4} m  heading {:.5} rad{}",
+        s.rmse.x_m,
+        s.rmse.y_m,
+        s.rmse.heading_rad,
+        s.rmse
+            .hitch_rad
+            .map_or_else(String::new, |h| format!("  hitch {h:.5} rad"))
+    );
+    let _ = writeln!(
+        out,
+        "max   X {:.4} m  Y {:.4} m  heading {:.5} rad",
+        s.max_abs_error.x_m, s.max_abs_error.y_m, s.max_abs_error.heading_rad
+    );
+    if s.riccati.solves > 0 {
+        let _ = writeln!(
+            out,
+            "Riccati: {} solves, {} failures, max residual {:.1e}",
+            s.riccati.solves, s.riccati.failures, s.riccati.residual_max
+        );
+    }
+    if let Some(b) = &s.hinf_bound {
+        let _ = writeln!(
+            out,
+            "H-inf inequality (8.63): {:.4e} <= {:.4e}: {}",
+            b.lhs,
+            b.rhs,
+            if b.holds { "holds" } else { "VIOLATED" }
+        );
+    }
+    let _ = writeln!(
+        out,
+        "outputs in {} ({:.2} s wall)",
+        dir.display(),
+        result.timing.wall_s
+    );
+    Ok(out)
+}
+
+/// One line naming a scenario: world, files, choices and seed.
+pub(super) fn scenario_label(s: &Scenario) -> String {
+    format!(
+        "{} (world {}, vehicle {}, {} / {}, plant {}, seed {})",
+        s.world.world.name,
+        s.world_file,
+        s.vehicle_file,
+        s.run.controller.as_str(),
+        s.run.estimator.as_str(),
+        s.run.plant.as_str(),
+        s.run.seed
+    )
+}
+
+/// The error of a run that did not complete: `internal_error` (exit 4) or an early end
+/// (exit 3).
+pub(super) fn incomplete(scenario: &Scenario, outcome: &Outcome, dir: &Path) -> CliError {
+    match outcome {
+        Outcome::InternalError { t_s, message } => CliError::Internal {
+            scenario: format!("{} at t = {t_s} s", scenario_label(scenario)),
+            message: message.clone(),
+            dir: dir.display().to_string(),
+        },
+        o => CliError::Incomplete {
+            outcome: format!("{o:?}"),
+            dir: dir.display().to_string(),
+        },
+    }
+}
+
+/// Runs `f` (one scenario's run and outputs) behind the panic boundary: a panic
+/// outside the loop's own boundary (setting up, writing) still gives the files that can
+/// be written and [`CliError::Internal`].
+pub(super) fn guarded(
+    scenario: &Scenario,
+    dir: &Path,
+    f: impl FnOnce() -> Result<String, CliError>,
+) -> Result<String, CliError> {
+    for w in scenario.warnings() {
+        eprintln!("agvlab: warning: {w}");
+    }
+    match sim::guard::catch(f) {
+        Ok(r) => r,
+        Err(caught) => {
+            let _ = output::write_internal_error(dir, scenario, &caught);
+            Err(CliError::Internal {
+                scenario: scenario_label(scenario),
+                message: caught.message,
+                dir: dir.display().to_string(),
+            })
+        }
+    }
+}
+
+/// Loads a `scenario.resolved.toml`, revalidating its vehicle and world.
+pub(super) fn load_resolved(path: &Path, seed: Option<u64>) -> Result<Scenario, CliError> {
+    let text = spec::read(path).map_err(ScenarioError::from)?;
+    let mut scenario: Scenario = spec::parse(path, &text).map_err(ScenarioError::from)?;
+    let vtext = toml::to_string(&scenario.vehicle).unwrap_or_default();
+    VehicleSpec::from_text(path, &vtext).map_err(ScenarioError::from)?;
+    let wtext = toml::to_string(&scenario.world).unwrap_or_default();
+    WorldSpec::from_text(path, &wtext).map_err(ScenarioError::from)?;
+    if let Some(seed) = seed {
+        scenario.run.seed = seed;
+    }
+    Ok(scenario)
+}
