@@ -151,6 +151,24 @@ impl Pipe {
         })
     }
 
+    /// Starts `command`, sends `hello` and waits for `{"type": "ready"}`; the pipe and
+    /// the ready message.
+    pub(crate) fn handshake(
+        command: &str,
+        hello: &Hello,
+        timeout: Duration,
+    ) -> Result<(Self, serde_json::Value), String> {
+        let mut pipe = Self::start(command, timeout)?;
+        pipe.send(hello)?;
+        let answer = pipe.receive()?;
+        if answer.get("type").and_then(|t| t.as_str()) != Some("ready") {
+            return Err(format!(
+                "answered the hello with {answer}, not {{\"type\": \"ready\"}}"
+            ));
+        }
+        Ok((pipe, answer))
+    }
+
     pub(crate) fn send(&mut self, value: &impl Serialize) -> Result<(), String> {
         let mut line = serde_json::to_string(value).map_err(|e| e.to_string())?;
         line.push('\n');
@@ -269,16 +287,7 @@ impl ExecController {
             covariance: false,
             failure: None,
         };
-        let ready = Pipe::start(command, timeout).and_then(|mut pipe| {
-            pipe.send(hello)?;
-            let answer = pipe.receive()?;
-            if answer.get("type").and_then(|t| t.as_str()) != Some("ready") {
-                return Err(format!(
-                    "answered the hello with {answer}, not {{\"type\": \"ready\"}}"
-                ));
-            }
-            Ok((pipe, answer))
-        });
+        let ready = Pipe::handshake(command, hello, timeout);
         match ready {
             Ok((pipe, answer)) => {
                 if let Some(n) = answer.get("name").and_then(|n| n.as_str()) {

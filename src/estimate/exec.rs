@@ -92,16 +92,7 @@ impl ExecEstimator {
             dt_s,
             failure: None,
         };
-        let ready = Pipe::start(command, timeout).and_then(|mut pipe| {
-            pipe.send(hello)?;
-            let answer = pipe.receive()?;
-            if answer.get("type").and_then(|t| t.as_str()) != Some("ready") {
-                return Err(format!(
-                    "answered the hello with {answer}, not {{\"type\": \"ready\"}}"
-                ));
-            }
-            Ok((pipe, answer))
-        });
+        let ready = Pipe::handshake(command, hello, timeout);
         match ready {
             Ok((pipe, answer)) => {
                 if let Some(n) = answer.get("name").and_then(|n| n.as_str()) {
