@@ -90,13 +90,14 @@ pub enum Command {
     /// scenario.resolved.toml and timing.json into the output directory.
     ///
     /// Exit codes: 0 completed, 2 bad input (file, key, value and line named), 3 the run
-    /// ended early (diverged, non-finite state; its files are still written), 1 outputs
-    /// could not be written.
+    /// ended early (diverged, non-finite state, controller_failed, estimator_failed; its
+    /// files are still written), 1 outputs could not be written, 4 an internal error (a
+    /// bug: the files as far as the run got, the backtrace in internal_error.txt).
     Run {
-        /// World file (worlds/*.toml). Omit when giving --resolved.
+        /// World: a file, or a name in worlds/ (car_path_3). Omit when giving --resolved.
         #[arg(required_unless_present = "resolved")]
         world: Option<PathBuf>,
-        /// Vehicle file (default: `vehicles/<world vehicle>.toml`).
+        /// Vehicle: a file, or a name in vehicles/ (default: the world's vehicle).
         #[arg(long)]
         vehicle: Option<PathBuf>,
         /// Controller: hinf, hinf-literal, lqr, pure-pursuit, stanley, flatness, or
@@ -141,7 +142,8 @@ pub enum Command {
     /// per case under cases/. `agvlab sweep merge DIR... --out DIR` combines shards.
     ///
     /// Exit codes: 0 every case finished (failing cases are results), 2 bad input, 1
-    /// outputs could not be written, 3 a case panicked (a bug; the sweep still finished).
+    /// outputs could not be written, 4 a case ended in internal_error (a bug; the sweep
+    /// still finished).
     #[command(args_conflicts_with_subcommands = true)]
     Sweep(SweepArgs),
     /// Write a run directory's static SVG figures (XY path, states, inputs, estimation
@@ -178,7 +180,7 @@ pub enum Command {
     /// closed-loop eigenvalues of A − BK; or {"error": …} with exit code 1 when there is
     /// no stabilizing solution.
     Linearize {
-        /// Vehicle file.
+        /// Vehicle: a file, or a name in vehicles/ (car, truck_trailer, ws4).
         vehicle: PathBuf,
         /// Comma-separated state (design-model order, see the vehicle's model).
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
@@ -201,7 +203,7 @@ pub enum Command {
     /// step-steer rise time, the friction limit, a straight line at constant torque — and
     /// print the table. Exit code 1 if a check fails.
     ValidatePlant {
-        /// Vehicle file.
+        /// Vehicle: a file, or a name in vehicles/ (car, truck_trailer, ws4).
         vehicle: PathBuf,
     },
     /// List the shipped vehicles and worlds.
@@ -291,7 +293,7 @@ pub struct SweepArgs {
     /// `merge DIR... --out DIR`.
     #[command(subcommand)]
     pub action: Option<SweepAction>,
-    /// The sweep file.
+    /// The sweep: a file, or a name in worlds/sweeps/ (smoke, monte_carlo, …).
     pub file: Option<PathBuf>,
     /// Worker threads (default: every core).
     #[arg(long)]
