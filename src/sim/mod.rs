@@ -9,6 +9,7 @@
 pub mod guard;
 pub mod metrics;
 pub mod output;
+pub mod registry;
 pub mod scenario;
 pub mod velocity;
 
@@ -310,28 +311,47 @@ impl Blocks {
             ControllerChoice::Stanley => Some(LateralLaw::stanley()),
             _ => None,
         };
-        let controller: Box<dyn Controller> = match (&scenario.run.controller_exec, geometric) {
-            (Some(command), _) => Box::new(ExecController::start(
-                command,
-                &hello(scenario, setup, "controller"),
-                u0,
-                std::time::Duration::from_secs_f64(scenario.run.exec_timeout_s.clamp(0.001, 1e6)),
-            )),
-            (None, Some(law)) => {
-                let platform = Platform::of(&setup.design).ok_or_else(|| {
-                    ScenarioError::Unavailable(
-                        "geometric baselines need a path-tracking design model".to_owned(),
-                    )
+        // A controller registered by name (`lib:NAME`) comes first.
+        let library = match &scenario.run.controller_lib {
+            Some(name) => {
+                let factory = registry::lookup(name).ok_or_else(|| {
+                    ScenarioError::Unavailable(format!(
+                        "no controller is registered as {name:?} (registered: {})",
+                        registry::names().join(", ")
+                    ))
                 })?;
-                Box::new(GeometricController::new(platform, law, Some(limits)))
+                Some(factory(scenario, setup))
             }
-            (None, None) => {
-                let mut c = HinfController::new(setup.design, scenario.tuning(), Some(limits))
-                    .map_err(|e| ScenarioError::Unavailable(format!("controller tuning: {e}")))?;
-                c.reset(u0.clone());
-                Box::new(c)
-            }
+            None => None,
         };
+        let controller: Box<dyn Controller> =
+            match (library, &scenario.run.controller_exec, geometric) {
+                (Some(c), _, _) => c,
+                (None, Some(command), _) => Box::new(ExecController::start(
+                    command,
+                    &hello(scenario, setup, "controller"),
+                    u0,
+                    std::time::Duration::from_secs_f64(
+                        scenario.run.exec_timeout_s.clamp(0.001, 1e6),
+                    ),
+                )),
+                (None, None, Some(law)) => {
+                    let platform = Platform::of(&setup.design).ok_or_else(|| {
+                        ScenarioError::Unavailable(
+                            "geometric baselines need a path-tracking design model".to_owned(),
+                        )
+                    })?;
+                    Box::new(GeometricController::new(platform, law, Some(limits)))
+                }
+                (None, None, None) => {
+                    let mut c = HinfController::new(setup.design, scenario.tuning(), Some(limits))
+                        .map_err(|e| {
+                            ScenarioError::Unavailable(format!("controller tuning: {e}"))
+                        })?;
+                    c.reset(u0.clone());
+                    Box::new(c)
+                }
+            };
         let estimator: Box<dyn Estimator> =
             match (&scenario.run.estimator_exec, scenario.run.estimator) {
                 (Some(command), _) => Box::new(ExecEstimator::start(

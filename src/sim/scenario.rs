@@ -120,6 +120,9 @@ pub struct Choices {
     /// replaces the built-in controller; see `control::exec`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub controller_exec: Option<String>,
+    /// A controller registered by name (`sim::registry`; `lib:NAME` in sweep files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller_lib: Option<String>,
     /// An external estimator: the shell command of `--estimator exec:CMD`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estimator_exec: Option<String>,
@@ -231,6 +234,7 @@ impl Scenario {
                 seed,
                 compensate: true,
                 controller_exec: None,
+                controller_lib: None,
                 estimator_exec: None,
                 exec_timeout_s: default_exec_timeout(),
             },

@@ -215,7 +215,7 @@ pub struct Sweep {
 /// car); the path controllers (an external one too) run everywhere, a velocity world
 /// giving them its path reference.
 fn applies(controller: &spec::SweepController, world: &Scenario) -> bool {
-    if controller.exec().is_none() && controller.choice() == ControllerChoice::Flatness {
+    if controller == &spec::SweepController::Builtin(ControllerChoice::Flatness) {
         world.world.reference.path == PathKind::Velocity
             && world.vehicle.vehicle.kind == crate::spec::vehicle::VehicleKind::Car
     } else {
@@ -238,6 +238,30 @@ impl Sweep {
     /// [`SweepError`] naming the file, key and value.
     pub fn load(path: &Path) -> Result<Self, SweepError> {
         let spec = SweepSpec::load(path).map_err(Box::new)?;
+        // Library controllers must be registered by the program running the sweep.
+        for c in &spec.sweep.controllers {
+            if let Some(name) = c.library()
+                && crate::sim::registry::lookup(name).is_none()
+            {
+                let text = crate::spec::read(path).map_err(Box::new)?;
+                let mut check = crate::spec::Check::new(path, &text);
+                let registered = crate::sim::registry::names();
+                check.fail(
+                    "sweep",
+                    "controllers",
+                    c.name(),
+                    format!(
+                        "no controller is registered as {name:?} (registered: {}; lib: names are registered with agvlab::sim::registry by the program that runs the sweep)",
+                        if registered.is_empty() {
+                            "none".to_owned()
+                        } else {
+                            registered.join(", ")
+                        }
+                    ),
+                );
+                check.finish().map_err(Box::new)?;
+            }
+        }
         let world_files = spec.world_paths(path);
         let mut worlds = Vec::with_capacity(world_files.len());
         let mut digest = format!(
@@ -362,6 +386,7 @@ impl Sweep {
         s.run.controller = case.controller.choice();
         s.run.estimator = estimator_for(case.controller.choice());
         s.run.controller_exec = case.controller.exec().map(str::to_owned);
+        s.run.controller_lib = case.controller.library().map(str::to_owned);
         s.run.seed = case.seed;
         if let Some(d) = self.spec.sweep.duration_s {
             s.world.world.duration_s = d.min(s.world.world.duration_s);

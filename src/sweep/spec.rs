@@ -260,6 +260,9 @@ pub enum SweepController {
     Builtin(ControllerChoice),
     /// `exec:CMD`.
     Exec(String),
+    /// `lib:NAME`: a controller registered with `sim::registry` by the program that
+    /// runs the sweep.
+    Library(String),
 }
 
 impl SweepController {
@@ -269,6 +272,7 @@ impl SweepController {
         match self {
             Self::Builtin(c) => c.as_str().to_owned(),
             Self::Exec(cmd) => format!("exec:{cmd}"),
+            Self::Library(name) => format!("lib:{name}"),
         }
     }
 
@@ -278,7 +282,7 @@ impl SweepController {
     pub fn choice(&self) -> ControllerChoice {
         match self {
             Self::Builtin(c) => *c,
-            Self::Exec(_) => ControllerChoice::Hinf,
+            Self::Exec(_) | Self::Library(_) => ControllerChoice::Hinf,
         }
     }
 
@@ -286,8 +290,17 @@ impl SweepController {
     #[must_use]
     pub fn exec(&self) -> Option<&str> {
         match self {
-            Self::Builtin(_) => None,
             Self::Exec(cmd) => Some(cmd),
+            _ => None,
+        }
+    }
+
+    /// The registered name of a library controller.
+    #[must_use]
+    pub fn library(&self) -> Option<&str> {
+        match self {
+            Self::Library(name) => Some(name),
+            _ => None,
         }
     }
 }
@@ -306,6 +319,12 @@ impl<'de> Deserialize<'de> for SweepController {
                 return Err(serde::de::Error::custom("exec: needs a command"));
             }
             return Ok(Self::Exec(cmd.to_owned()));
+        }
+        if let Some(name) = text.strip_prefix("lib:") {
+            if name.trim().is_empty() {
+                return Err(serde::de::Error::custom("lib: needs a registered name"));
+            }
+            return Ok(Self::Library(name.to_owned()));
         }
         ControllerChoice::deserialize(serde::de::value::StrDeserializer::<D::Error>::new(&text))
             .map(Self::Builtin)
