@@ -169,6 +169,12 @@ impl Pipe {
         Ok((pipe, answer))
     }
 
+    /// Tells the child the run is over (`{"type": "end", "outcome": KIND}`) and stops
+    /// it (closing its stdin, then killing a child that does not exit).
+    pub(crate) fn end(mut self, outcome: &str) {
+        let _ = self.send(&serde_json::json!({"type": "end", "outcome": outcome}));
+    }
+
     pub(crate) fn send(&mut self, value: &impl Serialize) -> Result<(), String> {
         let mut line = serde_json::to_string(value).map_err(|e| e.to_string())?;
         line.push('\n');
@@ -385,9 +391,8 @@ impl Controller for ExecController {
     }
 
     fn finish(&mut self, outcome: &str) {
-        if let Some(pipe) = self.pipe.as_mut() {
-            let _ = pipe.send(&serde_json::json!({"type": "end", "outcome": outcome}));
+        if let Some(pipe) = self.pipe.take() {
+            pipe.end(outcome);
         }
-        self.pipe = None;
     }
 }

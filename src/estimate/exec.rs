@@ -203,9 +203,8 @@ impl Estimator for ExecEstimator {
     }
 
     fn finish(&mut self, outcome: &str) {
-        if let Some(pipe) = self.pipe.as_mut() {
-            let _ = pipe.send(&serde_json::json!({"type": "end", "outcome": outcome}));
+        if let Some(pipe) = self.pipe.take() {
+            pipe.end(outcome);
         }
-        self.pipe = None;
     }
 }

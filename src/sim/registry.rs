@@ -2,12 +2,17 @@
 //! controllers, and sweep files (and scenarios) name them as `lib:NAME`, so a user's
 //! controller meets the same cases as H∞ and the baselines.
 //!
-//! ```no_run
+//! ```
+//! use agvlab::control::geometric::{GeometricController, LateralLaw, Platform};
 //! use agvlab::sim::registry;
-//! registry::register("my-controller", |scenario, setup| {
-//!     # let _ = (scenario, setup);
-//!     # unimplemented!()
+//!
+//! // A softer Stanley, under its own name; a sweep file then lists "lib:stanley-soft".
+//! registry::register("stanley-soft", |scenario, setup| {
+//!     let platform = Platform::of(&setup.design).expect("a path-tracking design model");
+//!     let law = LateralLaw::Stanley { k: 1.0, k_s: 2.0 };
+//!     Box::new(GeometricController::new(platform, law, Some(scenario.limits())))
 //! });
+//! assert!(registry::names().contains(&"stanley-soft".to_owned()));
 //! // … then agvlab::sweep::Sweep::load(path) and agvlab::sweep::run(&sweep, &options)
 //! ```
 

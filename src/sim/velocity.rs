@@ -17,14 +17,12 @@ use serde::Serialize;
 
 use super::Outcome;
 use super::output::{OutputError, write_atomic};
-use super::scenario::{PlantChoice, Scenario, ScenarioError};
+use super::scenario::{Scenario, ScenarioError};
 use crate::actuators::Actuators;
 use crate::control::flatness::{FlatnessController, FlatnessGains};
 use crate::estimate::dfkf::{DfkfConfig, DisturbanceObserver};
 use crate::model::ModelForm;
 use crate::model::velocity3::{FlatOutputs, Velocity3Model};
-use crate::plant::rapier::{PlantWorld, RapierPlant};
-use crate::plant::{ModelPlant, Plant};
 use crate::reference::flat;
 use crate::sensors::{Coordinates, SensorSuite};
 use crate::spec::world::SensorKind;
@@ -211,29 +209,14 @@ pub fn run_observed(
         w.initial_offset.heading_rad,
         r0[2],
     ]);
-    let mut plant: Box<dyn Plant> = match scenario.run.plant {
-        PlantChoice::Model => {
-            let truth =
-                crate::model::car::CarModel::new(scenario.vehicle.car_params(), ModelForm::Full);
-            Box::new(ModelPlant::new(
-                crate::model::any::AnyModel::Car(truth),
-                x0.clone(),
-            ))
-        }
-        PlantChoice::Rapier => Box::new(RapierPlant::with_world(
-            &scenario.vehicle,
-            &PlantWorld {
-                ground: w.ground.clone(),
-                actuators: w.actuators.clone(),
-                seed: scenario.run.seed,
-                disturbances: w.disturbances.clone(),
-                events: w.events.clone(),
-            },
-            &x0,
-            0.0,
-            h,
-        )),
-    };
+    let truth = crate::model::car::CarModel::new(scenario.vehicle.car_params(), ModelForm::Full);
+    let mut plant = super::build_plant(
+        scenario,
+        &x0,
+        crate::model::any::AnyModel::Car(truth),
+        0.0,
+        h,
+    );
     let mut sensors = SensorSuite::new(
         &w.sensors,
         Coordinates::Planar,
