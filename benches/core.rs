@@ -261,6 +261,7 @@ fn exec_protocol(c: &mut Criterion) {
                 x_d: &x,
                 u_d: &u0,
                 reference: &reference,
+                disturbance: None,
             };
             let cmd = ctl.step(black_box(&ctx));
             assert!(cmd.failure.is_none(), "{:?}", cmd.failure);

@@ -357,11 +357,8 @@ impl Controller for ExecController {
             match self.exchange(ctx) {
                 Ok((u, diagnostics)) => {
                     return Command {
-                        u,
-                        diagnostics,
                         solve_time_s: Some(started.elapsed().as_secs_f64()),
-                        solve_failed: false,
-                        failure: None,
+                        ..Command::new(u).with_diagnostics(diagnostics)
                     };
                 }
                 Err(e) => {
@@ -374,11 +371,9 @@ impl Controller for ExecController {
             }
         }
         Command {
-            u: self.applied.clone(),
-            diagnostics: vec![f64::NAN; self.diagnostics.len()],
-            solve_time_s: None,
-            solve_failed: false,
             failure: self.failure.clone(),
+            ..Command::new(self.applied.clone())
+                .with_diagnostics(vec![f64::NAN; self.diagnostics.len()])
         }
     }
 

@@ -173,6 +173,97 @@ impl FlatnessController {
     }
 }
 
+/// The flatness law as a loop block ([`super::Controller`]): it tracks the flat
+/// setpoint reference (one [`FlatReference`] per control step, from
+/// [`crate::reference::flat::build`]) and, when compensating, closes the loop on a
+/// disturbance observer's flat states `[y₁, y₂, ẏ₂]` and subtracts its `f̂`
+/// ([`crate::control::ControlContext::disturbance`]).
+///
+/// Compensation also handles the disturbance the steering cannot cancel: the part
+/// of `ẏ₂` the nominal model does not explain, `d̂ = ẑ₃ − ẏ₂(x̂)`, low-passed over
+/// `unmatched_filter_s`, moves the `y₂` reference by
+/// [`Velocity3Model::unmatched_y2_shift`] so that the yaw rate, not `V_y`, keeps its
+/// setpoint. Without an observer (or without compensation) the law runs on the
+/// model's flat outputs at `x̂` with `f̂ = 0`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SetpointController {
+    law: FlatnessController,
+    reference: Vec<FlatReference>,
+    compensate: bool,
+    unmatched_gain: f64,
+    unmatched: f64,
+}
+
+impl SetpointController {
+    /// The `law` tracking `reference` (per control step of `dt_s`); `compensate`:
+    /// use the observer; `unmatched_filter_s`: the time constant of `d̂`'s low-pass.
+    #[must_use]
+    pub fn new(
+        law: FlatnessController,
+        reference: Vec<FlatReference>,
+        compensate: bool,
+        unmatched_filter_s: f64,
+        dt_s: f64,
+    ) -> Self {
+        Self {
+            law,
+            reference,
+            compensate,
+            unmatched_gain: dt_s / (unmatched_filter_s + dt_s),
+            unmatched: 0.0,
+        }
+    }
+}
+
+impl super::Controller for SetpointController {
+    fn name(&self) -> &str {
+        "flatness"
+    }
+
+    fn step(&mut self, c: &super::ControlContext<'_>) -> super::Command {
+        let model = self.law.model();
+        let observer = c
+            .disturbance
+            .filter(|d| self.compensate && d.states.len() >= 3 && d.disturbance.len() >= 2);
+        let (flat, f_hat) = match observer {
+            Some(d) => {
+                let z = d.states;
+                // The part of ẏ₂ the nominal model does not explain (forces entering
+                // at the ẏ₂ level, which the steering cannot cancel), low-passed.
+                let model_y2_dot = model.flat_outputs(c.x_hat).map_or(f64::NAN, |y| y.y2_dot);
+                let raw = z[2] - model_y2_dot;
+                if raw.is_finite() {
+                    self.unmatched += self.unmatched_gain * (raw - self.unmatched);
+                }
+                (
+                    Some(FlatOutputs {
+                        y1: z[0],
+                        y2: z[1],
+                        y2_dot: z[2],
+                    }),
+                    [d.disturbance[0], d.disturbance[1]],
+                )
+            }
+            None => (None, [0.0, 0.0]),
+        };
+        let mut reference = self.reference.get(c.k).copied().unwrap_or_default();
+        if observer.is_some() {
+            // Move the y₂ reference so that the yaw rate, not V_y, keeps its setpoint.
+            reference.y2 += model.unmatched_y2_shift(self.unmatched, c.x_hat[0]);
+        }
+        match self.law.step(c.x_hat, flat, &reference, f_hat) {
+            Ok(step) => super::Command {
+                saturated: step.saturated,
+                ..super::Command::new(step.u)
+            },
+            Err(_) => super::Command {
+                singular: true,
+                ..super::Command::new(DVector::from_element(2, f64::NAN))
+            },
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -468,11 +468,9 @@ impl<M: DynamicModel> super::Controller for HinfController<M> {
     fn step(&mut self, c: &super::ControlContext<'_>) -> super::Command {
         let s = HinfController::step(self, c.x_hat, c.x_d, c.u_d);
         super::Command {
-            diagnostics: vec![s.lyapunov_v, s.residual],
             solve_time_s: Some(s.solve_time_s),
             solve_failed: s.residual.is_nan(),
-            failure: None,
-            u: s.u,
+            ..super::Command::new(s.u).with_diagnostics(vec![s.lyapunov_v, s.residual])
         }
     }
     fn set_applied_input(&mut self, u: &DVector<f64>) {

@@ -5,11 +5,12 @@
 //!   linearization at `(x̂, u_prev)` and a Riccati solve at every step); with
 //!   `ρ = ∞` it is the LQR baseline ([`hinf::HinfTuning::lqr`]).
 //! - [`flatness::FlatnessController`]: flatness-based velocity control of the 3-DOF
-//!   model (§8.5.3), with the disturbance observer's compensation.
+//!   model (§8.5.3); [`flatness::SetpointController`] is its block on the flat
+//!   setpoint reference, with the disturbance observer's compensation.
 //! - [`geometric::GeometricController`]: the pure-pursuit and Stanley baselines with a
 //!   PI speed loop.
 //!
-//! Every path controller implements [`Controller`], the block the loop
+//! Every controller implements [`Controller`], the block the loop
 //! ([`crate::sim::run_blocks`]) holds: bring your own by implementing it.
 
 pub mod exec;
@@ -19,6 +20,7 @@ pub mod hinf;
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::estimate::DisturbanceEstimate;
 use crate::reference::Reference;
 
 /// What a controller sees at one control instant.
@@ -40,6 +42,9 @@ pub struct ControlContext<'a> {
     pub u_d: &'a DVector<f64>,
     /// The whole sampled reference (path followers look ahead along it).
     pub reference: &'a Reference,
+    /// A disturbance observer's estimate beyond `x̂`, when the estimator is one (the
+    /// flatness law compensates with it).
+    pub disturbance: Option<DisturbanceEstimate<'a>>,
 }
 
 /// A controller's answer for one control step.
@@ -61,6 +66,13 @@ pub struct Command {
     /// The controller cannot go on (an external controller exited, answered garbage,
     /// …): the run ends as `controller_failed` with this message, its files written.
     pub failure: Option<String>,
+    /// The law cannot be evaluated at this estimate (flatness: `V_x` below the model's
+    /// minimum, or `det Δ ≈ 0`): the step is recorded with the input held and the run
+    /// ends as `flatness_singular`.
+    pub singular: bool,
+    /// The controller clipped its command at its input limits (counted in the velocity
+    /// loop's `saturated_steps`).
+    pub saturated: bool,
 }
 
 impl Command {
@@ -73,6 +85,8 @@ impl Command {
             solve_time_s: None,
             solve_failed: false,
             failure: None,
+            singular: false,
+            saturated: false,
         }
     }
 

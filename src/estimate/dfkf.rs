@@ -17,9 +17,11 @@
 //! Van Loan's block exponential. A standard linear Kalman filter runs on it: no
 //! Jacobians (hence "derivative-free").
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Vector2};
 
 use crate::math::discretize::discretize_with_noise;
+use crate::model::velocity3::Velocity3Model;
+use crate::spec::world::SensorKind;
 
 /// State dimension.
 pub const NZ: usize = 7;
@@ -179,6 +181,120 @@ impl DisturbanceObserver {
         let rm = DMatrix::from_diagonal(&DVector::from_column_slice(&r));
         self.p = &ikh * &self.p * ikh.transpose() + &k * rm * k.transpose();
         true
+    }
+}
+
+/// The disturbance observer as a loop block ([`super::Estimator`]) on the velocity
+/// loop's sensors. Its estimate `x̂ = [V_x, V_y, r]` is the last reading of the
+/// `velocity` (`V_x, V_y`) and `yaw_rate` (`r`) sensors, each held until the next;
+/// with any fresh reading the observer corrects with
+/// `z = [V_x, L_f m V_y − I_z r]`. It predicts with the virtual input `Δ u + Φ` that
+/// the applied input produces on the nominal model at `x̂` (zero where the flat map
+/// is undefined, below the model's minimum speed). Diagnostics: `f_a_est`,
+/// `f_b_est`; [`super::Estimator::disturbance`]: the flat states `[y₁, y₂, ẏ₂]` and
+/// `[f̂_a, f̂_b]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DfkfEstimator {
+    model: Velocity3Model,
+    config: DfkfConfig,
+    observer: DisturbanceObserver,
+    measured: DVector<f64>,
+    disturbance: [f64; 2],
+}
+
+impl DfkfEstimator {
+    /// An observer on the nominal `model` with noise settings `config` (started by
+    /// [`super::Estimator::start`]).
+    #[must_use]
+    pub fn new(model: Velocity3Model, config: DfkfConfig) -> Self {
+        let observer = DisturbanceObserver::new([0.0; 3], config.clone());
+        Self {
+            model,
+            config,
+            observer,
+            measured: DVector::zeros(3),
+            disturbance: [0.0; 2],
+        }
+    }
+
+    /// The observer.
+    #[must_use]
+    pub fn observer(&self) -> &DisturbanceObserver {
+        &self.observer
+    }
+
+    fn flat_of(&self, x: &DVector<f64>) -> [f64; 3] {
+        self.model
+            .flat_outputs(x)
+            .map_or([x[0], f64::NAN, f64::NAN], |y| [y.y1, y.y2, y.y2_dot])
+    }
+}
+
+impl super::Estimator for DfkfEstimator {
+    fn name(&self) -> &str {
+        "dfkf"
+    }
+
+    fn start(&mut self, x0: &DVector<f64>) {
+        self.measured.copy_from(&x0.rows(0, 3));
+        self.observer = DisturbanceObserver::new(self.flat_of(&self.measured), self.config.clone());
+        self.disturbance = self.observer.disturbance();
+    }
+
+    fn correct(&mut self, measurements: &[super::Measurement<'_>]) {
+        let mut fresh = false;
+        for m in measurements {
+            match m.source {
+                super::Source::Sensor(SensorKind::Velocity) if m.y.len() >= 2 => {
+                    self.measured[0] = m.y[0];
+                    self.measured[1] = m.y[1];
+                    fresh = true;
+                }
+                super::Source::Sensor(SensorKind::YawRate) if !m.y.is_empty() => {
+                    self.measured[2] = m.y[0];
+                    fresh = true;
+                }
+                _ => {}
+            }
+        }
+        if fresh {
+            let p = &self.model.params;
+            let lfm = p.lf_m * p.mass_kg;
+            let x = &self.measured;
+            self.observer.correct([x[0], lfm * x[1] - p.iz_kgm2 * x[2]]);
+        }
+        self.disturbance = self.observer.disturbance();
+    }
+
+    fn predict(&mut self, u: &DVector<f64>, dt_s: f64) {
+        let v = self
+            .model
+            .delta_phi(&self.measured)
+            .map_or([0.0; 2], |(delta, phi)| {
+                let a = delta * Vector2::new(u[0], u[1]) + phi;
+                [a[0], a[1]]
+            });
+        self.observer.predict(v, dt_s);
+    }
+
+    fn estimate(&self) -> &DVector<f64> {
+        &self.measured
+    }
+
+    fn disturbance(&self) -> Option<super::DisturbanceEstimate<'_>> {
+        let z = self.observer.state().as_slice();
+        Some(super::DisturbanceEstimate {
+            states: &z[..3],
+            disturbance: &self.disturbance,
+        })
+    }
+
+    fn diagnostic_names(&self) -> Vec<String> {
+        vec!["f_a_est".to_owned(), "f_b_est".to_owned()]
+    }
+
+    fn diagnostics(&self) -> Vec<f64> {
+        self.disturbance.to_vec()
     }
 }
 

@@ -6,12 +6,13 @@
 //! - [`hinf_kf::ExtendedKalmanFilter`]: the textbook EKF (covariance form, Joseph
 //!   update), kept as an independent implementation the `θ = 0` case is tested against.
 //! - [`dfkf::DisturbanceObserver`]: the derivative-free Kalman filter on the flat form
-//!   of the velocity model (§8.5.4), estimating the lumped disturbances `f_a, f_b`.
+//!   of the velocity model (§8.5.4), estimating the lumped disturbances `f_a, f_b`;
+//!   [`dfkf::DfkfEstimator`] is its block on the velocity loop's sensors.
 //! - [`FullState`]: perfect state feedback, for diagnosis (`--estimator truth`).
 //! - [`measurement`]: sensor models `y = h(x)` with Jacobians `C = ∂h/∂x`.
 //! - [`observability`]: rank tests that show which sensor sets can estimate what.
 //!
-//! Every path estimator implements [`Estimator`], the block the loop
+//! Every estimator implements [`Estimator`], the block the loop
 //! ([`crate::sim::run_blocks`]) holds: bring your own by implementing it.
 
 pub mod dfkf;
@@ -63,6 +64,18 @@ impl std::fmt::Debug for Measurement<'_> {
     }
 }
 
+/// What a disturbance observer estimates beyond the design state: its own filtered
+/// states (in its coordinates; the DFKF: the flat outputs `[y₁, y₂, ẏ₂]`) and the
+/// lumped disturbances (the DFKF: `[f̂_a, f̂_b]`). A controller that compensates
+/// disturbances reads it from [`crate::control::ControlContext::disturbance`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DisturbanceEstimate<'a> {
+    /// The observer's filtered states, in its own coordinates.
+    pub states: &'a [f64],
+    /// The lumped disturbance estimates.
+    pub disturbance: &'a [f64],
+}
+
 /// A state estimator: the block between the sensors and the controller.
 ///
 /// At each control instant the loop hands it the measurements due
@@ -87,6 +100,20 @@ pub trait Estimator {
     /// it).
     fn covariance(&self) -> Option<&DMatrix<f64>> {
         None
+    }
+    /// A disturbance observer's estimate beyond `x̂` ([`DisturbanceEstimate`]).
+    fn disturbance(&self) -> Option<DisturbanceEstimate<'_>> {
+        None
+    }
+    /// Names of the per-step diagnostics (`series.csv` columns after the
+    /// controller's; the DFKF: `f_a_est`, `f_b_est`).
+    fn diagnostic_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+    /// Values of [`Estimator::diagnostic_names`] after this step's correction, in that
+    /// order.
+    fn diagnostics(&self) -> Vec<f64> {
+        Vec::new()
     }
     /// Counters for `summary.json` (the H∞ filter: `theta_bound_violations`).
     fn counters(&self) -> Vec<(&'static str, u64)> {

@@ -22,9 +22,11 @@ use nalgebra::DMatrix;
 
 use crate::actuators::Actuators;
 use crate::control::exec::{ExecController, Hello, Named};
+use crate::control::flatness::{FlatnessController, FlatnessGains, SetpointController};
 use crate::control::geometric::{GeometricController, LateralLaw, Platform};
 use crate::control::hinf::HinfController;
 use crate::control::{Command, ControlContext, Controller};
+use crate::estimate::dfkf::DfkfEstimator;
 use crate::estimate::exec::ExecEstimator;
 use crate::estimate::hinf_kf::HinfKalmanFilter;
 use crate::estimate::measurement::LinearMeasurement;
@@ -257,11 +259,6 @@ impl StuckDetector {
     }
 }
 
-/// Position error (m) of design-state error `e` for the divergence check.
-fn position_error(e: &DVector<f64>) -> f64 {
-    e[0].hypot(e[1])
-}
-
 /// Mean over a sliding window of the last `n` values (`None` until it is full).
 struct WindowMean {
     values: std::collections::VecDeque<f64>,
@@ -297,12 +294,14 @@ pub struct Blocks {
 }
 
 impl Blocks {
-    /// The blocks the scenario's choices name: H∞ (its literal law, LQR), pure pursuit
-    /// or Stanley; the H∞ Kalman filter (EKF), or perfect state feedback.
+    /// The blocks the scenario's choices name: H∞ (its literal law, LQR), pure pursuit,
+    /// Stanley or flatness; the H∞ Kalman filter (EKF), the DFKF, or perfect state
+    /// feedback; an external process or a registered controller.
     ///
     /// # Errors
-    /// [`ScenarioError::Unavailable`] when the tuning does not fit the design model or
-    /// the choice belongs to the velocity loop.
+    /// [`ScenarioError::Unavailable`] when the tuning does not fit the design model, or
+    /// a block does not fit `setup` (flatness and the DFKF need the velocity loop's
+    /// [`Setup::velocity`]).
     pub fn of(scenario: &Scenario, setup: &Setup) -> Result<Self, ScenarioError> {
         let limits = scenario.limits();
         let (_, u0) = setup.reference.at(0);
@@ -343,6 +342,31 @@ impl Blocks {
                     })?;
                     Box::new(GeometricController::new(platform, law, Some(limits)))
                 }
+                (None, None, None) if scenario.run.controller == ControllerChoice::Flatness => {
+                    let refs = setup.flat_reference.as_ref().ok_or_else(|| {
+                        ScenarioError::Unavailable(
+                            "flatness control runs in the velocity loop (sim::velocity::run)"
+                                .to_owned(),
+                        )
+                    })?;
+                    let AnyModel::Velocity3(model) = setup.design else {
+                        return Err(ScenarioError::Unavailable(
+                            "flatness control needs the 3-DOF velocity model".to_owned(),
+                        ));
+                    };
+                    let f = &scenario.vehicle.flatness;
+                    Box::new(SetpointController::new(
+                        FlatnessController::new(
+                            model,
+                            FlatnessGains::from_poles(f.poles[0], f.poles[1]),
+                            Some(limits),
+                        ),
+                        refs.flat.clone(),
+                        scenario.run.compensate,
+                        f.unmatched_filter_s,
+                        1.0 / scenario.world.rates.control_hz,
+                    ))
+                }
                 (None, None, None) => {
                     let mut c = HinfController::new(setup.design, scenario.tuning(), Some(limits))
                         .map_err(|e| {
@@ -365,10 +389,16 @@ impl Blocks {
                 )),
                 (None, EstimatorChoice::Truth) => Box::new(FullState::new(setup.x0_design())),
                 (None, EstimatorChoice::Dfkf) => {
-                    return Err(ScenarioError::Unavailable(
-                        "the dfkf observer runs in the velocity loop (--controller flatness)"
-                            .to_owned(),
-                    ));
+                    let AnyModel::Velocity3(model) = setup.design else {
+                        return Err(ScenarioError::Unavailable(
+                            "the dfkf observer runs in the velocity loop (--controller flatness)"
+                                .to_owned(),
+                        ));
+                    };
+                    Box::new(DfkfEstimator::new(
+                        model,
+                        velocity::observer_config(scenario, &model),
+                    ))
                 }
                 (None, EstimatorChoice::HinfKf | EstimatorChoice::Ekf) => Box::new(
                     HinfKalmanFilter::new(
@@ -436,7 +466,8 @@ pub fn run_observed(
 ) -> Result<RunResult, ScenarioError> {
     let setup = Setup::new(scenario);
     let blocks = Blocks::of(scenario, &setup)?;
-    Ok(run_setup(scenario, setup, blocks, observer))
+    let trace = run_loop(scenario, &setup, blocks, observer);
+    Ok(finish_path(scenario, &setup, trace))
 }
 
 /// Runs a scenario with your own controller and estimator (see [`Blocks`]): the plant,
@@ -444,7 +475,9 @@ pub fn run_observed(
 /// `agvlab run`.
 #[must_use]
 pub fn run_blocks(scenario: &Scenario, blocks: Blocks, observer: &mut dyn Observer) -> RunResult {
-    run_setup(scenario, Setup::new(scenario), blocks, observer)
+    let setup = Setup::new(scenario);
+    let trace = run_loop(scenario, &setup, blocks, observer);
+    finish_path(scenario, &setup, trace)
 }
 
 /// The truth plant the scenario names, at physics step `h`.
@@ -551,7 +584,10 @@ impl Measurements {
 /// algorithmic ones do not stop the run (a physical failure may follow, and is the
 /// outcome then); they classify a run that otherwise completes.
 struct Judge {
-    stuck: StuckDetector,
+    /// Whether design states 0 and 1 are a position (the divergence and stuck
+    /// checks; not the velocity loop's).
+    positions: bool,
+    progress: StuckDetector,
     window: usize,
     nees: WindowMean,
     solve_failing: usize,
@@ -561,13 +597,14 @@ struct Judge {
 }
 
 impl Judge {
-    fn new(dt: f64, nx: usize) -> Self {
+    fn new(dt: f64, nx: usize, positions: bool) -> Self {
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let window = ((FAILURE_WINDOW_S / dt).round() as usize).max(1);
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let stuck = StuckDetector::new((STUCK_WINDOW_S / dt).round() as usize);
         Self {
-            stuck,
+            positions,
+            progress: stuck,
             window,
             nees: WindowMean::new(window),
             solve_failing: 0,
@@ -575,6 +612,22 @@ impl Judge {
             inconsistent: None,
             nx,
         }
+    }
+
+    /// Tracking error `e` beyond 25 m: the loop has lost the vehicle.
+    fn lost(&self, t: f64, e: &DVector<f64>) -> Option<Outcome> {
+        let error_m = e[0].hypot(e[1]);
+        (self.positions && error_m > 25.0).then_some(Outcome::Diverged { t_s: t, error_m })
+    }
+
+    /// Progress of the truth and the reference over the last 3 s: `stuck`.
+    fn stuck(&mut self, t: f64, truth: &DVector<f64>, reference: &DVector<f64>) -> Option<Outcome> {
+        if !self.positions {
+            return None;
+        }
+        self.progress
+            .update(truth, reference)
+            .map(|moved_m| Outcome::Stuck { t_s: t, moved_m })
     }
 
     /// The estimation error against the estimator's covariance (mean NEES over 1 s).
@@ -621,141 +674,96 @@ impl Judge {
     }
 }
 
-/// The loop: at each control instant sensors → estimator → controller → actuators →
-/// row and observers → plant over the control period → estimator prediction.
-fn run_setup(
+/// What the loop produced, before a mode's summary (the path loop's
+/// [`finish_path`], the velocity loop's [`velocity`] metrics).
+pub(crate) struct Trace {
+    /// The rows.
+    pub(crate) rows: Vec<Row>,
+    /// How the run ended (after the judge's verdict).
+    pub(crate) outcome: Outcome,
+    /// The in-loop accumulators.
+    pub(crate) metrics: Metrics,
+    /// Wall-clock time of each controller step, s.
+    pub(crate) solve_times: Vec<f64>,
+    /// Control steps where the controller clipped its command.
+    pub(crate) saturated_steps: u64,
+    /// The caught panic of an `internal_error` outcome.
+    pub(crate) internal_error: Option<guard::Caught>,
+    /// The plant's name.
+    pub(crate) plant: &'static str,
+    /// The blocks, finished.
+    pub(crate) blocks: Blocks,
+    /// Names of `Row::diagnostics`: the controller's, then the estimator's.
+    pub(crate) diagnostic_names: Vec<String>,
+    /// When the run started.
+    pub(crate) wall: Instant,
+}
+
+/// One control instant's truth, estimate and errors (design coordinates, angles
+/// wrapped in the errors).
+struct Sensed {
+    truth: DVector<f64>,
+    x_hat: DVector<f64>,
+    /// `x̂ − x`.
+    est_err: DVector<f64>,
+    /// `x − x_d`.
+    e: DVector<f64>,
+}
+
+/// The loop's blocks and state between two control instants.
+struct Loop<'s> {
+    setup: &'s Setup,
+    dt: f64,
+    h: f64,
+    sub: usize,
+    t: f64,
+    plant: Box<dyn Plant>,
+    measurements: Measurements,
+    actuators: Actuators,
+    blocks: Blocks,
+    metrics: Metrics,
+    judge: Judge,
+    rows: Vec<Row>,
+    solve_times: Vec<f64>,
+    saturated_steps: u64,
+}
+
+/// The loop: at each control instant sensors → estimator → reference → controller →
+/// actuators → row and observers → plant over the control period → estimator
+/// prediction. One loop for every mode: what differs (the design model, the
+/// reference, the blocks) is in `setup` and `blocks`; what a mode reports is built
+/// from the trace.
+fn run_loop(
     scenario: &Scenario,
-    setup: Setup,
+    setup: &Setup,
     blocks: Blocks,
     observer: &mut dyn Observer,
-) -> RunResult {
+) -> Trace {
     let wall = Instant::now();
-    let w = &scenario.world;
-    let dt = 1.0 / w.rates.control_hz;
-    let sub = w.substeps();
-    let h = dt / f64::from(u32::try_from(sub).unwrap_or(u32::MAX));
-    let steps = w.control_steps();
-    let design = setup.design;
-    let angles = design.angle_states();
-    let Blocks {
-        mut controller,
-        mut estimator,
-    } = blocks;
-    // The truck's kinematic state has no speed: it starts rolling at v_d(0).
-    let v0 = setup.reference.at(0).1.get(0).copied().unwrap_or(0.0);
-    let mut plant = build_plant(scenario, &setup.x0_truth, setup.truth, v0, h);
-    let mut measurements = Measurements::new(scenario, &setup);
-    // The estimator starts at the true initial state (X, Y are unobservable from the
-    // car's sensors, so an initial position error would never be corrected).
-    estimator.start(&setup.design_state(plant.truth()));
-    let (_, u0) = setup.reference.at(0);
-    let mut actuators = Actuators::new(
-        scenario.limits(),
-        scenario.vehicle.rate_limits(),
-        u0.clone(),
-    );
-    let mut metrics = Metrics::for_scenario(scenario, &design, controller.as_ref());
-    let mut judge = Judge::new(dt, design.nx());
-    let n_diagnostics = controller.diagnostic_names().len();
-    let mut rows = Vec::with_capacity(steps + 1);
-    let mut solve_times = Vec::with_capacity(steps);
+    let mut l = Loop::new(scenario, setup, blocks);
+    let steps = scenario.world.control_steps();
     let mut outcome = Outcome::Completed;
     // The panic boundary: a panic in a step (a bug) ends the run as `internal_error`
     // with the rows so far.
     let inject = guard::injected_panic_time();
-    let mut t_now = 0.0;
     let looped = guard::catch(|| {
         for k in 0..=steps {
             #[allow(clippy::cast_precision_loss)]
-            let t = k as f64 * dt;
-            t_now = t;
+            let t = k as f64 * l.dt;
+            l.t = t;
             guard::maybe_inject(inject, t);
-            let truth = setup.design_state(plant.truth());
-            if k > 0 {
-                // Model–plant gap ẋ_truth − f_design(x_truth, u), the input held over
-                // the last period.
-                let gap = setup.design_state(&plant.derivative(actuators.applied()))
-                    - design.f(&truth, actuators.applied());
-                metrics.record_gap(&gap);
-            }
-            measurements.correct(estimator.as_mut(), k, plant.truth(), &truth);
-            if let Some(message) = estimator.failure() {
-                outcome = Outcome::EstimatorFailed { t_s: t, message };
-                break;
-            }
-            let x_hat = estimator.estimate().clone();
-            let est_err = state_difference(&x_hat, &truth, angles);
-            judge.estimate(t, &est_err, estimator.covariance());
-            let (x_d, u_d) = setup.reference.at(k);
-            let e_truth = state_difference(&truth, x_d, angles);
-            if !x_hat.iter().chain(truth.iter()).all(|v| v.is_finite()) {
-                outcome = Outcome::NonFiniteState { t_s: t };
-                break;
-            }
-            // The step that ends a run (divergence, a non-finite command) is still a
-            // row, so every run has its first row and every metric a sample.
-            let err_m = position_error(&e_truth);
-            let mut ended = (err_m > 25.0).then_some(Outcome::Diverged {
-                t_s: t,
-                error_m: err_m,
-            });
-            let u_prev = actuators.applied().clone();
-            let cmd = if ended.is_some() {
-                // A lost vehicle keeps the input it had.
-                Command::new(u_prev.clone()).with_diagnostics(vec![f64::NAN; n_diagnostics])
-            } else {
-                let ctx = ControlContext {
-                    t_s: t,
-                    k,
-                    dt_s: dt,
-                    x_hat: &x_hat,
-                    covariance: estimator.covariance(),
-                    x_d,
-                    u_d,
-                    reference: &setup.reference,
-                };
-                let cmd = controller.step(&ctx);
-                if let Some(message) = &cmd.failure {
-                    // A controller that cannot go on: the input stays as it was.
-                    ended = Some(Outcome::ControllerFailed {
-                        t_s: t,
-                        message: message.clone(),
-                    });
-                    Command {
-                        u: u_prev.clone(),
-                        ..cmd
-                    }
-                } else {
-                    let u = actuators.apply(&cmd.u, dt).clone();
-                    controller.set_applied_input(&u);
-                    Command { u, ..cmd }
+            // Sensors → estimator.
+            let sensed = match l.sense(k) {
+                Ok(s) => s,
+                Err(o) => {
+                    outcome = o;
+                    break;
                 }
             };
-            solve_times.extend(cmd.solve_time_s);
-            judge.control(t, &cmd);
-            if ended.is_none() && !cmd.u.iter().all(|v| v.is_finite()) {
-                ended = Some(Outcome::NonFiniteState { t_s: t });
-            }
-            let (hinf_lhs, hinf_rhs) = metrics.record(
-                &e_truth,
-                &est_err,
-                &cmd.u,
-                u_d,
-                controller.lyapunov_matrix(),
-                (&x_hat, &u_prev),
-                dt,
-            );
-            rows.push(Row {
-                t_s: t,
-                truth: truth.clone(),
-                reference: x_d.clone(),
-                estimate: x_hat,
-                input: cmd.u,
-                diagnostics: cmd.diagnostics,
-                hinf_lhs,
-                hinf_rhs,
-            });
-            observer.step(t, plant.as_ref());
+            // Reference → controller → actuators; the row (the step that ends a run is
+            // still a row, so every run has its first row and every metric a sample).
+            let ended = l.control(k, sensed);
+            observer.step(t, l.plant.as_ref());
             if let Some(o) = ended {
                 outcome = o;
                 break;
@@ -763,40 +771,236 @@ fn run_setup(
             if k == steps {
                 break;
             }
-            #[allow(clippy::cast_precision_loss)]
-            let t_next = (k + 1) as f64 * dt;
-            if let Some(o) = advance_plant(plant.as_mut(), actuators.applied(), h, sub, t_next) {
+            // Plant over the control period → estimator prediction.
+            if let Some(o) = l.advance(k) {
                 outcome = o;
                 break;
             }
-            if let Some(moved_m) = judge.stuck.update(&truth, x_d) {
-                outcome = Outcome::Stuck { t_s: t, moved_m };
-                break;
-            }
-            estimator.predict(actuators.applied(), dt);
         }
     });
-    let internal_error = looped.err();
-    if let Some(c) = &internal_error {
-        outcome = Outcome::InternalError {
-            t_s: t_now,
-            message: c.message.clone(),
-        };
+    l.finish(looped, outcome, wall)
+}
+
+impl<'s> Loop<'s> {
+    fn new(scenario: &Scenario, setup: &'s Setup, mut blocks: Blocks) -> Self {
+        let w = &scenario.world;
+        let dt = 1.0 / w.rates.control_hz;
+        let sub = w.substeps();
+        let h = dt / f64::from(u32::try_from(sub).unwrap_or(u32::MAX));
+        let steps = w.control_steps();
+        let (_, u0) = setup.reference.at(0);
+        // The truck's kinematic state has no speed: it starts rolling at v_d(0).
+        let v0 = u0.get(0).copied().unwrap_or(0.0);
+        let plant = build_plant(scenario, &setup.x0_truth, setup.truth, v0, h);
+        // The estimator starts at the true initial state (X, Y are unobservable from
+        // the car's sensors, so an initial position error would never be corrected).
+        blocks.estimator.start(&setup.design_state(plant.truth()));
+        let metrics = Metrics::for_scenario(scenario, &setup.design, blocks.controller.as_ref());
+        Self {
+            setup,
+            dt,
+            h,
+            sub,
+            t: 0.0,
+            measurements: Measurements::new(scenario, setup),
+            actuators: Actuators::new(
+                scenario.limits(),
+                scenario.vehicle.rate_limits(),
+                u0.clone(),
+            ),
+            plant,
+            blocks,
+            metrics,
+            judge: Judge::new(dt, setup.design.nx(), setup.tracks_position()),
+            rows: Vec::with_capacity(steps + 1),
+            solve_times: Vec::with_capacity(steps),
+            saturated_steps: 0,
+        }
     }
-    let outcome = judge.verdict(outcome);
-    controller.finish(outcome.kind());
-    estimator.finish(outcome.kind());
+
+    /// Sensors → estimator at step `k`: the truth, the corrected estimate and their
+    /// errors; `Err`: the run ends here, without a row.
+    fn sense(&mut self, k: usize) -> Result<Sensed, Outcome> {
+        let (t, angles) = (self.t, self.setup.design.angle_states());
+        let estimator = self.blocks.estimator.as_mut();
+        let truth = self.setup.design_state(self.plant.truth());
+        if k > 0 {
+            // Model–plant gap ẋ_truth − f_design(x_truth, u), the input held over the
+            // last period.
+            let u = self.actuators.applied();
+            let gap =
+                self.setup.design_state(&self.plant.derivative(u)) - self.setup.design.f(&truth, u);
+            self.metrics.record_gap(&gap);
+        }
+        self.measurements
+            .correct(estimator, k, self.plant.truth(), &truth);
+        if let Some(message) = estimator.failure() {
+            return Err(Outcome::EstimatorFailed { t_s: t, message });
+        }
+        let x_hat = estimator.estimate().clone();
+        let est_err = state_difference(&x_hat, &truth, angles);
+        self.judge.estimate(t, &est_err, estimator.covariance());
+        if !x_hat.iter().chain(truth.iter()).all(|v| v.is_finite()) {
+            return Err(Outcome::NonFiniteState { t_s: t });
+        }
+        let e = state_difference(&truth, self.setup.reference.at(k).0, angles);
+        Ok(Sensed {
+            truth,
+            x_hat,
+            est_err,
+            e,
+        })
+    }
+
+    /// Reference → controller → actuators at step `k`, and the step's row; the outcome
+    /// when the run ends with this step.
+    fn control(&mut self, k: usize, s: Sensed) -> Option<Outcome> {
+        let t = self.t;
+        let Blocks {
+            controller,
+            estimator,
+        } = &mut self.blocks;
+        let (x_d, u_d) = self.setup.reference.at(k);
+        let mut ended = self.judge.lost(t, &s.e);
+        let u_prev = self.actuators.applied().clone();
+        let cmd = if ended.is_some() {
+            // A lost vehicle keeps the input it had.
+            let n = controller.diagnostic_names().len();
+            Command::new(u_prev.clone()).with_diagnostics(vec![f64::NAN; n])
+        } else {
+            let cmd = controller.step(&ControlContext {
+                t_s: t,
+                k,
+                dt_s: self.dt,
+                x_hat: &s.x_hat,
+                covariance: estimator.covariance(),
+                x_d,
+                u_d,
+                reference: &self.setup.reference,
+                disturbance: estimator.disturbance(),
+            });
+            if let Some(message) = &cmd.failure {
+                // A controller that cannot go on, or a law that cannot be evaluated:
+                // the input stays as it was.
+                ended = Some(Outcome::ControllerFailed {
+                    t_s: t,
+                    message: message.clone(),
+                });
+                Command {
+                    u: u_prev.clone(),
+                    ..cmd
+                }
+            } else if cmd.singular {
+                ended = Some(Outcome::FlatnessSingular { t_s: t });
+                Command {
+                    u: u_prev.clone(),
+                    ..cmd
+                }
+            } else {
+                let u = self.actuators.apply(&cmd.u, self.dt).clone();
+                controller.set_applied_input(&u);
+                Command { u, ..cmd }
+            }
+        };
+        self.solve_times.extend(cmd.solve_time_s);
+        self.saturated_steps += u64::from(cmd.saturated);
+        self.judge.control(t, &cmd);
+        if ended.is_none() && !cmd.u.iter().all(|v| v.is_finite()) {
+            ended = Some(Outcome::NonFiniteState { t_s: t });
+        }
+        let (hinf_lhs, hinf_rhs) = self.metrics.record(
+            &s.e,
+            &s.est_err,
+            &cmd.u,
+            u_d,
+            controller.lyapunov_matrix(),
+            (&s.x_hat, &u_prev),
+            self.dt,
+        );
+        let mut diagnostics = cmd.diagnostics;
+        diagnostics.extend(estimator.diagnostics());
+        self.rows.push(Row {
+            t_s: t,
+            truth: s.truth,
+            reference: x_d.clone(),
+            estimate: s.x_hat,
+            input: cmd.u,
+            diagnostics,
+            hinf_lhs,
+            hinf_rhs,
+        });
+        ended
+    }
+
+    /// The plant over the control period after step `k` with the applied input held,
+    /// then the estimator's prediction; the outcome when the run ends here.
+    fn advance(&mut self, k: usize) -> Option<Outcome> {
+        #[allow(clippy::cast_precision_loss)]
+        let t_next = (k + 1) as f64 * self.dt;
+        let u = self.actuators.applied();
+        if let Some(o) = advance_plant(self.plant.as_mut(), u, self.h, self.sub, t_next) {
+            return Some(o);
+        }
+        if let Some(row) = self.rows.last()
+            && let Some(o) = self.judge.stuck(self.t, &row.truth, &row.reference)
+        {
+            return Some(o);
+        }
+        self.blocks.estimator.predict(u, self.dt);
+        None
+    }
+
+    fn finish(
+        mut self,
+        looped: Result<(), guard::Caught>,
+        outcome: Outcome,
+        wall: Instant,
+    ) -> Trace {
+        let internal_error = looped.err();
+        let outcome = match &internal_error {
+            Some(c) => Outcome::InternalError {
+                t_s: self.t,
+                message: c.message.clone(),
+            },
+            None => outcome,
+        };
+        let outcome = self.judge.verdict(outcome);
+        self.blocks.controller.finish(outcome.kind());
+        self.blocks.estimator.finish(outcome.kind());
+        let mut diagnostic_names = self.blocks.controller.diagnostic_names();
+        diagnostic_names.extend(self.blocks.estimator.diagnostic_names());
+        Trace {
+            rows: self.rows,
+            outcome,
+            metrics: self.metrics,
+            solve_times: self.solve_times,
+            saturated_steps: self.saturated_steps,
+            internal_error,
+            plant: self.plant.name(),
+            blocks: self.blocks,
+            diagnostic_names,
+            wall,
+        }
+    }
+}
+
+/// The path loop's results from its trace: the summary (Tables 8.1–8.4 metrics, the
+/// H∞ inequality, Riccati statistics, estimation RMSE, cross-track) and timing.
+fn finish_path(scenario: &Scenario, setup: &Setup, trace: Trace) -> RunResult {
+    let design = setup.design;
+    let dt = 1.0 / scenario.world.rates.control_hz;
     let names = |v: &[&str]| v.iter().map(|s| (*s).to_owned()).collect::<Vec<_>>();
     let state_names = names(design.state_names());
     let input_names = names(design.input_names());
+    let rows = trace.rows;
     let sim_s = rows.last().map_or(0.0, |r| r.t_s);
-    let mut summary = metrics.summary(
+    let mut summary = trace.metrics.summary(
         scenario,
-        plant.name(),
-        outcome,
+        trace.plant,
+        trace.outcome,
         sim_s,
-        controller.as_ref(),
-        estimator.as_ref(),
+        trace.blocks.controller.as_ref(),
+        trace.blocks.estimator.as_ref(),
         &state_names,
         &input_names,
     );
@@ -809,17 +1013,17 @@ fn run_setup(
         &setup.reference.x.iter().map(xy).collect::<Vec<_>>(),
         window,
     );
-    let timing = Timing::new(wall.elapsed().as_secs_f64(), &solve_times);
+    let timing = Timing::new(trace.wall.elapsed().as_secs_f64(), &trace.solve_times);
     RunResult {
         summary,
         timing,
         state_names,
         input_names,
-        diagnostic_names: controller.diagnostic_names(),
-        angle_states: angles.to_vec(),
+        diagnostic_names: trace.diagnostic_names,
+        angle_states: design.angle_states().to_vec(),
         rows,
-        solve_times_s: solve_times,
-        internal_error,
+        solve_times_s: trace.solve_times,
+        internal_error: trace.internal_error,
     }
 }
 

@@ -13,7 +13,9 @@ use crate::model::ModelForm;
 use crate::model::any::AnyModel;
 use crate::model::car::{CarModel, CarParams};
 use crate::model::truck_trailer::{TrailerAxleModel, TruckTrailerModel};
+use crate::model::velocity3::Velocity3Model;
 use crate::model::ws4::Ws4Model;
+use crate::reference::flat::{self, FlatSetpoints};
 use crate::reference::{self, Reference};
 use crate::sensors::Coordinates;
 use crate::spec::SpecError;
@@ -408,6 +410,9 @@ pub struct Setup {
     pub x0_truth: DVector<f64>,
     /// The reference.
     pub reference: Reference,
+    /// The velocity loop's flat-output reference (the flatness law tracks it; `None`
+    /// in the path loop).
+    pub flat_reference: Option<FlatSetpoints>,
 }
 
 impl Setup {
@@ -437,6 +442,7 @@ impl Setup {
                 0.0,
             ]),
             reference,
+            flat_reference: None,
         };
         match s.vehicle.vehicle.kind {
             VehicleKind::Car => {
@@ -506,9 +512,64 @@ impl Setup {
                     },
                     x0_truth: design.to_full(&start),
                     reference,
+                    flat_reference: None,
                 }
             }
         }
+    }
+
+    /// The velocity loop's models and reference (§8.5; `--controller flatness`): the
+    /// 3-DOF design model `[V_x, V_y, r]` (affine form, the design parameters), the
+    /// car's full model as the truth, the flat setpoint reference and its state
+    /// reference; the truth starts at the first reference sample with the world's
+    /// offset. The reference has no feed-forward input (`u_d = 0`): the flatness law
+    /// computes its own.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Unavailable`] for a vehicle other than the car or setpoints the
+    /// flat map cannot invert.
+    pub fn velocity(s: &Scenario) -> Result<Self, ScenarioError> {
+        let w = &s.world;
+        if s.vehicle.vehicle.kind != VehicleKind::Car {
+            return Err(ScenarioError::Unavailable(
+                "flatness control is defined for the car's 3-DOF model".to_owned(),
+            ));
+        }
+        let dt = 1.0 / w.rates.control_hz;
+        let model = Velocity3Model::new(s.design_car_params(), ModelForm::Affine);
+        let refs = flat::build(&w.reference, &model, dt, w.control_steps())
+            .map_err(|e| ScenarioError::Unavailable(format!("velocity reference: {e}")))?;
+        let r0 = refs
+            .states
+            .first()
+            .copied()
+            .unwrap_or([w.reference.speed_mps, 0.0, 0.0]);
+        let o = &w.initial_offset;
+        let x0_truth = DVector::from_column_slice(&[
+            o.x_m,
+            o.y_m,
+            r0[0] + o.speed_mps,
+            r0[1],
+            o.heading_rad,
+            r0[2],
+        ]);
+        let reference = Reference {
+            dt_s: dt,
+            x: refs
+                .states
+                .iter()
+                .map(|x| DVector::from_column_slice(x))
+                .collect(),
+            u: vec![DVector::zeros(2)],
+        };
+        Ok(Self {
+            design: AnyModel::Velocity3(model),
+            truth: AnyModel::Car(CarModel::new(s.vehicle.car_params(), ModelForm::Full)),
+            coords: Coordinates::Planar,
+            x0_truth,
+            reference,
+            flat_reference: Some(refs),
+        })
     }
 
     /// The initial truth in design coordinates.
@@ -517,12 +578,23 @@ impl Setup {
         self.design_state(&self.x0_truth)
     }
 
-    /// The design-coordinate state of a plant-coordinate truth.
+    /// The design-coordinate state of a plant-coordinate truth (the velocity loop's
+    /// 3-DOF model: `[V_x, V_y, r]` of the car's state).
     #[must_use]
     pub fn design_state(&self, truth: &DVector<f64>) -> DVector<f64> {
-        match self.coords {
-            Coordinates::Planar => truth.clone(),
-            Coordinates::Truck { .. } => TrailerAxleModel::from_full(truth),
+        match (&self.coords, &self.design) {
+            (Coordinates::Planar, AnyModel::Velocity3(_)) => {
+                DVector::from_column_slice(&[truth[2], truth[3], truth[5]])
+            }
+            (Coordinates::Planar, _) => truth.clone(),
+            (Coordinates::Truck { .. }, _) => TrailerAxleModel::from_full(truth),
         }
+    }
+
+    /// Whether design states 0 and 1 are the tracked point's position (the path
+    /// loop's models; the divergence, stuck and cross-track figures use them).
+    #[must_use]
+    pub fn tracks_position(&self) -> bool {
+        !matches!(self.design, AnyModel::Velocity3(_))
     }
 }

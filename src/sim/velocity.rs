@@ -1,5 +1,8 @@
 //! The velocity loop of chapter §8.5: flatness-based control of `V_x, V_y, r` with the
-//! derivative-free Kalman filter as disturbance observer, on the truth plant.
+//! derivative-free Kalman filter as disturbance observer, on the truth plant — the
+//! same loop as every run ([`super::run_blocks`]'s), on [`Setup::velocity`] with the
+//! blocks [`crate::control::flatness::SetpointController`] and
+//! [`crate::estimate::dfkf::DfkfEstimator`], and its own metrics and outputs.
 //!
 //! At each control instant: the `velocity` and `yaw_rate` sensors (the world's) give
 //! `x̂ = [V_x, V_y, r]` (the last reading of each held); the observer corrects with
@@ -10,21 +13,15 @@
 //! the flat outputs' derivatives from the truth by finite differences over the control
 //! period and `v` the applied `Δu + Φ` of the nominal model.
 
-use std::time::Instant;
-
-use nalgebra::DVector;
+use nalgebra::{DVector, Vector2};
 use serde::Serialize;
 
-use super::Outcome;
 use super::output::{OutputError, write_atomic};
-use super::scenario::{Scenario, ScenarioError};
-use crate::actuators::Actuators;
-use crate::control::flatness::{FlatnessController, FlatnessGains};
-use crate::estimate::dfkf::{DfkfConfig, DisturbanceObserver};
-use crate::model::ModelForm;
-use crate::model::velocity3::{FlatOutputs, Velocity3Model};
-use crate::reference::flat;
-use crate::sensors::{Coordinates, SensorSuite};
+use super::scenario::{Scenario, ScenarioError, Setup};
+use super::{Blocks, Outcome};
+use crate::estimate::dfkf::DfkfConfig;
+use crate::model::any::AnyModel;
+use crate::model::velocity3::Velocity3Model;
 use crate::spec::world::SensorKind;
 
 /// The first second is the observer's convergence: left out of the disturbance RMSE.
@@ -119,7 +116,7 @@ pub struct VelocityResult {
 }
 
 /// The observer's noise settings from the world's sensors and the design model.
-fn observer_config(scenario: &Scenario, model: &Velocity3Model) -> DfkfConfig {
+pub(crate) fn observer_config(scenario: &Scenario, model: &Velocity3Model) -> DfkfConfig {
     let p = &model.params;
     let sigma = |kind: SensorKind| {
         scenario
@@ -166,201 +163,87 @@ pub fn run(scenario: &Scenario) -> Result<VelocityResult, ScenarioError> {
 ///
 /// # Errors
 /// As [`run`].
-#[allow(clippy::too_many_lines)]
 pub fn run_observed(
     scenario: &Scenario,
     observer: &mut dyn super::Observer,
 ) -> Result<VelocityResult, ScenarioError> {
-    let wall = Instant::now();
-    let w = &scenario.world;
-    if scenario.vehicle.vehicle.kind != crate::spec::vehicle::VehicleKind::Car {
-        return Err(ScenarioError::Unavailable(
-            "flatness control is defined for the car's 3-DOF model".to_owned(),
-        ));
-    }
-    let dt = 1.0 / w.rates.control_hz;
-    let sub = w.substeps();
-    let h = dt / f64::from(u32::try_from(sub).unwrap_or(u32::MAX));
-    let steps = w.control_steps();
-    let p = scenario.design_car_params();
-    let model = Velocity3Model::new(p, ModelForm::Affine);
-    let refs = flat::build(&w.reference, &model, dt, steps)
-        .map_err(|e| ScenarioError::Unavailable(format!("velocity reference: {e}")))?;
-    let limits = scenario.limits();
-    let ctl = FlatnessController::new(
-        model,
-        FlatnessGains::from_poles(
-            scenario.vehicle.flatness.poles[0],
-            scenario.vehicle.flatness.poles[1],
-        ),
-        Some(limits.clone()),
-    );
-    // Truth starts at the first reference with the world's speed offset.
-    let r0 = refs
-        .states
-        .first()
-        .copied()
-        .unwrap_or([w.reference.speed_mps, 0.0, 0.0]);
-    let x0 = DVector::from_column_slice(&[
-        w.initial_offset.x_m,
-        w.initial_offset.y_m,
-        r0[0] + w.initial_offset.speed_mps,
-        r0[1],
-        w.initial_offset.heading_rad,
-        r0[2],
-    ]);
-    let truth = crate::model::car::CarModel::new(scenario.vehicle.car_params(), ModelForm::Full);
-    let mut plant = super::build_plant(
+    let setup = Setup::velocity(scenario)?;
+    let blocks = Blocks::of(scenario, &setup)?;
+    Ok(finish(
         scenario,
-        &x0,
-        crate::model::any::AnyModel::Car(truth),
-        0.0,
-        h,
-    );
-    let mut sensors = SensorSuite::new(
-        &w.sensors,
-        Coordinates::Planar,
-        w.rates.control_hz,
-        scenario.run.seed,
-    );
-    let kinds: Vec<SensorKind> = w.sensors.iter().map(|s| s.kind).collect();
-    let velocity_of = |x: &DVector<f64>| [x[2], x[3], x[5]];
-    let flat_of = |v: [f64; 3]| {
-        model
-            .flat_outputs(&DVector::from_column_slice(&v))
-            .unwrap_or(FlatOutputs {
-                y1: v[0],
-                y2: f64::NAN,
-                y2_dot: f64::NAN,
-            })
+        &setup,
+        super::run_loop(scenario, &setup, blocks, observer),
+    ))
+}
+
+/// The velocity loop ([`Setup::velocity`]) with your own controller and estimator:
+/// the design state is `[V_x, V_y, r]`, the input `[T, δ]`, the reference the flat
+/// setpoints' state reference (with `u_d = 0`), and the measurements the world's
+/// sensors (their models on the car's 6-state). The `f̂` columns are the estimator's
+/// diagnostics `f_a_est`, `f_b_est` (NaN without them).
+///
+/// # Errors
+/// As [`run`].
+pub fn run_blocks(
+    scenario: &Scenario,
+    blocks: Blocks,
+    observer: &mut dyn super::Observer,
+) -> Result<VelocityResult, ScenarioError> {
+    let setup = Setup::velocity(scenario)?;
+    Ok(finish(
+        scenario,
+        &setup,
+        super::run_loop(scenario, &setup, blocks, observer),
+    ))
+}
+
+/// The §8.5 metrics of a velocity run from the loop's trace: the velocity RMSE, and
+/// the true lumped disturbances measured from the plant — `f_a(k) = (y₁(k+1) −
+/// y₁(k))/dt − v₁(k)`, `f_b(k) = (y₂(k+1) − 2y₂(k) + y₂(k−1))/dt² − (v₂(k−1) +
+/// v₂(k))/2`, with `v` the virtual input `Δ u + Φ` of the applied input on the nominal
+/// model at the estimate — against the observer's estimates.
+fn finish(scenario: &Scenario, setup: &Setup, trace: super::Trace) -> VelocityResult {
+    let dt = 1.0 / scenario.world.rates.control_hz;
+    let AnyModel::Velocity3(model) = setup.design else {
+        unreachable!("Setup::velocity has the 3-DOF model")
     };
-    let mut measured = velocity_of(plant.truth());
-    let y0 = flat_of(measured);
-    let mut obs =
-        DisturbanceObserver::new([y0.y1, y0.y2, y0.y2_dot], observer_config(scenario, &model));
-    let u0 = DVector::from_column_slice(&[0.0, 0.0]);
-    let mut actuators = Actuators::new(limits, scenario.vehicle.rate_limits(), u0);
-    let mut rows: Vec<VelocityRow> = Vec::with_capacity(steps + 1);
-    let mut v_applied: Vec<[f64; 2]> = Vec::with_capacity(steps + 1);
-    let mut outcome = Outcome::Completed;
-    let mut saturated_steps = 0u64;
+    let p = model.params;
     let lfm = p.lf_m * p.mass_kg;
-    let unmatched_gain = dt / (scenario.vehicle.flatness.unmatched_filter_s + dt);
-    let mut unmatched = 0.0;
-    // The panic boundary (as in `sim::run`): a panic in a step ends the run as
-    // `internal_error` with the rows so far.
-    let inject = super::guard::injected_panic_time();
-    let mut t_now = 0.0;
-    let looped = super::guard::catch(|| {
-        for k in 0..=steps {
-            #[allow(clippy::cast_precision_loss)]
-            let t = k as f64 * dt;
-            t_now = t;
-            super::guard::maybe_inject(inject, t);
-            let truth = velocity_of(plant.truth());
-            if !truth.iter().all(|v| v.is_finite()) {
-                outcome = Outcome::NonFiniteState { t_s: t };
-                break;
-            }
-            let mut fresh = false;
-            for reading in sensors.sample(k, plant.truth()) {
-                match kinds.get(reading.sensor) {
-                    Some(SensorKind::Velocity) => {
-                        measured[0] = reading.y[0];
-                        measured[1] = reading.y[1];
-                        fresh = true;
-                    }
-                    Some(SensorKind::YawRate) => {
-                        measured[2] = reading.y[0];
-                        fresh = true;
-                    }
-                    _ => {}
-                }
-            }
-            if fresh {
-                obs.correct([measured[0], lfm * measured[1] - p.iz_kgm2 * measured[2]]);
-            }
-            let (flat_used, f_hat) = if scenario.run.compensate {
-                let z = obs.state();
-                // The part of ẏ₂ the nominal model does not explain (forces entering at the
-                // ẏ₂ level, which the steering cannot cancel), low-passed.
-                let raw = z[2] - flat_of(measured).y2_dot;
-                if raw.is_finite() {
-                    unmatched += unmatched_gain * (raw - unmatched);
-                }
-                (
-                    Some(FlatOutputs {
-                        y1: z[0],
-                        y2: z[1],
-                        y2_dot: z[2],
-                    }),
-                    obs.disturbance(),
-                )
-            } else {
-                (None, [0.0, 0.0])
-            };
-            let x_hat = DVector::from_column_slice(&measured);
-            let mut reference = refs.flat.get(k).copied().unwrap_or_default();
-            if scenario.run.compensate {
-                // Move the y₂ reference so that the yaw rate, not V_y, keeps its setpoint.
-                reference.y2 += model.unmatched_y2_shift(unmatched, measured[0]);
-            }
-            // A singular flat map ends the run; its step is still a row, with the
-            // input held (every run has its first row).
-            let (u, v_now, singular) = match ctl.step(&x_hat, flat_used, &reference, f_hat) {
-                Ok(step) => {
-                    if step.saturated {
-                        saturated_steps += 1;
-                    }
-                    let u = actuators.apply(&step.u, dt).clone();
-                    // What the applied (limited) input does on the nominal model.
-                    let v_now = ctl.virtual_input(&x_hat, &u).unwrap_or(step.v_applied);
-                    (u, v_now, false)
-                }
-                Err(_) => {
-                    let u = actuators.applied().clone();
-                    let v_now = ctl.virtual_input(&x_hat, &u).unwrap_or([f64::NAN; 2]);
-                    (u, v_now, true)
-                }
-            };
-            v_applied.push(v_now);
-            rows.push(VelocityRow {
-                t_s: t,
-                truth,
-                reference: refs.states.get(k).copied().unwrap_or([f64::NAN; 3]),
-                measured,
-                input: [u[0], u[1]],
+    let column = |name: &str| trace.diagnostic_names.iter().position(|n| n == name);
+    let (fa_col, fb_col) = (column("f_a_est"), column("f_b_est"));
+    let three = |v: &DVector<f64>| [v[0], v[1], v[2]];
+    let mut rows: Vec<VelocityRow> = trace
+        .rows
+        .iter()
+        .map(|r| {
+            let diag = |c: Option<usize>| c.and_then(|i| r.diagnostics.get(i).copied());
+            VelocityRow {
+                t_s: r.t_s,
+                truth: three(&r.truth),
+                reference: three(&r.reference),
+                measured: three(&r.estimate),
+                input: [r.input[0], r.input[1]],
                 f_true: [f64::NAN; 2],
-                f_hat: obs.disturbance(),
-            });
-            observer.step(t, plant.as_ref());
-            if singular {
-                outcome = Outcome::FlatnessSingular { t_s: t };
-                break;
+                f_hat: [
+                    diag(fa_col).unwrap_or(f64::NAN),
+                    diag(fb_col).unwrap_or(f64::NAN),
+                ],
             }
-            if k == steps {
-                break;
-            }
-            #[allow(clippy::cast_precision_loss)]
-            let t_next = (k + 1) as f64 * dt;
-            if let Some(o) = super::advance_plant(plant.as_mut(), &u, h, sub, t_next) {
-                outcome = o;
-                break;
-            }
-            obs.predict(v_now, dt);
-        }
-    });
-    let internal_error = looped.err();
-    if let Some(c) = &internal_error {
-        outcome = Outcome::InternalError {
-            t_s: t_now,
-            message: c.message.clone(),
-        };
-    }
-    // f_true of the last rows needs rows k ± 1 of the same length as v_applied.
-    v_applied.truncate(rows.len());
-    // True lumped disturbances: f_a(k) = (y₁(k+1) − y₁(k))/dt − v₁(k),
-    // f_b(k) = (y₂(k+1) − 2y₂(k) + y₂(k−1))/dt² − (v₂(k−1) + v₂(k))/2.
+        })
+        .collect();
+    // What the applied (limited) input does on the nominal model at the estimate.
+    let v_applied: Vec<[f64; 2]> = trace
+        .rows
+        .iter()
+        .map(|r| {
+            model
+                .delta_phi(&r.estimate)
+                .map_or([f64::NAN; 2], |(delta, phi)| {
+                    let a = delta * Vector2::new(r.input[0], r.input[1]) + phi;
+                    [a[0], a[1]]
+                })
+        })
+        .collect();
     let y: Vec<(f64, f64)> = rows
         .iter()
         .map(|r| (r.truth[0], lfm * r.truth[1] - p.iz_kgm2 * r.truth[2]))
@@ -398,13 +281,13 @@ pub fn run_observed(
     });
     let summary = VelocitySummary {
         vehicle: scenario.vehicle.vehicle.name.clone(),
-        world: w.world.name.clone(),
-        controller: "flatness".to_owned(),
-        estimator: "dfkf".to_owned(),
-        plant: plant.name().to_owned(),
+        world: scenario.world.world.name.clone(),
+        controller: trace.blocks.controller.name().to_owned(),
+        estimator: trace.blocks.estimator.name().to_owned(),
+        plant: trace.plant.to_owned(),
         seed: scenario.run.seed,
         compensate: scenario.run.compensate,
-        outcome,
+        outcome: trace.outcome,
         sim_s: rows.last().map_or(0.0, |r| r.t_s),
         rmse,
         disturbance_rmse,
@@ -412,15 +295,15 @@ pub fn run_observed(
         control_effort: (0..2)
             .map(|i| rms(rows.iter().map(|r| r.input[i])))
             .collect(),
-        saturated_steps,
+        saturated_steps: trace.saturated_steps,
         warnings: scenario.warnings(),
     };
-    Ok(VelocityResult {
+    VelocityResult {
         summary,
         rows,
-        wall_s: wall.elapsed().as_secs_f64(),
-        internal_error,
-    })
+        wall_s: trace.wall.elapsed().as_secs_f64(),
+        internal_error: trace.internal_error,
+    }
 }
 
 /// `series.csv` of a velocity run (same column scheme as the other runs, plus the
