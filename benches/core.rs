@@ -218,10 +218,37 @@ fn truth_plant(c: &mut Criterion) {
 fn exec_protocol(c: &mut Criterion) {
     use agvlab::control::exec::{ExecController, Hello, Named, PROTOCOL};
     use agvlab::control::{ControlContext, Controller};
-    let child = "python3 -u -c 'import sys, json\n\
-                 sys.stdin.readline(); print(json.dumps({\"type\": \"ready\"}), flush=True)\n\
-                 for line in sys.stdin:\n    m = json.loads(line)\n    \
-                 print(json.dumps({\"u\": m[\"u_d\"]}), flush=True)'";
+    // Two minimal children: Python answering the feed-forward (a user's starting
+    // point), and a C line filter answering every line with one fixed object that is
+    // both a ready and a command (the transport's own cost; compiled here with `cc`).
+    let python = "python3 -u -c 'import sys, json\n\
+                  sys.stdin.readline(); print(json.dumps({\"type\": \"ready\"}), flush=True)\n\
+                  for line in sys.stdin:\n    m = json.loads(line)\n    \
+                  print(json.dumps({\"u\": m[\"u_d\"]}), flush=True)'";
+    let dir = std::env::temp_dir().join(format!("agvlab-bench-exec-{}", std::process::id()));
+    let _ = std::fs::create_dir_all(&dir);
+    let source = dir.join("child.c");
+    let binary = dir.join("child");
+    let _ = std::fs::write(
+        &source,
+        "#include <stdio.h>\nint main(void) { static char l[1 << 16];\n\
+         while (fgets(l, sizeof l, stdin)) {\n\
+         fputs(\"{\\\"type\\\":\\\"ready\\\",\\\"u\\\":[100.0,0.0]}\\n\", stdout);\n\
+         fflush(stdout); }\nreturn 0; }\n",
+    );
+    let compiled = std::process::Command::new("cc")
+        .args(["-O2", "-o"])
+        .arg(&binary)
+        .arg(&source)
+        .status()
+        .is_ok_and(|s| s.success());
+    let c_child = binary.display().to_string();
+    let mut children = vec![("python3", python)];
+    if compiled {
+        children.push(("C", c_child.as_str()));
+    } else {
+        eprintln!("exec bench: no C compiler (cc), the C child is skipped");
+    }
     let names = |v: &[&str]| v.iter().map(|n| Named::of(n)).collect::<Vec<_>>();
     let hello = Hello {
         kind: "hello",
@@ -240,35 +267,41 @@ fn exec_protocol(c: &mut Criterion) {
         seed: 1,
     };
     let u0 = DVector::from_column_slice(&[100.0, 0.0]);
-    let mut ctl = ExecController::start(child, &hello, &u0, std::time::Duration::from_secs(30));
     let x = DVector::from_column_slice(&[1.0, 0.1, 10.0, 0.0, 0.01, 0.0]);
     let reference = agvlab::reference::Reference {
         x: vec![x.clone()],
         u: vec![u0.clone()],
         dt_s: 0.01,
     };
-    c.bench_function("exec/round trip per control step (python3 child)", |b| {
-        let mut k = 0usize;
-        b.iter(|| {
-            k += 1;
-            let ctx = ControlContext {
-                #[allow(clippy::cast_precision_loss)]
-                t_s: k as f64 * 0.01,
-                k,
-                dt_s: 0.01,
-                x_hat: &x,
-                covariance: None,
-                x_d: &x,
-                u_d: &u0,
-                reference: &reference,
-                disturbance: None,
-            };
-            let cmd = ctl.step(black_box(&ctx));
-            assert!(cmd.failure.is_none(), "{:?}", cmd.failure);
-            cmd
-        });
-    });
-    ctl.finish("completed");
+    for (label, child) in children {
+        let mut ctl = ExecController::start(child, &hello, &u0, std::time::Duration::from_secs(30));
+        c.bench_function(
+            &format!("exec/round trip per control step ({label} child)"),
+            |b| {
+                let mut k = 0usize;
+                b.iter(|| {
+                    k += 1;
+                    let ctx = ControlContext {
+                        #[allow(clippy::cast_precision_loss)]
+                        t_s: k as f64 * 0.01,
+                        k,
+                        dt_s: 0.01,
+                        x_hat: &x,
+                        covariance: None,
+                        x_d: &x,
+                        u_d: &u0,
+                        reference: &reference,
+                        disturbance: None,
+                    };
+                    let cmd = ctl.step(black_box(&ctx));
+                    assert!(cmd.failure.is_none(), "{:?}", cmd.failure);
+                    cmd
+                });
+            },
+        );
+        ctl.finish("completed");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// A sweep on one worker and on two (the parallel speed-up; the ratio of the medians):

@@ -35,6 +35,9 @@ use super::{Command, ControlContext, Controller};
 /// Protocol version.
 pub const PROTOCOL: u32 = 1;
 
+/// How long the parent polls for an answer before it blocks on the read.
+const SPIN: Duration = Duration::from_micros(200);
+
 /// A name with its unit, as in file keys (`x_m` → unit `m`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Named {
@@ -194,7 +197,29 @@ impl Pipe {
         "the child is still running".to_owned()
     }
 
+    /// Waits for the answer by polling for up to [`SPIN`] before blocking: a child
+    /// that answers within it is read without the parent's wake-up from a blocking
+    /// read (most of a round trip's cost on a small machine).
+    fn spin_for_answer(&mut self) {
+        if !self.reader.buffer().is_empty() {
+            return;
+        }
+        if self.reader.get_ref().set_nonblocking(true).is_err() {
+            return;
+        }
+        let started = std::time::Instant::now();
+        while started.elapsed() < SPIN {
+            // A non-blocking fill of the reader's buffer: what arrives stays buffered.
+            match self.reader.fill_buf() {
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => std::thread::yield_now(),
+                _ => break,
+            }
+        }
+        let _ = self.reader.get_ref().set_nonblocking(false);
+    }
+
     pub(crate) fn receive(&mut self) -> Result<serde_json::Value, String> {
+        self.spin_for_answer();
         let mut line = String::new();
         match self.reader.read_line(&mut line) {
             Ok(0) => return Err(format!("the child closed its stdout ({})", self.exited())),
