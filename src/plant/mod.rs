@@ -74,7 +74,7 @@ pub trait Plant {
     /// `ẋ` of the truth at the current state and `u` (for the model–plant gap metric).
     fn derivative(&self, u: &DVector<f64>) -> DVector<f64>;
     /// A short name for outputs (`"model"`, `"rapier"`).
-    fn name(&self) -> &'static str;
+    fn name(&self) -> &str;
     /// Poses and forces for telemetry.
     fn visual(&self) -> PlantVisual;
 }
@@ -113,7 +113,7 @@ impl Plant for ModelPlant {
         self.model.f(&self.x, u)
     }
 
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         "model"
     }
 

@@ -466,7 +466,7 @@ pub fn run_observed(
 ) -> Result<RunResult, ScenarioError> {
     let setup = Setup::new(scenario);
     let blocks = Blocks::of(scenario, &setup)?;
-    let trace = run_loop(scenario, &setup, blocks, observer);
+    let trace = run_loop(scenario, &setup, blocks, None, observer);
     Ok(finish_path(scenario, &setup, trace))
 }
 
@@ -476,7 +476,26 @@ pub fn run_observed(
 #[must_use]
 pub fn run_blocks(scenario: &Scenario, blocks: Blocks, observer: &mut dyn Observer) -> RunResult {
     let setup = Setup::new(scenario);
-    let trace = run_loop(scenario, &setup, blocks, observer);
+    let trace = run_loop(scenario, &setup, blocks, None, observer);
+    finish_path(scenario, &setup, trace)
+}
+
+/// [`run_blocks`] on your own truth plant: any [`Plant`] (another simulator, a
+/// hardware-in-the-loop bridge, a variant of a shipped one). It must start at
+/// [`Setup::x0_truth`] of `Setup::new(scenario)` in plant coordinates (car and 4WS:
+/// `[X, Y, V_x, V_y, ψ, r]`; truck: the raw model's `[x_t, y_t, θ, x_i, y_i, ψ]`) and
+/// is stepped at the world's physics rate with the applied input held over each
+/// control period; the sensors read its `truth()`, the model–plant gap uses its
+/// `derivative`, and `summary.json` names it.
+#[must_use]
+pub fn run_on_plant(
+    scenario: &Scenario,
+    blocks: Blocks,
+    plant: Box<dyn Plant>,
+    observer: &mut dyn Observer,
+) -> RunResult {
+    let setup = Setup::new(scenario);
+    let trace = run_loop(scenario, &setup, blocks, Some(plant), observer);
     finish_path(scenario, &setup, trace)
 }
 
@@ -690,7 +709,7 @@ pub(crate) struct Trace {
     /// The caught panic of an `internal_error` outcome.
     pub(crate) internal_error: Option<guard::Caught>,
     /// The plant's name.
-    pub(crate) plant: &'static str,
+    pub(crate) plant: String,
     /// The blocks, finished.
     pub(crate) blocks: Blocks,
     /// Names of `Row::diagnostics`: the controller's, then the estimator's.
@@ -737,10 +756,11 @@ fn run_loop(
     scenario: &Scenario,
     setup: &Setup,
     blocks: Blocks,
+    plant: Option<Box<dyn Plant>>,
     observer: &mut dyn Observer,
 ) -> Trace {
     let wall = Instant::now();
-    let mut l = Loop::new(scenario, setup, blocks);
+    let mut l = Loop::new(scenario, setup, blocks, plant);
     let steps = scenario.world.control_steps();
     let mut outcome = Outcome::Completed;
     // The panic boundary: a panic in a step (a bug) ends the run as `internal_error`
@@ -782,7 +802,14 @@ fn run_loop(
 }
 
 impl<'s> Loop<'s> {
-    fn new(scenario: &Scenario, setup: &'s Setup, mut blocks: Blocks) -> Self {
+    /// The loop of `scenario` on `setup` with `blocks`, on `plant` (else the one the
+    /// scenario names).
+    fn new(
+        scenario: &Scenario,
+        setup: &'s Setup,
+        mut blocks: Blocks,
+        plant: Option<Box<dyn Plant>>,
+    ) -> Self {
         let w = &scenario.world;
         let dt = 1.0 / w.rates.control_hz;
         let sub = w.substeps();
@@ -791,7 +818,8 @@ impl<'s> Loop<'s> {
         let (_, u0) = setup.reference.at(0);
         // The truck's kinematic state has no speed: it starts rolling at v_d(0).
         let v0 = u0.get(0).copied().unwrap_or(0.0);
-        let plant = build_plant(scenario, &setup.x0_truth, setup.truth, v0, h);
+        let plant =
+            plant.unwrap_or_else(|| build_plant(scenario, &setup.x0_truth, setup.truth, v0, h));
         // The estimator starts at the true initial state (X, Y are unobservable from
         // the car's sensors, so an initial position error would never be corrected).
         blocks.estimator.start(&setup.design_state(plant.truth()));
@@ -976,7 +1004,7 @@ impl<'s> Loop<'s> {
             solve_times: self.solve_times,
             saturated_steps: self.saturated_steps,
             internal_error,
-            plant: self.plant.name(),
+            plant: self.plant.name().to_owned(),
             blocks: self.blocks,
             diagnostic_names,
             wall,
@@ -996,7 +1024,7 @@ fn finish_path(scenario: &Scenario, setup: &Setup, trace: Trace) -> RunResult {
     let sim_s = rows.last().map_or(0.0, |r| r.t_s);
     let mut summary = trace.metrics.summary(
         scenario,
-        trace.plant,
+        &trace.plant,
         trace.outcome,
         sim_s,
         trace.blocks.controller.as_ref(),

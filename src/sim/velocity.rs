@@ -172,7 +172,7 @@ pub fn run_observed(
     Ok(finish(
         scenario,
         &setup,
-        super::run_loop(scenario, &setup, blocks, observer),
+        super::run_loop(scenario, &setup, blocks, None, observer),
     ))
 }
 
@@ -193,7 +193,7 @@ pub fn run_blocks(
     Ok(finish(
         scenario,
         &setup,
-        super::run_loop(scenario, &setup, blocks, observer),
+        super::run_loop(scenario, &setup, blocks, None, observer),
     ))
 }
 
@@ -284,7 +284,7 @@ fn finish(scenario: &Scenario, setup: &Setup, trace: super::Trace) -> VelocityRe
         world: scenario.world.world.name.clone(),
         controller: trace.blocks.controller.name().to_owned(),
         estimator: trace.blocks.estimator.name().to_owned(),
-        plant: trace.plant.to_owned(),
+        plant: trace.plant.clone(),
         seed: scenario.run.seed,
         compensate: scenario.run.compensate,
         outcome: trace.outcome,

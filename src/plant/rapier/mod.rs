@@ -876,7 +876,7 @@ impl Plant for RapierPlant {
         (&self.truth - &self.prev_truth) / self.last_dt
     }
 
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         "rapier"
     }
 
