@@ -335,7 +335,11 @@ pub struct ControllerArg {
     pub exec: Option<String>,
 }
 
-fn parse_controller(s: &str) -> Result<ControllerArg, String> {
+/// Parses a `--controller` value (`hinf`, …, `exec:CMD`).
+///
+/// # Errors
+/// A message naming the value and the choices.
+pub fn parse_controller(s: &str) -> Result<ControllerArg, String> {
     if let Some(cmd) = s.strip_prefix("exec:") {
         if cmd.trim().is_empty() {
             return Err("exec: needs a command, e.g. exec:\"python3 ctl.py\"".to_owned());
@@ -363,7 +367,11 @@ pub struct EstimatorArg {
     pub exec: Option<String>,
 }
 
-fn parse_estimator(s: &str) -> Result<EstimatorArg, String> {
+/// Parses an `--estimator` value (`hinf-kf`, …, `exec:CMD`).
+///
+/// # Errors
+/// A message naming the value and the choices.
+pub fn parse_estimator(s: &str) -> Result<EstimatorArg, String> {
     if let Some(cmd) = s.strip_prefix("exec:") {
         if cmd.trim().is_empty() {
             return Err("exec: needs a command, e.g. exec:\"python3 kf.py\"".to_owned());

@@ -19,6 +19,7 @@ use crate::reference::flat::{self, FlatSetpoints};
 use crate::reference::{self, Reference};
 use crate::sensors::Coordinates;
 use crate::spec::SpecError;
+use crate::spec::overrides::Override;
 use crate::spec::params::FileKind;
 use crate::spec::vehicle::{VehicleKind, VehicleSpec};
 use crate::spec::world::WorldSpec;
@@ -183,8 +184,38 @@ impl Scenario {
         plant: PlantChoice,
         seed: Option<u64>,
     ) -> Result<Self, ScenarioError> {
+        Self::load_with(
+            world_path,
+            vehicle,
+            controller,
+            estimator,
+            plant,
+            seed,
+            &Overrides::default(),
+        )
+    }
+
+    /// [`Scenario::load`] with `overrides` applied to the world and vehicle files'
+    /// text before they are parsed and validated exactly like the files (a bad value
+    /// is the file's located error, at the edited line).
+    ///
+    /// # Errors
+    /// [`ScenarioError`].
+    pub fn load_with(
+        world_path: &Path,
+        vehicle: Option<&Path>,
+        controller: ControllerChoice,
+        estimator: EstimatorChoice,
+        plant: PlantChoice,
+        seed: Option<u64>,
+        overrides: &Overrides,
+    ) -> Result<Self, ScenarioError> {
+        let edited = |path: &Path, list: &[Override]| -> Result<String, ScenarioError> {
+            let text = crate::spec::read(path)?;
+            Ok(crate::spec::overrides::apply(path, &text, list)?)
+        };
         let world_path = &crate::spec::resolve(FileKind::World, world_path)?;
-        let world = WorldSpec::load(world_path)?;
+        let world = WorldSpec::from_text(world_path, &edited(world_path, &overrides.world)?)?;
         let vehicle_path = match vehicle {
             Some(p) => crate::spec::resolve(FileKind::Vehicle, p)?,
             None => {
@@ -210,7 +241,8 @@ impl Scenario {
                 p
             }
         };
-        let vehicle_spec = VehicleSpec::load(&vehicle_path)?;
+        let vehicle_spec =
+            VehicleSpec::from_text(&vehicle_path, &edited(&vehicle_path, &overrides.vehicle)?)?;
         world.check_vehicle(world_path, vehicle_spec.vehicle.kind)?;
         let seed = seed.unwrap_or(world.world.seed);
         let velocity = world.reference.path == crate::spec::world::PathKind::Velocity;
@@ -395,6 +427,15 @@ fn velocity_reference(
         x: xs,
         u: us,
     }
+}
+
+/// Edits of the world and vehicle files ([`crate::spec::overrides`]).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Overrides {
+    /// Edits of the world file.
+    pub world: Vec<Override>,
+    /// Edits of the vehicle file.
+    pub vehicle: Vec<Override>,
 }
 
 /// The models and initial conditions built from a scenario.

@@ -6,6 +6,7 @@
 //! finite numbers, positive rates, known path names). Either way the result is one
 //! [`SpecError`] whose message reads `file:line: table.key = value: what is wrong`.
 
+pub mod overrides;
 pub mod params;
 pub mod vehicle;
 pub mod world;
