@@ -2,6 +2,8 @@
 //! (`python/agvlab/`) gives the documented API; these functions do the work with the
 //! GIL released, and call back into Python only for a user's own blocks.
 
+mod env;
+
 use std::path::{Path, PathBuf};
 
 use agvlab::control::{Command, ControlContext, Controller};
@@ -198,9 +200,35 @@ impl PyScenario {
             .map(|s| (*s).to_owned())
             .collect()
     }
+    /// This scenario with the run's choices (validated like `agvlab run`'s options).
+    #[pyo3(signature = (controller="hinf", estimator="hinf-kf", plant="rapier", seed=None))]
+    fn with_run(
+        &self,
+        controller: &str,
+        estimator: &str,
+        plant: &str,
+        seed: Option<u64>,
+    ) -> PyResult<Self> {
+        let loaded = self.with_choices(controller, estimator, plant_choice(plant)?, seed)?;
+        Ok(Self {
+            loaded,
+            ..self.clone()
+        })
+    }
+
     /// The scenario as `scenario.resolved.toml` writes it.
     fn resolved_toml(&self) -> PyResult<String> {
         toml::to_string(&self.loaded).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    }
+}
+
+fn plant_choice(plant: &str) -> PyResult<PlantChoice> {
+    match plant {
+        "rapier" => Ok(PlantChoice::Rapier),
+        "model" => Ok(PlantChoice::Model),
+        other => Err(PyValueError::new_err(format!(
+            "unknown plant {other:?} (rapier, model)"
+        ))),
     }
 }
 
@@ -692,15 +720,7 @@ fn run<'py>(
     compensate: bool,
     exec_timeout_s: f64,
 ) -> PyResult<RunOut<'py>> {
-    let plant = match plant {
-        "rapier" => PlantChoice::Rapier,
-        "model" => PlantChoice::Model,
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "unknown plant {other:?} (rapier, model)"
-            )));
-        }
-    };
+    let plant = plant_choice(plant)?;
     let mut s = scenario.with_choices(controller, estimator, plant, seed)?;
     s.run.compensate = compensate;
     s.run.exec_timeout_s = exec_timeout_s;
@@ -822,6 +842,7 @@ fn bench_controller_calls(py: Python<'_>, controller: Py<PyAny>, n: usize) -> Py
 #[pymodule]
 fn _agvlab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyScenario>()?;
+    m.add_class::<env::EnvPool>()?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(linearize, m)?)?;

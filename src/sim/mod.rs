@@ -11,7 +11,10 @@ pub mod metrics;
 pub mod output;
 pub mod registry;
 pub mod scenario;
+mod stepper;
 pub mod velocity;
+
+pub use stepper::{External, StepState, Stepper};
 
 use std::time::Instant;
 
@@ -376,6 +379,22 @@ impl Blocks {
                     Box::new(c)
                 }
             };
+        let estimator = Self::estimator_of(scenario, setup)?;
+        Ok(Self {
+            controller,
+            estimator,
+        })
+    }
+
+    /// The estimator the scenario's choice names (as [`Blocks::of`] builds it).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Unavailable`] when it does not fit `setup` (the DFKF outside
+    /// the velocity loop).
+    pub fn estimator_of(
+        scenario: &Scenario,
+        setup: &Setup,
+    ) -> Result<Box<dyn Estimator>, ScenarioError> {
         let estimator: Box<dyn Estimator> =
             match (&scenario.run.estimator_exec, scenario.run.estimator) {
                 (Some(command), _) => Box::new(ExecEstimator::start(
@@ -409,10 +428,7 @@ impl Blocks {
                     .with_label(scenario.run.estimator.as_str()),
                 ),
             };
-        Ok(Self {
-            controller,
-            estimator,
-        })
+        Ok(estimator)
     }
 }
 
@@ -730,8 +746,8 @@ struct Sensed {
 }
 
 /// The loop's blocks and state between two control instants.
-struct Loop<'s> {
-    setup: &'s Setup,
+struct Loop {
+    setup: Setup,
     dt: f64,
     h: f64,
     sub: usize,
@@ -760,7 +776,7 @@ fn run_loop(
     observer: &mut dyn Observer,
 ) -> Trace {
     let wall = Instant::now();
-    let mut l = Loop::new(scenario, setup, blocks, plant);
+    let mut l = Loop::new(scenario, setup.clone(), blocks, plant);
     let steps = scenario.world.control_steps();
     let mut outcome = Outcome::Completed;
     // The panic boundary: a panic in a step (a bug) ends the run as `internal_error`
@@ -782,7 +798,7 @@ fn run_loop(
             };
             // Reference → controller → actuators; the row (the step that ends a run is
             // still a row, so every run has its first row and every metric a sample).
-            let ended = l.control(k, sensed);
+            let ended = l.control(k, sensed, None);
             observer.step(t, l.plant.as_ref());
             if let Some(o) = ended {
                 outcome = o;
@@ -801,12 +817,12 @@ fn run_loop(
     l.finish(looped, outcome, wall)
 }
 
-impl<'s> Loop<'s> {
+impl Loop {
     /// The loop of `scenario` on `setup` with `blocks`, on `plant` (else the one the
     /// scenario names).
     fn new(
         scenario: &Scenario,
-        setup: &'s Setup,
+        setup: Setup,
         mut blocks: Blocks,
         plant: Option<Box<dyn Plant>>,
     ) -> Self {
@@ -815,7 +831,7 @@ impl<'s> Loop<'s> {
         let sub = w.substeps();
         let h = dt / f64::from(u32::try_from(sub).unwrap_or(u32::MAX));
         let steps = w.control_steps();
-        let (_, u0) = setup.reference.at(0);
+        let u0 = setup.reference.at(0).1.clone();
         // The truck's kinematic state has no speed: it starts rolling at v_d(0).
         let v0 = u0.get(0).copied().unwrap_or(0.0);
         let plant =
@@ -824,22 +840,19 @@ impl<'s> Loop<'s> {
         // the car's sensors, so an initial position error would never be corrected).
         blocks.estimator.start(&setup.design_state(plant.truth()));
         let metrics = Metrics::for_scenario(scenario, &setup.design, blocks.controller.as_ref());
+        let judge = Judge::new(dt, setup.design.nx(), setup.tracks_position());
         Self {
+            measurements: Measurements::new(scenario, &setup),
             setup,
             dt,
             h,
             sub,
             t: 0.0,
-            measurements: Measurements::new(scenario, setup),
-            actuators: Actuators::new(
-                scenario.limits(),
-                scenario.vehicle.rate_limits(),
-                u0.clone(),
-            ),
+            actuators: Actuators::new(scenario.limits(), scenario.vehicle.rate_limits(), u0),
             plant,
             blocks,
             metrics,
-            judge: Judge::new(dt, setup.design.nx(), setup.tracks_position()),
+            judge,
             rows: Vec::with_capacity(steps + 1),
             solve_times: Vec::with_capacity(steps),
             saturated_steps: 0,
@@ -882,7 +895,7 @@ impl<'s> Loop<'s> {
 
     /// Reference → controller → actuators at step `k`, and the step's row; the outcome
     /// when the run ends with this step.
-    fn control(&mut self, k: usize, s: Sensed) -> Option<Outcome> {
+    fn control(&mut self, k: usize, s: Sensed, action: Option<&DVector<f64>>) -> Option<Outcome> {
         let t = self.t;
         let Blocks {
             controller,
@@ -896,17 +909,21 @@ impl<'s> Loop<'s> {
             let n = controller.diagnostic_names().len();
             Command::new(u_prev.clone()).with_diagnostics(vec![f64::NAN; n])
         } else {
-            let cmd = controller.step(&ControlContext {
-                t_s: t,
-                k,
-                dt_s: self.dt,
-                x_hat: &s.x_hat,
-                covariance: estimator.covariance(),
-                x_d,
-                u_d,
-                reference: &self.setup.reference,
-                disturbance: estimator.disturbance(),
-            });
+            let cmd = match action {
+                // The input given from outside ([`Stepper`]) takes the controller's place.
+                Some(u) => Command::new(u.clone()),
+                None => controller.step(&ControlContext {
+                    t_s: t,
+                    k,
+                    dt_s: self.dt,
+                    x_hat: &s.x_hat,
+                    covariance: estimator.covariance(),
+                    x_d,
+                    u_d,
+                    reference: &self.setup.reference,
+                    disturbance: estimator.disturbance(),
+                }),
+            };
             if let Some(message) = &cmd.failure {
                 // A controller that cannot go on, or a law that cannot be evaluated:
                 // the input stays as it was.
