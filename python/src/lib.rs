@@ -84,6 +84,10 @@ fn scenario_error(e: &agvlab::sim::scenario::ScenarioError) -> PyErr {
 fn cli_error(e: &agvlab::cli::CliError) -> PyErr {
     match e {
         agvlab::cli::CliError::Scenario(s) => scenario_error(s),
+        agvlab::cli::CliError::Sweep(s) => match s.as_ref() {
+            agvlab::sweep::SweepError::Spec(spec) => spec_failure(spec),
+            other => PyRuntimeError::new_err(other.to_string()),
+        },
         other => PyRuntimeError::new_err(other.to_string()),
     }
 }

@@ -272,3 +272,58 @@ def test_linearize_matches_the_single_track_model():
     assert a2[0, 4] == pytest.approx(-15.0 * math.sin(0.3), rel=1e-9)
     with pytest.raises(ValueError, match="entries"):
         agvlab.linearize(s, x=np.zeros(3))
+
+
+# --- the CLI's sweep and reproduce, and the recording --------------------------------
+
+def test_sweep_and_reproduce_wrap_the_cli(tmp_path):
+    sweep_file = tmp_path / "tiny.toml"
+    sweep_file.write_text(
+        '[sweep]\nname = "tiny"\ndescription = "two short cases"\nseed = 1\n'
+        'worlds = ["car_path_3"]\ncontrollers = ["hinf", "stanley"]\nduration_s = 1.0\n'
+        'mode = "one-at-a-time"\nrmse_threshold_m = 0.5\n\n'
+        '[[axis]]\nparameter = "actuator_lag_s"\nvalues = [0.0]\n'
+    )
+    text = agvlab.sweep(sweep_file, out=tmp_path / "sweep", jobs=2)
+    assert "tiny" in text
+    cases = (tmp_path / "sweep" / "cases.csv").read_text().splitlines()
+    # One-at-a-time: the nominal case and the axis value, for each controller.
+    assert len(cases) == 1 + 4
+    assert sum("stanley" in c for c in cases) == 2 and sum(",hinf," in c for c in cases) == 2
+    with pytest.raises(agvlab.ScenarioError):
+        agvlab.sweep(tmp_path / "missing.toml")
+    tables = agvlab.reproduce("truck", out=tmp_path / "tables")
+    assert "Truck" in tables or "truck" in tables
+    assert (tmp_path / "tables").is_dir()
+
+
+def test_rerun_save_writes_a_recording(tmp_path):
+    rrd = tmp_path / "run.rrd"
+    r = agvlab.run(short(seconds=1.0), rerun_save=rrd)
+    assert r.completed and rrd.stat().st_size > 10_000
+
+
+def test_the_gil_is_released_while_rust_runs():
+    import threading
+    import time
+
+    ticks = 0
+    stop = threading.Event()
+
+    def count():
+        nonlocal ticks
+        while not stop.is_set():
+            ticks += 1
+            time.sleep(0.001)
+
+    t = threading.Thread(target=count)
+    t.start()
+    try:
+        started = time.perf_counter()
+        agvlab.run("car_path_3")  # 20 s of Rapier: about half a second of Rust
+        wall = time.perf_counter() - started
+    finally:
+        stop.set()
+        t.join()
+    # A thread blocked on the GIL would not tick at all during the run.
+    assert ticks > 0.2 * wall / 0.001, (ticks, wall)
