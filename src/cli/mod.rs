@@ -206,6 +206,28 @@ pub enum Command {
         /// Vehicle: a file, or a name in vehicles/ (car, truck_trailer, ws4).
         vehicle: PathBuf,
     },
+    /// The physics rate the truth needs: every world of --worlds on the Rapier plant
+    /// (H∞ + H∞ KF) at each physics rate, the control rate unchanged — tracking RMSE,
+    /// the trajectory's deviation from the finest rate's, the model–plant gap — and the
+    /// validate-plant checks of each vehicle at each rate. Writes convergence.csv and
+    /// convergence.md into --out.
+    Convergence {
+        /// Physics rates, Hz (integer multiples of the worlds' control rate).
+        #[arg(long, value_delimiter = ',', default_values_t = [200.0, 500.0, 1000.0, 2000.0, 4000.0])]
+        rates: Vec<f64>,
+        /// Where the worlds are.
+        #[arg(long, default_value = "worlds")]
+        worlds: PathBuf,
+        /// Only these worlds (file stems, comma-separated; default: all).
+        #[arg(long, value_delimiter = ',')]
+        only: Vec<String>,
+        /// Skip the validate-plant checks.
+        #[arg(long)]
+        no_validate: bool,
+        /// Output directory.
+        #[arg(long, default_value = "out/convergence")]
+        out: PathBuf,
+    },
     /// List the shipped vehicles and worlds.
     List {
         /// Directory holding vehicle files.
@@ -579,9 +601,17 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
         } => linearize(vehicle, state, input, *rho, *r, *model),
         Command::List { vehicles, worlds } => list(vehicles, worlds),
         Command::ValidatePlant { vehicle } => validate_plant(vehicle),
+        Command::Convergence {
+            rates,
+            worlds,
+            only,
+            no_validate,
+            out,
+        } => convergence(worlds, only, rates, !*no_validate, out),
     }
 }
 
+mod convergence;
 mod feasibility;
 mod linearize;
 mod list;
@@ -590,6 +620,7 @@ mod run;
 mod sweep;
 mod validate;
 
+use convergence::convergence;
 use feasibility::feasibility;
 use linearize::linearize;
 use list::list;

@@ -21,8 +21,8 @@ use crate::model::car::CarModel;
 use crate::model::{GRAVITY_MPS2, ModelForm};
 use crate::spec::vehicle::VehicleSpec;
 
-/// Physics step of the validation runs, s.
-const DT: f64 = 0.001;
+/// Physics step of the validation runs (`agvlab validate-plant`), s.
+pub const DT: f64 = 0.001;
 
 /// One validation check.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,6 +44,7 @@ pub struct CheckResult {
 /// truth at 1 kHz.
 fn drive_with(
     spec: &VehicleSpec,
+    dt: f64,
     v0: f64,
     secs: f64,
     gain: f64,
@@ -52,18 +53,18 @@ fn drive_with(
     let mut p = RapierPlant::new(
         spec,
         &DVector::from_column_slice(&[0.0, 0.0, v0, 0.0, 0.0, 0.0]),
-        DT,
+        dt,
     );
     let mut integ = 0.0;
     let mut out = Vec::new();
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let n = (secs / DT) as usize;
+    let n = (secs / dt) as usize;
     for k in 0..n {
         #[allow(clippy::cast_precision_loss)]
-        let t = k as f64 * DT;
+        let t = k as f64 * dt;
         let e = v0 - p.truth()[2];
-        integ += e * DT;
-        if p.step(&input(t, gain * (e + integ)), DT).is_err() {
+        integ += e * dt;
+        if p.step(&input(t, gain * (e + integ)), dt).is_err() {
             break;
         }
         out.push(p.truth().clone());
@@ -72,8 +73,14 @@ fn drive_with(
 }
 
 /// The car with a speed hold at `v0` and steer `steer(t)`.
-fn drive(spec: &VehicleSpec, v0: f64, secs: f64, steer: impl Fn(f64) -> f64) -> Vec<DVector<f64>> {
-    drive_with(spec, v0, secs, 3000.0, |t, torque| {
+fn drive(
+    spec: &VehicleSpec,
+    dt: f64,
+    v0: f64,
+    secs: f64,
+    steer: impl Fn(f64) -> f64,
+) -> Vec<DVector<f64>> {
+    drive_with(spec, dt, v0, secs, 3000.0, |t, torque| {
         DVector::from_column_slice(&[torque, steer(t)])
     })
 }
@@ -97,6 +104,10 @@ fn relative(name: String, measured: f64, reference: f64, bound: f64) -> CheckRes
 /// the understeer gradient estimated at 20 m/s.
 #[must_use]
 pub fn steady_state_cornering(spec: &VehicleSpec) -> Vec<CheckResult> {
+    steady_state_cornering_at(spec, DT)
+}
+
+fn steady_state_cornering_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
     let cp = spec.car_params();
     let l = cp.wheelbase_m();
     let mut out = Vec::new();
@@ -104,7 +115,7 @@ pub fn steady_state_cornering(spec: &VehicleSpec) -> Vec<CheckResult> {
     for v0 in [10.0, 20.0] {
         for deg in [0.5, 1.0, 2.0, 3.0] {
             let delta = f64::to_radians(deg);
-            let hist = drive(spec, v0, 6.0, |t| if t > 0.5 { delta } else { 0.0 });
+            let hist = drive(spec, dt, v0, 6.0, |t| if t > 0.5 { delta } else { 0.0 });
             let Some(last) = hist.last() else { continue };
             let (v, r) = (last[2], last[5]);
             let model = v / (l + cp.understeer_gradient() * v * v);
@@ -145,12 +156,16 @@ fn rise_time(t: &[f64], r: &[f64]) -> f64 {
 /// Step steer of 1° at 15 m/s: yaw-rate rise time against the single-track model's.
 #[must_use]
 pub fn step_steer(spec: &VehicleSpec) -> CheckResult {
+    step_steer_at(spec, DT)
+}
+
+fn step_steer_at(spec: &VehicleSpec, dt: f64) -> CheckResult {
     let v0 = 15.0;
     let delta = f64::to_radians(1.0);
     let step = |t: f64| if t >= 0.5 { delta } else { 0.0 };
-    let hist = drive(spec, v0, 4.0, step);
+    let hist = drive(spec, dt, v0, 4.0, step);
     #[allow(clippy::cast_precision_loss)]
-    let times: Vec<f64> = (0..hist.len()).map(|k| (k + 1) as f64 * DT).collect();
+    let times: Vec<f64> = (0..hist.len()).map(|k| (k + 1) as f64 * dt).collect();
     let r_plant: Vec<f64> = hist.iter().map(|x| x[5]).collect();
     let model = CarModel::new(spec.car_params(), ModelForm::Full);
     let mut x = DVector::from_column_slice(&[0.0, 0.0, v0, 0.0, 0.0, 0.0]);
@@ -160,8 +175,8 @@ pub fn step_steer(spec: &VehicleSpec) -> CheckResult {
             x = rk4(
                 &model,
                 &x,
-                &DVector::from_column_slice(&[0.0, step(t - DT)]),
-                DT,
+                &DVector::from_column_slice(&[0.0, step(t - dt)]),
+                dt,
                 1,
             );
             x[5]
@@ -178,14 +193,18 @@ pub fn step_steer(spec: &VehicleSpec) -> CheckResult {
 /// μ = 0.3, 12° of steer at 15 m/s: the largest lateral acceleration.
 #[must_use]
 pub fn friction_limit(spec: &VehicleSpec) -> CheckResult {
+    friction_limit_at(spec, DT)
+}
+
+fn friction_limit_at(spec: &VehicleSpec, dt: f64) -> CheckResult {
     let mut low = spec.clone();
     low.tires.friction_coefficient = 0.3;
-    let hist = drive(&low, 15.0, 5.0, |t| {
+    let hist = drive(&low, dt, 15.0, 5.0, |t| {
         if t > 0.5 { f64::to_radians(12.0) } else { 0.0 }
     });
     let worst = hist
         .windows(2)
-        .map(|w| ((w[1][3] - w[0][3]) / DT + w[1][5] * w[1][2]).abs())
+        .map(|w| ((w[1][3] - w[0][3]) / dt + w[1][5] * w[1][2]).abs())
         .fold(0.0, f64::max);
     let limit = 0.3 * GRAVITY_MPS2;
     CheckResult {
@@ -200,15 +219,21 @@ pub fn friction_limit(spec: &VehicleSpec) -> CheckResult {
 /// Constant 1000 N·m from 2 m/s for 100 m: lateral drift and acceleration.
 #[must_use]
 pub fn straight_line(spec: &VehicleSpec) -> Vec<CheckResult> {
+    straight_line_at(spec, DT)
+}
+
+fn straight_line_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
     let torque = 1000.0;
     let mut p = RapierPlant::new(
         spec,
         &DVector::from_column_slice(&[0.0, 0.0, 2.0, 0.0, 0.0, 0.0]),
-        DT,
+        dt,
     );
     let mut hist = vec![p.truth().clone()];
-    while p.truth()[0] < 100.0 && hist.len() < 60_000 {
-        if p.step(&DVector::from_column_slice(&[torque, 0.0]), DT)
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let cap = (60.0 / dt) as usize;
+    while p.truth()[0] < 100.0 && hist.len() < cap {
+        if p.step(&DVector::from_column_slice(&[torque, 0.0]), dt)
             .is_err()
         {
             break;
@@ -223,7 +248,9 @@ pub fn straight_line(spec: &VehicleSpec) -> Vec<CheckResult> {
     );
     let a_theory = torque / (rw * (m + 4.0 * iw / (rw * rw)));
     // Mean over 1.5–3.5 s, once the squat (pitch) transient of the suspension has decayed.
-    let a_plant = match (hist.get(1500), hist.get(3500)) {
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let at = |t: f64| hist.get((t / dt).round() as usize);
+    let a_plant = match (at(1.5), at(3.5)) {
         (Some(a), Some(b)) => (b[2] - a[2]) / 2.0,
         _ => f64::NAN,
     };
@@ -245,8 +272,15 @@ pub fn straight_line(spec: &VehicleSpec) -> Vec<CheckResult> {
 }
 
 /// The 4WS vehicle with a speed hold at `v0` and front and rear steer from t = 0.5 s.
-fn drive_ws4(spec: &VehicleSpec, v0: f64, secs: f64, front: f64, rear: f64) -> Vec<DVector<f64>> {
-    drive_with(spec, v0, secs, 4000.0, |t, traction| {
+fn drive_ws4(
+    spec: &VehicleSpec,
+    dt: f64,
+    v0: f64,
+    secs: f64,
+    front: f64,
+    rear: f64,
+) -> Vec<DVector<f64>> {
+    drive_with(spec, dt, v0, secs, 4000.0, |t, traction| {
         let (df, dr) = if t > 0.5 { (front, rear) } else { (0.0, 0.0) };
         DVector::from_column_slice(&[traction, df, dr])
     })
@@ -257,11 +291,17 @@ fn drive_ws4(spec: &VehicleSpec, v0: f64, secs: f64, front: f64, rear: f64) -> V
 /// small), and in-phase steer moves the vehicle sideways with yaw rate near zero.
 #[must_use]
 pub fn validate_ws4(spec: &VehicleSpec) -> Vec<CheckResult> {
+    validate_ws4_at(spec, DT)
+}
+
+/// [`validate_ws4`] at physics step `dt` (s).
+#[must_use]
+pub fn validate_ws4_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
     let l = spec.chassis.lf_m + spec.chassis.lr_m;
     let (v_low, delta) = (4.0, f64::to_radians(3.0));
     let radius = |h: &[DVector<f64>]| h.last().map_or(f64::NAN, |x| x[2] / x[5]);
-    let r_front = radius(&drive_ws4(spec, v_low, 8.0, delta, 0.0));
-    let r_counter = radius(&drive_ws4(spec, v_low, 8.0, delta, -delta));
+    let r_front = radius(&drive_ws4(spec, dt, v_low, 8.0, delta, 0.0));
+    let r_counter = radius(&drive_ws4(spec, dt, v_low, 8.0, delta, -delta));
     let kinematic_ratio = delta.tan() / (delta.tan() + delta.tan());
     let mut out = vec![
         relative(
@@ -283,8 +323,8 @@ pub fn validate_ws4(spec: &VehicleSpec) -> Vec<CheckResult> {
     // In phase: a crab. Compare the yaw rate with the front-only one at the same speed.
     let v = 10.0;
     let d = f64::to_radians(2.0);
-    let front_only = drive_ws4(spec, v, 4.0, d, 0.0);
-    let in_phase = drive_ws4(spec, v, 4.0, d, d);
+    let front_only = drive_ws4(spec, dt, v, 4.0, d, 0.0);
+    let in_phase = drive_ws4(spec, dt, v, 4.0, d, d);
     let r_f = front_only.last().map_or(f64::NAN, |x| x[5]);
     let last = in_phase
         .last()
@@ -314,16 +354,16 @@ pub fn validate_ws4(spec: &VehicleSpec) -> Vec<CheckResult> {
 
 /// The truck–trailer at a constant `(v, ω)` command through its adapter for `secs`,
 /// from a straight start at `v`.
-fn drive_truck(spec: &VehicleSpec, v: f64, omega: f64, secs: f64) -> Vec<DVector<f64>> {
+fn drive_truck(spec: &VehicleSpec, dt: f64, v: f64, omega: f64, secs: f64) -> Vec<DVector<f64>> {
     let li = spec.truck_params().hitch_to_axle_m;
     let x0 = DVector::from_column_slice(&[0.0, 0.0, 0.0, -li, 0.0, 0.0]);
-    let mut p = RapierPlant::with_world(spec, &super::rapier::PlantWorld::default(), &x0, v, DT);
+    let mut p = RapierPlant::with_world(spec, &super::rapier::PlantWorld::default(), &x0, v, dt);
     let u = DVector::from_column_slice(&[v, omega]);
     let mut out = Vec::new();
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let n = (secs / DT) as usize;
+    let n = (secs / dt) as usize;
     for _ in 0..n {
-        if p.step(&u, DT).is_err() {
+        if p.step(&u, dt).is_err() {
             break;
         }
         out.push(p.truth().clone());
@@ -339,17 +379,25 @@ fn drive_truck(spec: &VehicleSpec, v: f64, omega: f64, secs: f64) -> Vec<DVector
 /// trailer over 100 m.
 #[must_use]
 pub fn validate_truck(spec: &VehicleSpec) -> Vec<CheckResult> {
+    validate_truck_at(spec, DT)
+}
+
+/// [`validate_truck`] at physics step `dt` (s).
+#[must_use]
+pub fn validate_truck_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
     let li = spec.truck_params().hitch_to_axle_m;
     let h = spec.hitch.as_ref().map_or(0.0, |x| x.offset_m);
     let (v, r_cmd) = (2.0, 12.0);
-    let hist = drive_truck(spec, v, v / r_cmd, 60.0);
+    let hist = drive_truck(spec, dt, v, v / r_cmd, 60.0);
     // Steady state: the last 10 s (the hitch angle settles over a few L_i of travel).
-    let tail = &hist[hist.len().saturating_sub(10_000)..];
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let last_10_s = (10.0 / dt).round() as usize;
+    let tail = &hist[hist.len().saturating_sub(last_10_s)..];
     let (Some(first), Some(last)) = (tail.first(), tail.last()) else {
         return Vec::new();
     };
     #[allow(clippy::cast_precision_loss)]
-    let secs = tail.len() as f64 * DT;
+    let secs = tail.len() as f64 * dt;
     let dtheta = crate::math::angle::wrap_pi(last[2] - first[2]);
     let omega = dtheta / secs;
     let path: f64 = tail
@@ -396,7 +444,7 @@ pub fn validate_truck(spec: &VehicleSpec) -> Vec<CheckResult> {
         ),
     ];
     let _ = omega;
-    let straight = drive_truck(spec, 5.0, 0.0, 100.0 / 5.0);
+    let straight = drive_truck(spec, dt, 5.0, 0.0, 100.0 / 5.0);
     let drift = straight
         .iter()
         .map(|x| x[1].abs().max(x[4].abs()))
@@ -414,10 +462,16 @@ pub fn validate_truck(spec: &VehicleSpec) -> Vec<CheckResult> {
 /// All checks for a car.
 #[must_use]
 pub fn validate_car(spec: &VehicleSpec) -> Vec<CheckResult> {
-    let mut out = steady_state_cornering(spec);
-    out.push(step_steer(spec));
-    out.push(friction_limit(spec));
-    out.extend(straight_line(spec));
+    validate_car_at(spec, DT)
+}
+
+/// [`validate_car`] at physics step `dt` (s).
+#[must_use]
+pub fn validate_car_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
+    let mut out = steady_state_cornering_at(spec, dt);
+    out.push(step_steer_at(spec, dt));
+    out.push(friction_limit_at(spec, dt));
+    out.extend(straight_line_at(spec, dt));
     out
 }
 
