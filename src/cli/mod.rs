@@ -228,6 +228,25 @@ pub enum Command {
         #[arg(long, default_value = "out/convergence")]
         out: PathBuf,
     },
+    /// Stability margins of the steering loop against speed: the shipped tuning's state
+    /// feedback at straight driving, the loop broken at the (front) steering input with
+    /// the other inputs' loops closed, on the design model alone and with the Rapier
+    /// plant's steering servo — phase and gain margins, crossover, delay margin.
+    Margins {
+        /// Vehicle: car or ws4 (a file, or a name in vehicles/).
+        #[arg(default_value = "car")]
+        vehicle: PathBuf,
+        /// Speeds, m/s.
+        #[arg(long, value_delimiter = ',', default_values_t = [5.0, 10.0, 15.0, 20.0, 25.0, 30.0])]
+        speeds: Vec<f64>,
+        /// Attenuation level ρ (inf: LQR; default: the vehicle file's).
+        #[arg(long)]
+        rho: Option<f64>,
+        /// Steering servo time constant, s (default: the Rapier plant's damping over
+        /// stiffness, 0.03 s).
+        #[arg(long)]
+        servo_s: Option<f64>,
+    },
     /// List the shipped vehicles and worlds.
     List {
         /// Directory holding vehicle files.
@@ -601,6 +620,12 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
         } => linearize(vehicle, state, input, *rho, *r, *model),
         Command::List { vehicles, worlds } => list(vehicles, worlds),
         Command::ValidatePlant { vehicle } => validate_plant(vehicle),
+        Command::Margins {
+            vehicle,
+            speeds,
+            rho,
+            servo_s,
+        } => margins(vehicle, speeds, *rho, *servo_s),
         Command::Convergence {
             rates,
             worlds,
@@ -615,6 +640,7 @@ mod convergence;
 mod feasibility;
 mod linearize;
 mod list;
+mod margins;
 mod reproduce;
 mod run;
 mod sweep;
@@ -624,6 +650,7 @@ use convergence::convergence;
 use feasibility::feasibility;
 use linearize::linearize;
 use list::list;
+use margins::margins;
 use reproduce::reproduce;
 pub use reproduce::{ReproducedTable, reproduce_tables, reproduce_tables_with};
 pub use run::{execute, run_one, run_one_with, run_velocity};

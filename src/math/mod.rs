@@ -8,5 +8,6 @@ pub mod discretize;
 pub mod integrate;
 pub mod linalg;
 pub mod lyapunov;
+pub mod margins;
 pub mod riccati;
 pub mod small;
