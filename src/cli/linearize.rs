@@ -16,6 +16,24 @@ pub(super) fn json_matrix(m: &DMatrix<f64>) -> serde_json::Value {
     )
 }
 
+/// The vehicle file's design model with its own parameters (no world mismatch): car
+/// and 4WS in the file's form, the truck's minimal trailer-axle model.
+pub(super) fn design_model(spec: &VehicleSpec) -> crate::model::any::AnyModel {
+    match spec.vehicle.kind {
+        crate::spec::vehicle::VehicleKind::Car => {
+            crate::model::any::AnyModel::Car(CarModel::new(spec.car_params(), spec.form()))
+        }
+        crate::spec::vehicle::VehicleKind::Ws4 => {
+            crate::model::any::AnyModel::Ws4(Ws4Model::new(spec.ws4_params(), spec.form()))
+        }
+        crate::spec::vehicle::VehicleKind::TruckTrailer => {
+            crate::model::any::AnyModel::TrailerAxle(TrailerAxleModel {
+                params: spec.truck_params(),
+            })
+        }
+    }
+}
+
 pub(super) fn linearize(
     vehicle: &Path,
     state: &[f64],
@@ -34,19 +52,7 @@ pub(super) fn linearize(
             FormChoice::Affine => crate::spec::vehicle::FormName::Affine,
         };
     }
-    let model = match spec.vehicle.kind {
-        crate::spec::vehicle::VehicleKind::Car => {
-            crate::model::any::AnyModel::Car(CarModel::new(spec.car_params(), spec.form()))
-        }
-        crate::spec::vehicle::VehicleKind::Ws4 => {
-            crate::model::any::AnyModel::Ws4(Ws4Model::new(spec.ws4_params(), spec.form()))
-        }
-        crate::spec::vehicle::VehicleKind::TruckTrailer => {
-            crate::model::any::AnyModel::TrailerAxle(TrailerAxleModel {
-                params: spec.truck_params(),
-            })
-        }
-    };
+    let model = design_model(&spec);
     let (n, m) = (model.nx(), model.nu());
     if state.len() != n || state.iter().any(|v| !v.is_finite()) {
         return Err(CliError::Input {

@@ -74,21 +74,14 @@ pub(super) fn margins(
     let path =
         &spec::resolve(spec::params::FileKind::Vehicle, vehicle).map_err(ScenarioError::from)?;
     let spec = VehicleSpec::load(path).map_err(ScenarioError::from)?;
-    let model = match spec.vehicle.kind {
-        crate::spec::vehicle::VehicleKind::Car => {
-            crate::model::any::AnyModel::Car(CarModel::new(spec.car_params(), spec.form()))
-        }
-        crate::spec::vehicle::VehicleKind::Ws4 => {
-            crate::model::any::AnyModel::Ws4(Ws4Model::new(spec.ws4_params(), spec.form()))
-        }
-        crate::spec::vehicle::VehicleKind::TruckTrailer => {
-            return Err(CliError::Input {
-                what: "VEHICLE",
-                value: path.display().to_string(),
-                why: "margins are for the car and the 4WS vehicle (the truck's input is (v, ω))",
-            });
-        }
-    };
+    if spec.vehicle.kind == crate::spec::vehicle::VehicleKind::TruckTrailer {
+        return Err(CliError::Input {
+            what: "VEHICLE",
+            value: path.display().to_string(),
+            why: "margins are for the car and the 4WS vehicle (the truck's input is (v, ω))",
+        });
+    }
+    let model = super::linearize::design_model(&spec);
     let mut tuning = spec.tuning();
     if let Some(r) = rho {
         tuning.rho = r;
