@@ -58,20 +58,6 @@ fn run_at(scenario: &Scenario, rate_hz: f64) -> Result<Point, CliError> {
     })
 }
 
-/// The worlds of `dir` (its `.toml` files, sorted).
-fn worlds_in(dir: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map(|rd| {
-            rd.filter_map(Result::ok)
-                .map(|e| e.path())
-                .filter(|p| p.is_file() && p.extension().is_some_and(|e| e == "toml"))
-                .collect()
-        })
-        .unwrap_or_default();
-    v.sort();
-    v
-}
-
 pub(super) fn convergence(
     worlds: &Path,
     only: &[String],
@@ -86,13 +72,12 @@ pub(super) fn convergence(
         CliError::Scenario(ScenarioError::Unavailable("--rates is empty".to_owned()))
     })?;
     let mut scenarios = Vec::new();
-    for path in worlds_in(worlds) {
-        let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned());
-        if !only.is_empty() && !stem.as_ref().is_some_and(|s| only.contains(s)) {
+    for stem in spec::names_in(worlds) {
+        if !only.is_empty() && !only.contains(&stem) {
             continue;
         }
         scenarios.push(Scenario::load(
-            &path,
+            &worlds.join(&stem).with_extension("toml"),
             None,
             ControllerChoice::Hinf,
             EstimatorChoice::HinfKf,

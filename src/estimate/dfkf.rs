@@ -275,6 +275,7 @@ impl super::Estimator for DfkfEstimator {
                 [a[0], a[1]]
             });
         self.observer.predict(v, dt_s);
+        self.disturbance = self.observer.disturbance();
     }
 
     fn estimate(&self) -> &DVector<f64> {

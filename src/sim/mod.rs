@@ -482,8 +482,8 @@ pub fn run_observed(
 ) -> Result<RunResult, ScenarioError> {
     let setup = Setup::new(scenario);
     let blocks = Blocks::of(scenario, &setup)?;
-    let trace = run_loop(scenario, &setup, blocks, None, observer);
-    Ok(finish_path(scenario, &setup, trace))
+    let trace = run_loop(scenario, setup, blocks, None, observer);
+    Ok(finish_path(scenario, trace))
 }
 
 /// Runs a scenario with your own controller and estimator (see [`Blocks`]): the plant,
@@ -492,8 +492,8 @@ pub fn run_observed(
 #[must_use]
 pub fn run_blocks(scenario: &Scenario, blocks: Blocks, observer: &mut dyn Observer) -> RunResult {
     let setup = Setup::new(scenario);
-    let trace = run_loop(scenario, &setup, blocks, None, observer);
-    finish_path(scenario, &setup, trace)
+    let trace = run_loop(scenario, setup, blocks, None, observer);
+    finish_path(scenario, trace)
 }
 
 /// [`run_blocks`] on your own truth plant: any [`Plant`] (another simulator, a
@@ -511,8 +511,8 @@ pub fn run_on_plant(
     observer: &mut dyn Observer,
 ) -> RunResult {
     let setup = Setup::new(scenario);
-    let trace = run_loop(scenario, &setup, blocks, Some(plant), observer);
-    finish_path(scenario, &setup, trace)
+    let trace = run_loop(scenario, setup, blocks, Some(plant), observer);
+    finish_path(scenario, trace)
 }
 
 /// The truth plant the scenario names, at physics step `h`.
@@ -732,6 +732,8 @@ pub(crate) struct Trace {
     pub(crate) diagnostic_names: Vec<String>,
     /// When the run started.
     pub(crate) wall: Instant,
+    /// The models and reference the loop ran on.
+    pub(crate) setup: Setup,
 }
 
 /// One control instant's truth, estimate and errors (design coordinates, angles
@@ -770,13 +772,13 @@ struct Loop {
 /// from the trace.
 fn run_loop(
     scenario: &Scenario,
-    setup: &Setup,
+    setup: Setup,
     blocks: Blocks,
     plant: Option<Box<dyn Plant>>,
     observer: &mut dyn Observer,
 ) -> Trace {
     let wall = Instant::now();
-    let mut l = Loop::new(scenario, setup.clone(), blocks, plant);
+    let mut l = Loop::new(scenario, setup, blocks, plant);
     let steps = scenario.world.control_steps();
     let mut outcome = Outcome::Completed;
     // The panic boundary: a panic in a step (a bug) ends the run as `internal_error`
@@ -1025,13 +1027,15 @@ impl Loop {
             blocks: self.blocks,
             diagnostic_names,
             wall,
+            setup: self.setup,
         }
     }
 }
 
 /// The path loop's results from its trace: the summary (Tables 8.1–8.4 metrics, the
 /// H∞ inequality, Riccati statistics, estimation RMSE, cross-track) and timing.
-fn finish_path(scenario: &Scenario, setup: &Setup, trace: Trace) -> RunResult {
+fn finish_path(scenario: &Scenario, trace: Trace) -> RunResult {
+    let setup = &trace.setup;
     let design = setup.design;
     let dt = 1.0 / scenario.world.rates.control_hz;
     let names = |v: &[&str]| v.iter().map(|s| (*s).to_owned()).collect::<Vec<_>>();

@@ -176,9 +176,8 @@ impl Stepper {
     /// The run so far as [`super::run`] reports it: summary, series, timing.
     #[must_use]
     pub fn finish(self) -> RunResult {
-        let setup = self.l.setup.clone();
         let outcome = self.outcome.clone().unwrap_or(Outcome::Completed);
         let trace = self.l.finish(Ok(()), outcome, self.wall);
-        finish_path(&self.scenario, &setup, trace)
+        finish_path(&self.scenario, trace)
     }
 }
