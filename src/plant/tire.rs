@@ -16,6 +16,13 @@
 //! The design models know only the linear part (`F_y = −C_α α` with small-angle
 //! slips, no saturation, no load dependence); what they leave out is the point of the
 //! truth plant.
+//!
+//! The wheel's spin is a state of this module ([`WheelSpin`]), not a degree of freedom
+//! of the multibody, as vehicle-dynamics codes keep it: `I_w ω̇ = T + M_a`, with `T` the
+//! drive torque and `M_a` the tire force's moment about the axle (`−R F_x` on flat
+//! ground). The wheel body itself is part of its carrier (the knuckle or the strut),
+//! which receives the reaction `−I_w ω̇` about the axle and the gyroscopic moment
+//! `−Ω × I_w ω a` of the spinning wheel: the carrier with its wheel is a gyrostat.
 
 /// Parameters of one tire.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -62,6 +69,65 @@ pub struct TireForces {
     pub slip_ratio: f64,
     /// Whether the friction circle limited the force.
     pub saturated: bool,
+}
+
+/// The spin of one wheel about its axle.
+///
+/// The rate is the wheel's absolute (inertial) angular velocity about the axle, so the
+/// carrier's own pitch does not drag the wheel's spin inertia along, as with a wheel on a
+/// free bearing; the slip uses the rate relative to the carrier.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelSpin {
+    /// Absolute spin rate about the axle, rad/s (positive rolls forward).
+    pub rate_rad_per_s: f64,
+    /// Spin angle relative to the carrier in `[0, 2π)`, rad (for drawing the wheel).
+    pub angle_rad: f64,
+    /// Spin inertia, kg·m².
+    pub inertia_kgm2: f64,
+    /// Rolling radius, m.
+    pub radius_m: f64,
+}
+
+impl WheelSpin {
+    /// A wheel rolling without slip at `speed_mps` on a carrier that does not rotate.
+    #[must_use]
+    pub fn rolling(speed_mps: f64, inertia_kgm2: f64, radius_m: f64) -> Self {
+        Self {
+            rate_rad_per_s: speed_mps / radius_m,
+            angle_rad: 0.0,
+            inertia_kgm2,
+            radius_m,
+        }
+    }
+
+    /// The spin's angular momentum about the axle, N·m·s.
+    #[must_use]
+    pub fn momentum(&self) -> f64 {
+        self.inertia_kgm2 * self.rate_rad_per_s
+    }
+
+    /// The contact's spin fields for a step of `dt` under `drive_nm`, the carrier
+    /// turning at `carrier_rate` about the axle: the spin speed relative to the carrier
+    /// at the end of the step under the drive torque alone, m/s, and its compliance to
+    /// the longitudinal force, m/N (see [`ContactState`]).
+    #[must_use]
+    pub fn predicted(&self, carrier_rate: f64, drive_nm: f64, dt: f64) -> (f64, f64) {
+        let r = self.radius_m;
+        (
+            (self.rate_rad_per_s - carrier_rate + dt * drive_nm / self.inertia_kgm2) * r,
+            dt * r * r / self.inertia_kgm2,
+        )
+    }
+
+    /// Advances the spin by `dt` under the total torque about the axle, N·m (drive
+    /// plus the tire's moment), semi-implicitly: the rate first, the angle with the
+    /// new rate. With the implicit `F_x` of [`tire_forces`] the new rate is the one that
+    /// force was solved for.
+    pub fn advance(&mut self, torque_nm: f64, carrier_rate: f64, dt: f64) {
+        self.rate_rad_per_s += dt * torque_nm / self.inertia_kgm2;
+        self.angle_rad = (self.angle_rad + dt * (self.rate_rad_per_s - carrier_rate))
+            .rem_euclid(std::f64::consts::TAU);
+    }
 }
 
 /// Forces of one tire (see the module docs).
@@ -151,6 +217,38 @@ mod tests {
         let slip_after = (5.5 - 1e-4 * f.fx_n - 5.0) / 5.0;
         assert!((f.fx_n - 100_000.0 * slip_after).abs() < 1e-9, "{f:?}");
         assert!(f.fx_n > 0.0 && f.fx_n < 100_000.0 * 0.1);
+    }
+
+    #[test]
+    fn spin_state_ends_the_step_at_the_implicit_force_slip() {
+        // The force solved against the predicted spin, fed back as −R F_x, leaves the
+        // wheel exactly at the spin that force was solved for; the slip then relaxes
+        // monotonically towards the drive's steady state without chatter.
+        let mut w = WheelSpin::rolling(5.0, 1.2, 0.3);
+        let dt = 1e-3;
+        let drive = 300.0;
+        let mut slips = Vec::new();
+        for _ in 0..200 {
+            let (spin, compliance) = w.predicted(0.0, drive, dt);
+            let f = tire_forces(
+                &P,
+                &ContactState {
+                    v_long_mps: 5.0,
+                    v_lat_mps: 0.0,
+                    spin_speed_mps: spin,
+                    spin_compliance_m_per_n: compliance,
+                    normal_load_n: 4000.0,
+                },
+            );
+            w.advance(drive - w.radius_m * f.fx_n, 0.0, dt);
+            assert!((w.rate_rad_per_s * w.radius_m - (spin - compliance * f.fx_n)).abs() < 1e-12);
+            slips.push(f.slip_ratio);
+        }
+        assert!(slips.windows(2).all(|s| s[1] >= s[0] - 1e-15), "{slips:?}");
+        // Steady state: R F_x = T, so κ = T / (R C_κ).
+        let last = slips[slips.len() - 1];
+        assert!((last - 300.0 / (0.3 * 100_000.0)).abs() < 1e-9, "{last}");
+        assert!((0.0..std::f64::consts::TAU).contains(&w.angle_rad));
     }
 
     #[test]

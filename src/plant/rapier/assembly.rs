@@ -1,11 +1,12 @@
 //! Building a vehicle's multibody from its file: one or two units (chassis with its
 //! corners), joined by a hitch.
 //!
-//! Each corner is reduced coordinates off its unit's chassis:
+//! Each corner is one body in reduced coordinates off its unit's chassis, carrying its
+//! wheel (whose spin is a state of the tire module, [`super::super::tire::WheelSpin`]):
 //!
 //! ```text
-//! steered:     knuckle  (LinZ suspension + AngZ steering)  └─ wheel (AngY spin)
-//! not steered: wheel    (LinZ suspension + AngY spin)
+//! steered:     knuckle + wheel  (LinZ suspension + AngZ steering)
+//! not steered: strut + wheel    (LinZ suspension)
 //! ```
 //!
 //! The suspension is a joint spring on LinZ (stiffness `k`, rest position preloaded so
@@ -16,13 +17,13 @@
 //! would cost a solve with the multibody's mass matrix every step. A trailer chassis
 //! hangs off the truck chassis by a revolute about the vertical (the hitch), with a
 //! jackknife stop.
-//! Merging strut and spin (or strut and steer) into one two-DoF joint keeps the link
-//! count at 7 for the car (9 for the 4WS vehicle) instead of 11 (13): the multibody's
-//! mass matrix dominates the cost of a step and grows with the links.
+//! The multibody's mass matrix dominates the cost of a step and grows with its degrees
+//! of freedom and links: with the spin in the tire module the car has 12 DoF in 5 links
+//! (16 in 7 with spin joints), the 4WS vehicle 14 in 5, the truck–trailer 15 in 8.
 
 use rapier3d::prelude::*;
 
-use super::super::tire::TireParams;
+use super::super::tire::{TireParams, WheelSpin};
 use crate::model::GRAVITY_MPS2;
 use crate::spec::vehicle::Suspension;
 
@@ -128,12 +129,11 @@ impl Unit {
 pub struct Corner {
     /// Index of the unit it belongs to.
     pub unit: usize,
-    /// The body the wheel spins on (the knuckle, or the chassis).
+    /// The corner's body, which carries the wheel (the knuckle, or the strut): its
+    /// origin is the wheel centre, its Y the axle.
     pub carrier: RigidBodyHandle,
-    /// The wheel body.
-    pub wheel: RigidBodyHandle,
-    /// The knuckle's joint (steering), if steered.
-    pub steer_joint: Option<MultibodyJointHandle>,
+    /// The wheel's spin.
+    pub spin: WheelSpin,
     /// Steering group.
     pub steer: Steer,
     /// Drive torque acts here.
@@ -142,17 +142,11 @@ pub struct Corner {
     pub tire: TireParams,
     /// Rolling radius, m.
     pub radius_m: f64,
-    /// Spin inertia of the wheel, kg·m².
-    pub spin_inertia_kgm2: f64,
     /// Tire vertical stiffness, N/m, and damping, N·s/m.
     pub tire_kz: f64,
     /// Tire vertical damping, N·s/m.
     pub tire_cz: f64,
-    /// Generalized-velocity index of the spin DoF.
-    pub spin_dof: usize,
-    /// The body the suspension joint carries (knuckle, or the wheel).
-    pub strut_body: RigidBodyHandle,
-    /// The suspension joint.
+    /// The corner's joint: suspension, and steering where steered.
     pub strut_joint: MultibodyJointHandle,
     /// Suspension travel each way, m, and the bump stops' stiffness, N/m.
     pub travel_m: f64,
@@ -187,8 +181,8 @@ pub struct Builder<'a> {
     pub suspension: &'a Suspension,
     /// Wheel data.
     pub wheel: WheelDef,
-    /// Corners built so far (with their link handle, for the spin index).
-    pub corners: Vec<(Corner, MultibodyJointHandle, bool)>,
+    /// Corners built so far.
+    pub corners: Vec<Corner>,
     /// The hitch joint, once a trailer is added.
     pub hitch: Option<MultibodyJointHandle>,
 }
@@ -280,69 +274,36 @@ impl Builder<'_> {
         let body_pose = pose * Pose::from_translation(centre);
         // Preload: at coordinate 0 the spring carries the corner's sprung load.
         let rest = -(c.static_load_n - mu * GRAVITY_MPS2) / k;
-        let suspension = |mask: JointAxesMask| GenericJointBuilder::new(mask).local_anchor1(anchor);
-        let small = |m: f64| MassProperties::new(Vector::ZERO, r(m), Vector::splat(r(0.05 * m)));
+        // The wheel's transverse inertia (half its spin inertia: a disc) rides on the
+        // corner body; about the axle (the body's Y) the wheel turns on its bearing, and
+        // that inertia is the tire module's spin state.
         let iw = self.wheel.inertia_kgm2;
-        let wheel_props = |m: f64| {
-            MassProperties::new(
-                Vector::ZERO,
-                r(m),
-                Vector::new(r(0.5 * iw), r(iw), r(0.5 * iw)),
-            )
-        };
-        let (carrier, wheel, steer_joint, link, spin_second, strut_body, strut_joint) =
-            if c.steer == Steer::Fixed {
-                let wheel = self.bodies.insert(
-                    RigidBodyBuilder::dynamic()
-                        .pose(body_pose)
-                        .additional_mass_properties(wheel_props(mu))
-                        .allow_fast_rotation(true)
-                        .can_sleep(false),
-                );
-                let joint = suspension(
-                    JointAxesMask::LIN_X
-                        | JointAxesMask::LIN_Y
-                        | JointAxesMask::ANG_X
-                        | JointAxesMask::ANG_Z,
-                );
-                let h = self.joints.insert(unit.chassis, wheel, joint, true);
-                (unit.chassis, wheel, None, h, true, wheel, h)
+        let small = 0.05 * (STRUT_MASS_KG + KNUCKLE_MASS_KG);
+        let body = self.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .pose(body_pose)
+                .additional_mass_properties(MassProperties::new(
+                    Vector::ZERO,
+                    r(mu),
+                    Vector::new(r(small + 0.5 * iw), r(small), r(small + 0.5 * iw)),
+                ))
+                .can_sleep(false),
+        );
+        let locked = JointAxesMask::LIN_X
+            | JointAxesMask::LIN_Y
+            | JointAxesMask::ANG_X
+            | JointAxesMask::ANG_Y
+            | if c.steer == Steer::Fixed {
+                JointAxesMask::ANG_Z
             } else {
-                let knuckle = self.bodies.insert(
-                    RigidBodyBuilder::dynamic()
-                        .pose(body_pose)
-                        .additional_mass_properties(small(STRUT_MASS_KG + KNUCKLE_MASS_KG))
-                        .can_sleep(false),
-                );
-                let joint = suspension(
-                    JointAxesMask::LIN_X
-                        | JointAxesMask::LIN_Y
-                        | JointAxesMask::ANG_X
-                        | JointAxesMask::ANG_Y,
-                );
-                let steer = self.joints.insert(unit.chassis, knuckle, joint, true);
-                let wheel = self.bodies.insert(
-                    RigidBodyBuilder::dynamic()
-                        .pose(body_pose)
-                        .additional_mass_properties(wheel_props(s.wheel_mass_kg))
-                        .allow_fast_rotation(true)
-                        .can_sleep(false),
-                );
-                let spin = GenericJointBuilder::new(
-                    JointAxesMask::LIN_X
-                        | JointAxesMask::LIN_Y
-                        | JointAxesMask::LIN_Z
-                        | JointAxesMask::ANG_X
-                        | JointAxesMask::ANG_Z,
-                );
-                let h = self.joints.insert(knuckle, wheel, spin, true);
-                (knuckle, wheel, steer, h, false, knuckle, steer)
+                JointAxesMask::empty()
             };
-        let (Some(link), Some(strut_joint)) = (link, strut_joint) else {
+        let joint = GenericJointBuilder::new(locked).local_anchor1(anchor);
+        let Some(strut_joint) = self.joints.insert(unit.chassis, body, joint, true) else {
             return;
         };
-        // Spring and damper in generalized coordinates (LinZ is the first free DoF of
-        // both corner joints); the steering servo on the knuckle's AngZ.
+        // Spring and damper in generalized coordinates (LinZ is the first free DoF);
+        // the steering servo on the knuckle's AngZ.
         if let Some((mb, id)) = self.joints.get_mut(strut_joint)
             && let Some(l) = mb.link_mut(id)
         {
@@ -352,36 +313,28 @@ impl Builder<'_> {
             }
         }
         let ca = c.cornering_stiffness_n_per_rad;
-        self.corners.push((
-            Corner {
-                unit: index,
-                carrier,
-                wheel,
-                steer_joint,
-                steer: c.steer,
-                driven: c.driven,
-                tire: TireParams {
-                    cornering_stiffness_n_per_rad: ca,
-                    longitudinal_stiffness_n: LONGITUDINAL_OVER_CORNERING * ca,
-                    friction_coefficient: self.wheel.friction_coefficient,
-                    min_speed_mps: 0.5,
-                },
-                radius_m: self.wheel.radius_m,
-                spin_inertia_kgm2: self.wheel.inertia_kgm2,
-                tire_kz: s.tire_vertical_stiffness_n_per_m,
-                tire_cz: s.tire_vertical_damping_ns_per_m,
-                spin_dof: 0,
-                strut_body,
-                strut_joint,
-                travel_m: s.travel_m,
-                bump_stop_n_per_m: BUMP_STOP_RATIO * k,
-                damping_ns_per_m: damp,
-                normal_load_n: c.static_load_n,
-                last_force: ([0.0; 3], [0.0; 3]),
+        self.corners.push(Corner {
+            unit: index,
+            carrier: body,
+            spin: WheelSpin::rolling(0.0, iw, self.wheel.radius_m),
+            steer: c.steer,
+            driven: c.driven,
+            tire: TireParams {
+                cornering_stiffness_n_per_rad: ca,
+                longitudinal_stiffness_n: LONGITUDINAL_OVER_CORNERING * ca,
+                friction_coefficient: self.wheel.friction_coefficient,
+                min_speed_mps: 0.5,
             },
-            link,
-            spin_second,
-        ));
+            radius_m: self.wheel.radius_m,
+            tire_kz: s.tire_vertical_stiffness_n_per_m,
+            tire_cz: s.tire_vertical_damping_ns_per_m,
+            strut_joint,
+            travel_m: s.travel_m,
+            bump_stop_n_per_m: BUMP_STOP_RATIO * k,
+            damping_ns_per_m: damp,
+            normal_load_n: c.static_load_n,
+            last_force: ([0.0; 3], [0.0; 3]),
+        });
     }
 }
 

@@ -6,8 +6,10 @@
 //!
 //! ```text
 //! chassis (free root; mass, CoG height, inertia from the vehicle file minus the corners)
-//!  ├─ per corner (see [`assembly`]): suspension LinZ (spring–damper motor, travel limits),
-//!  │   steering AngZ (position motor, angle and rate limits) where steered, wheel spin AngY
+//!  ├─ per corner (see [`assembly`]): one body carrying the wheel, suspension LinZ
+//!  │   (joint spring–damper, bump stops) and, where steered, steering AngZ (joint
+//!  │   spring–damper to the rate- and angle-limited target); the wheel's spin is a
+//!  │   state of the tire module ([`super::tire::WheelSpin`]), not a joint
 //!  └─ trailer chassis (truck only): hitch revolute about the vertical, its own axle
 //! ```
 //!
@@ -15,8 +17,10 @@
 //! ray from each wheel centre finds the ground ([`ground`]: plane, heightfield, surface
 //! patches), the tire's vertical spring–damper gives the normal load `F_z`,
 //! [`super::tire`] the longitudinal and lateral forces from the contact-point slips, and
-//! all three act at the contact point on the wheel body, so load transfer, the spin
-//! reaction and roll and pitch are real. Drive torque acts between wheel and carrier.
+//! all three act at the contact point on the corner body, so load transfer and roll and
+//! pitch are real; the drive torque and the tire's moment about the axle turn the wheel's
+//! spin, and the corner body takes their reaction and the spinning wheel's gyroscopic
+//! moment.
 //! The inputs pass through the plant's own actuators first ([`actuation`]: delay, lag,
 //! steering rate limit; for the truck the `(v, ω)` adapter).
 
@@ -27,7 +31,7 @@ pub mod ground;
 use nalgebra::DVector;
 use rapier3d::prelude::*;
 
-use super::tire::{ContactState, TireParams, tire_forces};
+use super::tire::{ContactState, TireParams, WheelSpin, tire_forces};
 use super::{BodyPose, Plant, PlantFault, PlantVisual};
 use crate::math::angle::wrap_pi;
 use crate::model::GRAVITY_MPS2;
@@ -322,15 +326,9 @@ impl RapierPlant {
             }
         }
         let hitch_joint = builder.hitch;
-        let built = std::mem::take(&mut builder.corners);
-        let mut corners = Vec::with_capacity(built.len());
-        for (mut c, link, spin_second) in built {
-            if let Some((mb, id)) = multibody_joints.get(link)
-                && let Some(l) = mb.link(id)
-            {
-                c.spin_dof = l.assembly_id() + usize::from(spin_second);
-            }
-            corners.push(c);
+        let mut corners = std::mem::take(&mut builder.corners);
+        for c in &mut corners {
+            c.spin = WheelSpin::rolling(speed, c.spin.inertia_kgm2, c.radius_m);
         }
         // Exact dynamics: no default joint damping. Initial hitch angle and velocities.
         if let Some(root) = units.first()
@@ -343,7 +341,7 @@ impl RapierPlant {
             for c in &corners {
                 let strut = mb
                     .links()
-                    .find(|l| l.rigid_body_handle() == c.strut_body)
+                    .find(|l| l.rigid_body_handle() == c.carrier)
                     .map(|l| l.assembly_id());
                 if let Some(dof) = strut {
                     mb.damping_mut()[dof] = r(c.damping_ns_per_m);
@@ -364,15 +362,11 @@ impl RapierPlant {
                 mb.forward_kinematics(&bodies, true);
                 mb.update_rigid_bodies(&mut bodies, true);
             }
-            let radius = spec.wheels.radius_m;
             let v_world = Rotation::from_rotation_z(r(heading)) * Vector::new(r(speed), 0.0, 0.0);
             let mut gv = mb.generalized_velocity_mut();
             gv[0] = v_world.x;
             gv[1] = v_world.y;
             gv[2] = v_world.z;
-            for c in &corners {
-                gv[c.spin_dof] = r(speed / radius);
-            }
             if let (Some(dof), Some(t)) = (hitch_dof, &spec.trailer) {
                 // ψ̇ − θ̇ of (8.70) with θ̇ = 0.
                 gv[dof] = r(-(speed / t.hitch_to_axle_m) * hitch_angle.sin());
@@ -566,13 +560,14 @@ impl RapierPlant {
         self.corners.iter().map(|c| c.normal_load_n).collect()
     }
 
-    /// World poses of the chassis bodies (truck first), then of every wheel.
+    /// World poses of the chassis bodies (truck first), then of every wheel (its
+    /// corner body turned by the spin angle).
     #[must_use]
     pub fn body_poses(&self) -> (Vec<BodyPose>, Vec<BodyPose>) {
-        let pose = |h: RigidBodyHandle| {
+        let pose = |h: RigidBodyHandle, spin: f64| {
             self.bodies.get(h).map(|rb| {
                 let t = rb.translation();
-                let q = *rb.rotation();
+                let q = *rb.rotation() * Rotation::from_rotation_y(r(spin));
                 BodyPose {
                     translation: [d(t.x), d(t.y), d(t.z)],
                     rotation: [d(q.x), d(q.y), d(q.z), d(q.w)],
@@ -580,8 +575,14 @@ impl RapierPlant {
             })
         };
         (
-            self.units.iter().filter_map(|u| pose(u.chassis)).collect(),
-            self.corners.iter().filter_map(|c| pose(c.wheel)).collect(),
+            self.units
+                .iter()
+                .filter_map(|u| pose(u.chassis, 0.0))
+                .collect(),
+            self.corners
+                .iter()
+                .filter_map(|c| pose(c.carrier, c.spin.angle_rad))
+                .collect(),
         )
     }
 
@@ -591,7 +592,7 @@ impl RapierPlant {
             .units
             .iter()
             .map(|u| u.chassis)
-            .chain(self.corners.iter().flat_map(|c| [c.carrier, c.wheel]));
+            .chain(self.corners.iter().map(|c| c.carrier));
         for h in handles {
             if let Some(rb) = self.bodies.get_mut(h) {
                 rb.reset_forces(false);
@@ -600,18 +601,20 @@ impl RapierPlant {
         }
     }
 
-    /// Tire forces and drive torques; `torque_nm(corner)` is each driven wheel's torque.
+    /// Tire forces, drive torques and the wheels' spin; `torque_nm(corner)` is each
+    /// driven wheel's torque.
     fn apply_tires_and_drive(&mut self, torque_nm: impl Fn(&Corner) -> f64) {
+        let dt = d(self.params.dt);
         for i in 0..self.corners.len() {
             let c = &self.corners[i];
-            let (Some(wheel), Some(carrier)) =
-                (self.bodies.get(c.wheel), self.bodies.get(c.carrier))
-            else {
+            let Some(carrier) = self.bodies.get(c.carrier) else {
                 continue;
             };
-            let center = wheel.translation();
+            let center = carrier.translation();
             let axle = *carrier.rotation() * Vector::Y;
-            let torque = axle * r(if c.driven { torque_nm(c) } else { 0.0 });
+            let body_rate = carrier.angvel();
+            let carrier_rate = d(body_rate.dot(axle));
+            let drive = if c.driven { torque_nm(c) } else { 0.0 };
             let mut applied = (Vector::ZERO, center, 0.0);
             if let Some((dist, n)) =
                 self.ground
@@ -621,14 +624,13 @@ impl RapierPlant {
                 // Forces act at the rolling radius R below the centre along the normal,
                 // the R of the design models' F_x = T/R.
                 let contact = center - n * r(c.radius_m);
-                let v_center = wheel.linvel();
+                let v_center = carrier.linvel();
                 let fz = (c.tire_kz * pen - c.tire_cz * d(v_center.dot(n))).max(0.0);
                 if pen > 0.0 && fz > 0.0 {
-                    // Wheel heading on the ground plane (from the carrier: it steers, not spins).
+                    // Wheel heading on the ground plane (the carrier steers, not spins).
                     let heading = *carrier.rotation() * Vector::X;
                     let fwd = (heading - n * heading.dot(n)).normalize_or_zero();
                     let lat = n.cross(fwd);
-                    let spin = d((wheel.angvel() - carrier.angvel()).dot(axle));
                     let surface = self.ground.surface(d(contact.x), d(contact.y));
                     let tire = TireParams {
                         cornering_stiffness_n_per_rad: c.tire.cornering_stiffness_n_per_rad
@@ -644,30 +646,34 @@ impl RapierPlant {
                     };
                     // Spin speed at the end of the step under the drive torque alone;
                     // the tire force's share is solved implicitly.
-                    let dt = d(self.params.dt);
-                    let drive = if c.driven { torque_nm(c) } else { 0.0 };
+                    let (spin_speed, compliance) = c.spin.predicted(carrier_rate, drive, dt);
                     let state = ContactState {
                         v_long_mps: d(v_center.dot(fwd)),
                         v_lat_mps: d(v_center.dot(lat)),
-                        spin_speed_mps: (spin + dt * drive / c.spin_inertia_kgm2) * c.radius_m,
+                        spin_speed_mps: spin_speed,
                         normal_load_n: fz,
-                        spin_compliance_m_per_n: dt * c.radius_m * c.radius_m / c.spin_inertia_kgm2,
+                        spin_compliance_m_per_n: compliance,
                     };
                     let tf = tire_forces(&tire, &state);
                     let force = fwd * r(tf.fx_n) + lat * r(tf.fy_n) + n * r(fz);
                     applied = (force, contact, fz);
                 }
             }
-            let (wheel_h, carrier_h) = (c.wheel, c.carrier);
             let (force, point, fz) = applied;
-            if let Some(rb) = self.bodies.get_mut(wheel_h) {
+            // The force's moment about the axle turns the wheel, not its carrier: the
+            // carrier takes the reaction of the wheel's spin acceleration (drive plus
+            // that moment) and the gyroscopic moment of the spinning wheel.
+            let axial = d((point - center).cross(force).dot(axle));
+            let spin_torque = drive + axial;
+            let h = axle * r(c.spin.momentum());
+            let torque = axle * r(-spin_torque) - body_rate.cross(h);
+            let carrier_h = c.carrier;
+            if let Some(rb) = self.bodies.get_mut(carrier_h) {
                 rb.add_force_at_point(force, point, false);
                 rb.add_torque(torque, false);
             }
-            if let Some(rb) = self.bodies.get_mut(carrier_h) {
-                rb.add_torque(-torque, false);
-            }
             let c = &mut self.corners[i];
+            c.spin.advance(spin_torque, carrier_rate, dt);
             c.normal_load_n = fz;
             c.last_force = (
                 [d(point.x), d(point.y), d(point.z)],
@@ -689,8 +695,7 @@ impl RapierPlant {
                 Steer::Rear => rear_rad,
                 Steer::Fixed => continue,
             };
-            if let Some(h) = c.steer_joint
-                && let Some((mb, link)) = self.multibody_joints.get_mut(h)
+            if let Some((mb, link)) = self.multibody_joints.get_mut(c.strut_joint)
                 && let Some(l) = mb.link_mut(link)
             {
                 l.joint
@@ -717,12 +722,12 @@ impl RapierPlant {
             };
             let (Some(axis), Some(at)) = (
                 self.bodies.get(chassis).map(|b| *b.rotation() * Vector::Z),
-                self.bodies.get(c.strut_body).map(|b| b.translation()),
+                self.bodies.get(c.carrier).map(|b| b.translation()),
             ) else {
                 continue;
             };
             let force = axis * r(-c.bump_stop_n_per_m * over);
-            if let Some(rb) = self.bodies.get_mut(c.strut_body) {
+            if let Some(rb) = self.bodies.get_mut(c.carrier) {
                 rb.add_force(force, false);
             }
             if let Some(rb) = self.bodies.get_mut(chassis) {
