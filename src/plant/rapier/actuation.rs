@@ -87,6 +87,57 @@ impl RateLimited {
     }
 }
 
+/// The steering servo of one axle: the steered wheels turn about their kingpins under a
+/// spring–damper to the rate-limited target,
+/// `J δ̈ = k (δ_target − δ) − c δ̇ + τ`, with `J` the knuckle and wheel about the kingpin
+/// and `τ` the external moment about it (the spinning wheels' gyroscopic moment; the tire
+/// forces act below the kingpin and have none). Integrated by backward Euler, as Rapier
+/// integrates a joint spring: unconditionally stable for the servo's fast pole
+/// (`≈ −c/J`, about −900 rad/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SteeringServo {
+    angle: f64,
+    rate: f64,
+    stiffness: f64,
+    damping: f64,
+    inertia: f64,
+}
+
+impl SteeringServo {
+    /// A servo at rest at angle 0: stiffness N·m/rad, damping N·m·s/rad, inertia
+    /// kg·m² (of all the wheels it turns).
+    #[must_use]
+    pub fn new(stiffness: f64, damping: f64, inertia: f64) -> Self {
+        Self {
+            angle: 0.0,
+            rate: 0.0,
+            stiffness,
+            damping,
+            inertia,
+        }
+    }
+
+    /// The steer angle, rad.
+    #[must_use]
+    pub fn angle(&self) -> f64 {
+        self.angle
+    }
+
+    /// The steer rate, rad/s.
+    #[must_use]
+    pub fn rate(&self) -> f64 {
+        self.rate
+    }
+
+    /// Advances by `dt` toward `target` under the external moment `torque_nm`.
+    pub fn step(&mut self, target: f64, torque_nm: f64, dt: f64) {
+        let (j, k, c) = (self.inertia, self.stiffness, self.damping);
+        self.rate = (j * self.rate + dt * (k * (target - self.angle) + torque_nm))
+            / (j + dt * c + dt * dt * k);
+        self.angle += dt * self.rate;
+    }
+}
+
 /// The truck's low-level loops (on the plant side, unmodelled by the controllers):
 /// a PI speed loop on the rear-axle speed giving the drive torque, and the kinematic
 /// steer angle `δ = atan(L_t ω / v)` for the commanded yaw rate.
@@ -175,6 +226,39 @@ mod tests {
             s.track(1.0, 0.1);
         }
         assert!((s.value() - 0.5).abs() < 1e-15);
+    }
+
+    #[test]
+    fn servo_settles_at_the_target_with_its_dominant_time_constant() {
+        // J δ̈ + c δ̇ + k δ = k δ_t: poles (−c ± √(c² − 4Jk)) / 2J; the slow one rules.
+        let (k, c, j): (f64, f64, f64) = (20_000.0, 600.0, 0.65);
+        let slow = (-c + (c * c - 4.0 * j * k).sqrt()) / (2.0 * j);
+        let mut s = SteeringServo::new(k, c, j);
+        let dt = 1e-4;
+        let mut t = 0.0;
+        // Time to 63 % of a step, from the second-order response.
+        while s.angle() < 0.632 * 0.1 {
+            s.step(0.1, 0.0, dt);
+            t += dt;
+        }
+        let fast = (-c - (c * c - 4.0 * j * k).sqrt()) / (2.0 * j);
+        // Exact 63 % time of the overdamped response, by bisection on y(t).
+        let y = |t: f64| 1.0 - (fast * (slow * t).exp() - slow * (fast * t).exp()) / (fast - slow);
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if y(mid) < 0.632 { lo = mid } else { hi = mid }
+        }
+        assert!((t - lo).abs() < 5e-4, "{t} vs {lo}");
+        for _ in 0..100_000 {
+            s.step(0.1, 0.0, 1e-3);
+        }
+        assert!((s.angle() - 0.1).abs() < 1e-12 && s.rate().abs() < 1e-9);
+        // An external moment τ shifts the equilibrium by τ / k.
+        for _ in 0..10_000 {
+            s.step(0.1, 40.0, 1e-3);
+        }
+        assert!((s.angle() - (0.1 + 40.0 / k)).abs() < 1e-9);
     }
 
     #[test]

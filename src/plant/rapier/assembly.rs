@@ -1,25 +1,23 @@
 //! Building a vehicle's multibody from its file: one or two units (chassis with its
 //! corners), joined by a hitch.
 //!
-//! Each corner is one body in reduced coordinates off its unit's chassis, carrying its
-//! wheel (whose spin is a state of the tire module, [`super::super::tire::WheelSpin`]):
-//!
-//! ```text
-//! steered:     knuckle + wheel  (LinZ suspension + AngZ steering)
-//! not steered: strut + wheel    (LinZ suspension)
-//! ```
-//!
-//! The suspension is a joint spring on LinZ (stiffness `k`, rest position preloaded so
-//! the static load leaves the corner at ride height) with a joint damper `c`, both
+//! Each corner is one body (strut, knuckle and wheel) on a suspension joint off its
+//! unit's chassis: `LinZ`, a joint spring (stiffness `k`, rest position preloaded so the
+//! static load leaves the corner at ride height) with a joint damper `c`, both
 //! integrated implicitly by Rapier in generalized coordinates, and bump stops beyond
-//! the travel; the steering servo a joint spring–damper on AngZ whose rest angle is the
-//! rate- and angle-limited steer target. No joint motor or limit constraints: each
-//! would cost a solve with the multibody's mass matrix every step. A trailer chassis
-//! hangs off the truck chassis by a revolute about the vertical (the hitch), with a
-//! jackknife stop.
+//! the travel. The wheel's spin is a state of the tire module
+//! ([`super::super::tire::WheelSpin`]) and the steer angle one of the axle's servo
+//! ([`super::actuation::SteeringServo`]): neither is a joint, as in vehicle-dynamics
+//! codes. The tire forces act below the kingpin, so they exert no moment on the steering
+//! and the servo is exact as a state; what the corner body would feel of the knuckle's
+//! turning (its inertia about the kingpin, ~0.6 kg·m²) is left out. No joint motor or
+//! limit constraints: each would cost a solve with the multibody's mass matrix every
+//! step. A trailer chassis hangs off the truck chassis by a revolute about the vertical
+//! (the hitch), with a jackknife stop.
+//!
 //! The multibody's mass matrix dominates the cost of a step and grows with its degrees
-//! of freedom and links: with the spin in the tire module the car has 12 DoF in 5 links
-//! (16 in 7 with spin joints), the 4WS vehicle 14 in 5, the truck–trailer 15 in 8.
+//! of freedom and links: the car has 10 DoF in 5 links (16 in 7 with spin and steer
+//! joints), the 4WS vehicle 10 in 5 (18 in 9), the truck–trailer 13 in 8 (23 in 10).
 
 use rapier3d::prelude::*;
 
@@ -33,16 +31,16 @@ pub const STRUT_MASS_KG: f64 = 4.0;
 pub const KNUCKLE_MASS_KG: f64 = 4.0;
 /// Longitudinal slip stiffness as a multiple of the cornering stiffness.
 pub const LONGITUDINAL_OVER_CORNERING: f64 = 1.5;
-/// Steering servo stiffness, N·m/rad.
+/// The corner body's own principal inertias (strut and knuckle), kg·m².
+pub const CORNER_BODY_INERTIA_KGM2: f64 = 0.05 * (STRUT_MASS_KG + KNUCKLE_MASS_KG);
+/// Steering servo stiffness per wheel, N·m/rad.
 pub const STEER_STIFFNESS: f64 = 20_000.0;
-/// Steering servo damping, N·m·s/rad.
+/// Steering servo damping per wheel, N·m·s/rad.
 pub const STEER_DAMPING: f64 = 600.0;
 /// Bump-stop stiffness as a multiple of the suspension spring's.
 pub const BUMP_STOP_RATIO: f64 = 10.0;
 /// Index of LinZ in Rapier's spatial joint layout.
 pub const LIN_Z: usize = 2;
-/// Index of AngZ in Rapier's spatial joint layout.
-pub const ANG_Z: usize = 5;
 /// Hitch angle limit (jackknife stop), rad.
 pub const HITCH_LIMIT_RAD: f64 = 1.4;
 
@@ -146,7 +144,7 @@ pub struct Corner {
     pub tire_kz: f64,
     /// Tire vertical damping, N·s/m.
     pub tire_cz: f64,
-    /// The corner's joint: suspension, and steering where steered.
+    /// The corner's joint (suspension).
     pub strut_joint: MultibodyJointHandle,
     /// Suspension travel each way, m, and the bump stops' stiffness, N/m.
     pub travel_m: f64,
@@ -278,7 +276,7 @@ impl Builder<'_> {
         // corner body; about the axle (the body's Y) the wheel turns on its bearing, and
         // that inertia is the tire module's spin state.
         let iw = self.wheel.inertia_kgm2;
-        let small = 0.05 * (STRUT_MASS_KG + KNUCKLE_MASS_KG);
+        let small = CORNER_BODY_INERTIA_KGM2;
         let body = self.bodies.insert(
             RigidBodyBuilder::dynamic()
                 .pose(body_pose)
@@ -289,28 +287,22 @@ impl Builder<'_> {
                 ))
                 .can_sleep(false),
         );
-        let locked = JointAxesMask::LIN_X
-            | JointAxesMask::LIN_Y
-            | JointAxesMask::ANG_X
-            | JointAxesMask::ANG_Y
-            | if c.steer == Steer::Fixed {
-                JointAxesMask::ANG_Z
-            } else {
-                JointAxesMask::empty()
-            };
-        let joint = GenericJointBuilder::new(locked).local_anchor1(anchor);
+        let joint = GenericJointBuilder::new(
+            JointAxesMask::LIN_X
+                | JointAxesMask::LIN_Y
+                | JointAxesMask::ANG_X
+                | JointAxesMask::ANG_Y
+                | JointAxesMask::ANG_Z,
+        )
+        .local_anchor1(anchor);
         let Some(strut_joint) = self.joints.insert(unit.chassis, body, joint, true) else {
             return;
         };
-        // Spring and damper in generalized coordinates (LinZ is the first free DoF);
-        // the steering servo on the knuckle's AngZ.
+        // Spring and damper in generalized coordinates (LinZ is the joint's one DoF).
         if let Some((mb, id)) = self.joints.get_mut(strut_joint)
             && let Some(l) = mb.link_mut(id)
         {
             l.joint.set_spring(LIN_Z, r(k), r(rest));
-            if c.steer != Steer::Fixed {
-                l.joint.set_spring(ANG_Z, r(STEER_STIFFNESS), 0.0);
-            }
         }
         let ca = c.cornering_stiffness_n_per_rad;
         self.corners.push(Corner {
@@ -342,4 +334,11 @@ impl Builder<'_> {
 #[allow(clippy::cast_precision_loss)]
 fn to_f64_len(n: usize) -> f64 {
     n as f64
+}
+
+/// One steered wheel's inertia about its kingpin (the vertical through the wheel
+/// centre): the corner body's own and half the wheel's spin inertia (a disc), kg·m².
+#[must_use]
+pub fn kingpin_inertia(wheel_inertia_kgm2: f64) -> f64 {
+    CORNER_BODY_INERTIA_KGM2 + 0.5 * wheel_inertia_kgm2
 }

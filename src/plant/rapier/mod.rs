@@ -7,9 +7,10 @@
 //! ```text
 //! chassis (free root; mass, CoG height, inertia from the vehicle file minus the corners)
 //!  ├─ per corner (see [`assembly`]): one body carrying the wheel, suspension LinZ
-//!  │   (joint spring–damper, bump stops) and, where steered, steering AngZ (joint
-//!  │   spring–damper to the rate- and angle-limited target); the wheel's spin is a
-//!  │   state of the tire module ([`super::tire::WheelSpin`]), not a joint
+//!  │   (joint spring–damper, bump stops); the wheel's spin is a state of the tire
+//!  │   module ([`super::tire::WheelSpin`]), the steer angle one of the axle's servo
+//!  │   ([`actuation::SteeringServo`]: spring–damper to the rate- and angle-limited
+//!  │   target), neither a joint
 //!  └─ trailer chassis (truck only): hitch revolute about the vertical, its own axle
 //! ```
 //!
@@ -39,7 +40,7 @@ use crate::spec::vehicle::{VehicleKind, VehicleSpec};
 use crate::spec::world::{
     ActuatorSpec, DisturbanceChannel, DisturbanceSpec, GroundSpec, PlantEvent,
 };
-use actuation::{ActuatorDynamics, RateLimited, TruckAdapter};
+use actuation::{ActuatorDynamics, RateLimited, SteeringServo, TruckAdapter};
 use assembly::{Builder, Corner, CornerDef, Steer, Unit, UnitDef, WheelDef, d, r};
 use ground::Ground;
 
@@ -104,7 +105,9 @@ pub struct RapierPlant {
     dynamics: ActuatorDynamics,
     steer_front: RateLimited,
     steer_rear: RateLimited,
-    steer_set: (f64, f64),
+    /// The steering servos of the front and the rear axle.
+    servo_front: SteeringServo,
+    servo_rear: SteeringServo,
     adapter: Option<TruckAdapter>,
     /// The hitch point in the trailer's unit frame (truck).
     hitch_local: Option<Vector>,
@@ -336,8 +339,7 @@ impl RapierPlant {
             && let Some(mb) = multibody_joints.get_multibody_mut(link.multibody)
         {
             mb.damping_mut().fill(0.0);
-            // Suspension dampers (LinZ, the first DoF of the strut joint) and steering
-            // servo dampers (AngZ, the second of a knuckle's).
+            // Suspension dampers (LinZ, the strut joint's one DoF).
             for c in &corners {
                 let strut = mb
                     .links()
@@ -345,9 +347,6 @@ impl RapierPlant {
                     .map(|l| l.assembly_id());
                 if let Some(dof) = strut {
                     mb.damping_mut()[dof] = r(c.damping_ns_per_m);
-                    if c.steer != Steer::Fixed {
-                        mb.damping_mut()[dof + 1] = r(assembly::STEER_DAMPING);
-                    }
                 }
             }
             let hitch_dof = hitch_joint.and(units.get(1)).and_then(|u| {
@@ -391,6 +390,12 @@ impl RapierPlant {
                     .unwrap_or(TRUCK_TORQUE_FRACTION * mass * GRAVITY_MPS2 * radius),
             )
         });
+        // Each axle's servo turns its two wheels: twice one wheel's k, c and J.
+        let servo = SteeringServo::new(
+            2.0 * assembly::STEER_STIFFNESS,
+            2.0 * assembly::STEER_DAMPING,
+            2.0 * assembly::kingpin_inertia(spec.wheels.inertia_kgm2),
+        );
         let params = IntegrationParameters {
             dt: r(dt_secs),
             num_solver_iterations: SOLVER_ITERATIONS,
@@ -417,7 +422,8 @@ impl RapierPlant {
             dynamics: ActuatorDynamics::new(&world.actuators, dt_secs, &vec![0.0; n_inputs]),
             steer_front: RateLimited::new(0.0, rate, max_front),
             steer_rear: RateLimited::new(0.0, rate, max_rear),
-            steer_set: (0.0, 0.0),
+            servo_front: servo,
+            servo_rear: servo,
             adapter,
             hitch_local: hitch.map(|h| h.1),
             disturbances: world.disturbances.clone(),
@@ -561,13 +567,15 @@ impl RapierPlant {
     }
 
     /// World poses of the chassis bodies (truck first), then of every wheel (its
-    /// corner body turned by the spin angle).
+    /// corner body turned by the steer and the spin angle).
     #[must_use]
     pub fn body_poses(&self) -> (Vec<BodyPose>, Vec<BodyPose>) {
-        let pose = |h: RigidBodyHandle, spin: f64| {
+        let pose = |h: RigidBodyHandle, steer: f64, spin: f64| {
             self.bodies.get(h).map(|rb| {
                 let t = rb.translation();
-                let q = *rb.rotation() * Rotation::from_rotation_y(r(spin));
+                let q = *rb.rotation()
+                    * Rotation::from_rotation_z(r(steer))
+                    * Rotation::from_rotation_y(r(spin));
                 BodyPose {
                     translation: [d(t.x), d(t.y), d(t.z)],
                     rotation: [d(q.x), d(q.y), d(q.z), d(q.w)],
@@ -577,11 +585,11 @@ impl RapierPlant {
         (
             self.units
                 .iter()
-                .filter_map(|u| pose(u.chassis, 0.0))
+                .filter_map(|u| pose(u.chassis, 0.0, 0.0))
                 .collect(),
             self.corners
                 .iter()
-                .filter_map(|c| pose(c.carrier, c.spin.angle_rad))
+                .filter_map(|c| pose(c.carrier, self.steer_of(c).0, c.spin.angle_rad))
                 .collect(),
         )
     }
@@ -601,18 +609,33 @@ impl RapierPlant {
         }
     }
 
+    /// The steer angle and rate of a corner's axle, rad and rad/s.
+    fn steer_of(&self, c: &Corner) -> (f64, f64) {
+        match c.steer {
+            Steer::Fixed => (0.0, 0.0),
+            Steer::Front => (self.servo_front.angle(), self.servo_front.rate()),
+            Steer::Rear => (self.servo_rear.angle(), self.servo_rear.rate()),
+        }
+    }
+
     /// Tire forces, drive torques and the wheels' spin; `torque_nm(corner)` is each
-    /// driven wheel's torque.
-    fn apply_tires_and_drive(&mut self, torque_nm: impl Fn(&Corner) -> f64) {
+    /// driven wheel's torque. Returns the gyroscopic moments about the front and the
+    /// rear kingpins, N·m (for the servos).
+    fn apply_tires_and_drive(&mut self, torque_nm: impl Fn(&Corner) -> f64) -> (f64, f64) {
         let dt = d(self.params.dt);
+        let mut kingpin = (0.0, 0.0);
         for i in 0..self.corners.len() {
             let c = &self.corners[i];
             let Some(carrier) = self.bodies.get(c.carrier) else {
                 continue;
             };
+            let (steer, steer_rate) = self.steer_of(c);
             let center = carrier.translation();
-            let axle = *carrier.rotation() * Vector::Y;
-            let body_rate = carrier.angvel();
+            let up = *carrier.rotation() * Vector::Z;
+            let knuckle = *carrier.rotation() * Rotation::from_rotation_z(r(steer));
+            let axle = knuckle * Vector::Y;
+            // The knuckle turns with the carrier and about the kingpin.
+            let body_rate = carrier.angvel() + up * r(steer_rate);
             let carrier_rate = d(body_rate.dot(axle));
             let drive = if c.driven { torque_nm(c) } else { 0.0 };
             let mut applied = (Vector::ZERO, center, 0.0);
@@ -627,8 +650,8 @@ impl RapierPlant {
                 let v_center = carrier.linvel();
                 let fz = (c.tire_kz * pen - c.tire_cz * d(v_center.dot(n))).max(0.0);
                 if pen > 0.0 && fz > 0.0 {
-                    // Wheel heading on the ground plane (the carrier steers, not spins).
-                    let heading = *carrier.rotation() * Vector::X;
+                    // Wheel heading on the ground plane (the knuckle's, which steers).
+                    let heading = knuckle * Vector::X;
                     let fwd = (heading - n * heading.dot(n)).normalize_or_zero();
                     let lat = n.cross(fwd);
                     let surface = self.ground.surface(d(contact.x), d(contact.y));
@@ -662,11 +685,22 @@ impl RapierPlant {
             let (force, point, fz) = applied;
             // The force's moment about the axle turns the wheel, not its carrier: the
             // carrier takes the reaction of the wheel's spin acceleration (drive plus
-            // that moment) and the gyroscopic moment of the spinning wheel.
+            // that moment) and the gyroscopic moment of the spinning wheel, whose part
+            // about a steered wheel's kingpin acts on the steering instead.
             let axial = d((point - center).cross(force).dot(axle));
             let spin_torque = drive + axial;
             let h = axle * r(c.spin.momentum());
-            let torque = axle * r(-spin_torque) - body_rate.cross(h);
+            let mut gyro = -body_rate.cross(h);
+            let about_kingpin = d(gyro.dot(up));
+            match c.steer {
+                Steer::Fixed => {}
+                Steer::Front => kingpin.0 += about_kingpin,
+                Steer::Rear => kingpin.1 += about_kingpin,
+            }
+            if c.steer != Steer::Fixed {
+                gyro -= up * r(about_kingpin);
+            }
+            let torque = axle * r(-spin_torque) + gyro;
             let carrier_h = c.carrier;
             if let Some(rb) = self.bodies.get_mut(carrier_h) {
                 rb.add_force_at_point(force, point, false);
@@ -680,28 +714,7 @@ impl RapierPlant {
                 [d(force.x), d(force.y), d(force.z)],
             );
         }
-    }
-
-    fn set_steering(&mut self, front_rad: f64, rear_rad: f64) {
-        if (front_rad - self.steer_set.0).abs() < 1e-12
-            && (rear_rad - self.steer_set.1).abs() < 1e-12
-        {
-            return;
-        }
-        self.steer_set = (front_rad, rear_rad);
-        for c in &self.corners {
-            let target = match c.steer {
-                Steer::Front => front_rad,
-                Steer::Rear => rear_rad,
-                Steer::Fixed => continue,
-            };
-            if let Some((mb, link)) = self.multibody_joints.get_mut(c.strut_joint)
-                && let Some(l) = mb.link_mut(link)
-            {
-                l.joint
-                    .set_spring(assembly::ANG_Z, r(assembly::STEER_STIFFNESS), r(target));
-            }
-        }
+        kingpin
     }
 
     /// Bump stops: beyond the travel, a stiff spring between chassis and strut body.
@@ -826,37 +839,39 @@ impl Plant for RapierPlant {
         self.params.dt = r(dt_secs);
         self.apply_events();
         // Controller command → actuator command [drive, front steer, (rear steer)].
-        let cmd: Vec<f64> = match self.kind {
-            VehicleKind::Car => vec![u[0], u[1]],
-            VehicleKind::Ws4 => vec![u[0], u[1], u[2]],
+        let (cmd, n) = match self.kind {
+            VehicleKind::Car => ([u[0], u[1], 0.0], 2),
+            VehicleKind::Ws4 => ([u[0], u[1], u[2]], 3),
             VehicleKind::TruckTrailer => {
                 let v_meas = self.forward_speed();
                 let (torque, steer) = match &mut self.adapter {
                     Some(a) => a.command(u[0], u[1], v_meas, dt_secs),
                     None => (0.0, 0.0),
                 };
-                vec![torque, steer]
+                ([torque, steer, 0.0], 2)
             }
         };
-        let act = self.dynamics.apply(&cmd, dt_secs).to_vec();
+        let mut act = [0.0; 3];
+        act[..n].copy_from_slice(self.dynamics.apply(&cmd[..n], dt_secs));
         let front = self.steer_front.track(act[1], dt_secs);
-        let rear = self
-            .steer_rear
-            .track(act.get(2).copied().unwrap_or(0.0), dt_secs);
-        self.set_steering(front, rear);
+        let rear = self.steer_rear.track(act[2], dt_secs);
         self.clear_forces();
         let radius = self.corners.first().map_or(0.0, |c| c.radius_m);
-        match self.kind {
+        let kingpin = match self.kind {
             // Car and truck: the total drive torque split over the driven wheels.
             VehicleKind::Car | VehicleKind::TruckTrailer => {
                 #[allow(clippy::cast_precision_loss)]
                 let per_wheel =
                     act[0] / self.corners.iter().filter(|c| c.driven).count().max(1) as f64;
-                self.apply_tires_and_drive(|_| per_wheel);
+                self.apply_tires_and_drive(|_| per_wheel)
             }
             // 4WS: act[0] = F_l is the traction force of each axle.
             VehicleKind::Ws4 => self.apply_tires_and_drive(|_| 0.5 * act[0] * radius),
-        }
+        };
+        // The servos move over the step with the tire forces of its start, as the
+        // multibody does.
+        self.servo_front.step(front, kingpin.0, dt_secs);
+        self.servo_rear.step(rear, kingpin.1, dt_secs);
         self.apply_bump_stops();
         self.apply_drag();
         self.apply_disturbances();
