@@ -72,3 +72,63 @@ fn truck_runs_are_deterministic_too() {
     assert_eq!(read(&a, "summary.json"), read(&b, "summary.json"));
     assert_eq!(read(&a, "series.csv"), read(&b, "series.csv"));
 }
+
+/// The headless CLI streams the series to disk as the loop runs; the library holds it.
+/// Both give the same bytes, on a completed run and on one that ends early, and a
+/// directory that cannot be written is an error that names it.
+#[test]
+fn streamed_series_is_the_held_series() {
+    use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+    use agvlab::sim::{self, output};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (world, controller, lag) in [
+        ("car_path_3", ControllerChoice::Hinf, 0.0),
+        ("truck_setpoint_2", ControllerChoice::Lqr, 0.0),
+        // Diverges: the streamed series ends where the held one does.
+        ("car_path_3", ControllerChoice::Hinf, 0.3),
+    ] {
+        let mut s = Scenario::load(
+            &root.join(format!("worlds/{world}.toml")),
+            None,
+            controller,
+            EstimatorChoice::HinfKf,
+            PlantChoice::Rapier,
+            None,
+        )
+        .expect("scenario");
+        s.world.actuators.lag_s = lag;
+        let (held, streamed) = (
+            tmp(&format!("held-{world}-{lag}")),
+            tmp(&format!("str-{world}-{lag}")),
+        );
+        let r = sim::run(&s).expect("runs");
+        output::write_run(&held, &s, &r).expect("writes");
+        let q = sim::run_streamed(&s, &streamed).expect("runs");
+        assert!(q.rows.len() <= 1, "streamed rows are not held");
+        assert_eq!(r.summary.outcome, q.summary.outcome);
+        output::write_run(&streamed, &s, &q).expect("writes");
+        for f in ["series.csv", "summary.json"] {
+            assert_eq!(read(&held, f), read(&streamed, f), "{world} lag {lag}: {f}");
+        }
+        assert!(!sim::series_tmp_path(&streamed).exists());
+        if lag > 0.0 {
+            assert_ne!(r.summary.outcome, sim::Outcome::Completed);
+        }
+    }
+    // A run directory under a file: the error names the directory's file.
+    let file = tmp("a-file");
+    std::fs::write(&file, b"x").expect("write");
+    let s = Scenario::load(
+        &root.join("worlds/car_path_3.toml"),
+        None,
+        ControllerChoice::Hinf,
+        EstimatorChoice::HinfKf,
+        PlantChoice::Model,
+        None,
+    )
+    .expect("scenario");
+    let dir = file.join("run");
+    let q = sim::run_streamed(&s, &dir).expect("runs");
+    let e = output::write_run(&dir, &s, &q).expect_err("cannot write");
+    assert!(e.to_string().contains(&*file.to_string_lossy()), "{e}");
+}

@@ -23,8 +23,10 @@ pub fn execute(
     plots: bool,
 ) -> Result<sim::RunResult, CliError> {
     let result = match sink {
+        // Headless: the series goes to disk as the loop runs (memory independent of
+        // the duration).
         None => {
-            let r = sim::run(scenario)?;
+            let r = sim::run_streamed(scenario, dir)?;
             output::write_run(dir, scenario, &r)?;
             r
         }

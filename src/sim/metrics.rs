@@ -437,15 +437,32 @@ fn named_rms(names: &[String], acc: &[Rms]) -> BTreeMap<String, f64> {
         .collect()
 }
 
-/// RMS over `truth` of the distance from each point to the polyline through `path`,
-/// searched within `window` points of the same index (the path is sampled at the same
-/// instants, so the vehicle is near its own index unless it lags by more than that).
+/// Cross-track RMS of `truth` (one point per control step) from the polyline `path`
+/// (the reference positions, one per step): each point's distance to the nearest
+/// segment within `window` steps of its own instant, so timing errors do not count.
 #[must_use]
 pub fn cross_track_rms(truth: &[[f64; 2]], path: &[[f64; 2]], window: usize) -> f64 {
     if truth.is_empty() || path.is_empty() {
         return f64::NAN;
     }
-    let seg = |p: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+    let mut acc = Rms::default();
+    for (k, p) in truth.iter().enumerate() {
+        acc.add(cross_track_distance(*p, k, path.len(), |i| path[i], window));
+    }
+    acc.rms()
+}
+
+/// One term of [`cross_track_rms`]: the distance of `p`, the truth at step `k`, from
+/// the path's segments within `window` steps of `k` (`point(i)`, `i < len`, gives the
+/// path; `len > 0`).
+pub fn cross_track_distance(
+    p: [f64; 2],
+    k: usize,
+    len: usize,
+    point: impl Fn(usize) -> [f64; 2],
+    window: usize,
+) -> f64 {
+    let seg = |a: [f64; 2], b: [f64; 2]| {
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
         let len2 = dx * dx + dy * dy;
         let t = if len2 > 0.0 {
@@ -455,20 +472,16 @@ pub fn cross_track_rms(truth: &[[f64; 2]], path: &[[f64; 2]], window: usize) -> 
         };
         (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
     };
-    let mut acc = Rms::default();
-    for (k, p) in truth.iter().enumerate() {
-        let lo = k.saturating_sub(window).min(path.len() - 1);
-        let hi = (k + window).min(path.len() - 1);
-        let d = if lo == hi {
-            (p[0] - path[lo][0]).hypot(p[1] - path[lo][1])
-        } else {
-            (lo..hi)
-                .map(|i| seg(*p, path[i], path[i + 1]))
-                .fold(f64::INFINITY, f64::min)
-        };
-        acc.add(d);
+    let lo = k.saturating_sub(window).min(len - 1);
+    let hi = (k + window).min(len - 1);
+    if lo == hi {
+        let q = point(lo);
+        (p[0] - q[0]).hypot(p[1] - q[1])
+    } else {
+        (lo..hi)
+            .map(|i| seg(point(i), point(i + 1)))
+            .fold(f64::INFINITY, f64::min)
     }
-    acc.rms()
 }
 
 #[cfg(test)]

@@ -11,9 +11,12 @@ pub mod metrics;
 pub mod output;
 pub mod registry;
 pub mod scenario;
+mod series;
 mod stepper;
 pub mod velocity;
 
+use series::Rows;
+pub use series::{StreamedSeries, tmp_path as series_tmp_path};
 pub use stepper::{External, StepState, Stepper};
 
 use std::time::Instant;
@@ -197,8 +200,11 @@ pub struct RunResult {
     pub diagnostic_names: Vec<String>,
     /// Indices of the angle states (continuous in `rows`; their errors are wrapped).
     pub angle_states: Vec<usize>,
-    /// The time series.
+    /// The time series (when streamed, only its last row).
     pub rows: Vec<Row>,
+    /// The series streamed to disk as the loop ran ([`run_streamed`]), to be renamed
+    /// `series.csv` by [`output::write_run`].
+    pub streamed: Option<StreamedSeries>,
     /// Wall-clock time of each controller step, s (telemetry; not in the deterministic
     /// outputs).
     pub solve_times_s: Vec<f64>,
@@ -486,6 +492,25 @@ pub fn run_observed(
     Ok(finish_path(scenario, trace))
 }
 
+/// [`run`] with the series streamed to a temporary file in `dir` (created if missing)
+/// as the loop runs, rather than held: memory does not grow with the run's duration.
+/// [`output::write_run`] into the same `dir` gives it its name; the bytes are those of
+/// [`run`]'s `series.csv`.
+///
+/// # Errors
+/// As [`run`]. A directory or file that cannot be written is reported by
+/// [`output::write_run`].
+pub fn run_streamed(
+    scenario: &Scenario,
+    dir: &std::path::Path,
+) -> Result<RunResult, ScenarioError> {
+    let setup = Setup::new(scenario);
+    let blocks = Blocks::of(scenario, &setup)?;
+    let mut l = Loop::new(scenario, setup, blocks, None);
+    l.rows = Rows::Streamed(Box::new(series::Stream::create(dir)));
+    Ok(finish_path(scenario, drive(scenario, l, &mut NoObserver)))
+}
+
 /// Runs a scenario with your own controller and estimator (see [`Blocks`]): the plant,
 /// sensors, actuators, reference, metrics and outputs are the scenario's, as for
 /// `agvlab run`.
@@ -712,8 +737,12 @@ impl Judge {
 /// What the loop produced, before a mode's summary (the path loop's
 /// [`finish_path`], the velocity loop's [`velocity`] metrics).
 pub(crate) struct Trace {
-    /// The rows.
+    /// The rows (when streamed, the last).
     pub(crate) rows: Vec<Row>,
+    /// The streamed series, if the rows were streamed.
+    pub(crate) streamed: Option<StreamedSeries>,
+    /// Cross-track RMS of the truth from the reference path (path loops; NaN else).
+    pub(crate) cross_track: f64,
     /// How the run ended (after the judge's verdict).
     pub(crate) outcome: Outcome,
     /// The in-loop accumulators.
@@ -760,7 +789,10 @@ struct Loop {
     blocks: Blocks,
     metrics: Metrics,
     judge: Judge,
-    rows: Vec<Row>,
+    rows: Rows,
+    /// Cross-track RMS so far (path loops), and its window of reference steps.
+    cross_track: metrics::Rms,
+    cross_track_window: usize,
     solve_times: Vec<f64>,
     saturated_steps: u64,
 }
@@ -777,8 +809,16 @@ fn run_loop(
     plant: Option<Box<dyn Plant>>,
     observer: &mut dyn Observer,
 ) -> Trace {
+    drive(
+        scenario,
+        Loop::new(scenario, setup, blocks, plant),
+        observer,
+    )
+}
+
+/// [`run_loop`] on a loop already built.
+fn drive(scenario: &Scenario, mut l: Loop, observer: &mut dyn Observer) -> Trace {
     let wall = Instant::now();
-    let mut l = Loop::new(scenario, setup, blocks, plant);
     let steps = scenario.world.control_steps();
     let mut outcome = Outcome::Completed;
     // The panic boundary: a panic in a step (a bug) ends the run as `internal_error`
@@ -855,7 +895,11 @@ impl Loop {
             blocks,
             metrics,
             judge,
-            rows: Vec::with_capacity(steps + 1),
+            rows: Rows::Held(Vec::with_capacity(steps + 1)),
+            cross_track: metrics::Rms::default(),
+            // Path following whatever the timing: ±10 s of reference around each instant.
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            cross_track_window: (10.0 / dt).round() as usize,
             solve_times: Vec::with_capacity(steps),
             saturated_steps: 0,
         }
@@ -966,6 +1010,23 @@ impl Loop {
         );
         let mut diagnostics = cmd.diagnostics;
         diagnostics.extend(estimator.diagnostics());
+        if self.rows.wants_header() {
+            let mut names = controller.diagnostic_names();
+            names.extend(estimator.diagnostic_names());
+            let design = &self.setup.design;
+            self.rows
+                .header(design.state_names(), design.input_names(), &names);
+        }
+        if self.setup.tracks_position() {
+            let path = &self.setup.reference.x;
+            self.cross_track.add(metrics::cross_track_distance(
+                [s.truth[0], s.truth[1]],
+                k,
+                path.len(),
+                |i| [path[i][0], path[i][1]],
+                self.cross_track_window,
+            ));
+        }
         self.rows.push(Row {
             t_s: t,
             truth: s.truth,
@@ -1016,8 +1077,11 @@ impl Loop {
         self.blocks.estimator.finish(outcome.kind());
         let mut diagnostic_names = self.blocks.controller.diagnostic_names();
         diagnostic_names.extend(self.blocks.estimator.diagnostic_names());
+        let (rows, streamed) = self.rows.finish();
         Trace {
-            rows: self.rows,
+            rows,
+            streamed,
+            cross_track: self.cross_track.rms(),
             outcome,
             metrics: self.metrics,
             solve_times: self.solve_times,
@@ -1037,7 +1101,6 @@ impl Loop {
 fn finish_path(scenario: &Scenario, trace: Trace) -> RunResult {
     let setup = &trace.setup;
     let design = setup.design;
-    let dt = 1.0 / scenario.world.rates.control_hz;
     let names = |v: &[&str]| v.iter().map(|s| (*s).to_owned()).collect::<Vec<_>>();
     let state_names = names(design.state_names());
     let input_names = names(design.input_names());
@@ -1053,15 +1116,7 @@ fn finish_path(scenario: &Scenario, trace: Trace) -> RunResult {
         &state_names,
         &input_names,
     );
-    // Path following whatever the timing: ±10 s of reference around each instant.
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let window = (10.0 / dt).round() as usize;
-    let xy = |v: &DVector<f64>| [v[0], v[1]];
-    summary.cross_track_rmse_m = metrics::cross_track_rms(
-        &rows.iter().map(|r| xy(&r.truth)).collect::<Vec<_>>(),
-        &setup.reference.x.iter().map(xy).collect::<Vec<_>>(),
-        window,
-    );
+    summary.cross_track_rmse_m = trace.cross_track;
     let timing = Timing::new(trace.wall.elapsed().as_secs_f64(), &trace.solve_times);
     RunResult {
         summary,
@@ -1071,6 +1126,7 @@ fn finish_path(scenario: &Scenario, trace: Trace) -> RunResult {
         diagnostic_names: trace.diagnostic_names,
         angle_states: design.angle_states().to_vec(),
         rows,
+        streamed: trace.streamed,
         solve_times_s: trace.solve_times,
         internal_error: trace.internal_error,
     }

@@ -60,42 +60,58 @@ fn num(v: f64) -> String {
 }
 
 /// The series as CSV: `t_s`, then `truth_*`, `ref_*`, `est_*` per design state, `u_*`
-/// per input, then the controller's diagnostics (H∞: `lyapunov_v`, `riccati_residual`). Numbers use Rust's shortest round-trip
-/// formatting, so equal runs give equal bytes.
+/// per input, then the controller's diagnostics (H∞: `lyapunov_v`, `riccati_residual`).
+/// Numbers use Rust's shortest round-trip formatting, so equal runs give equal bytes.
 #[must_use]
 pub fn series_csv(result: &RunResult) -> String {
+    let mut out = series_header(
+        &result.state_names,
+        &result.input_names,
+        &result.diagnostic_names,
+    );
+    for r in &result.rows {
+        push_series_line(&mut out, r);
+    }
+    out
+}
+
+/// The header line of [`series_csv`], with its newline.
+#[must_use]
+pub fn series_header<S: AsRef<str>>(states: &[S], inputs: &[S], diagnostics: &[String]) -> String {
     let mut out = String::from("t_s");
     for prefix in ["truth", "ref", "est"] {
-        for n in &result.state_names {
-            let _ = write!(out, ",{prefix}_{n}");
+        for n in states {
+            let _ = write!(out, ",{prefix}_{}", n.as_ref());
         }
     }
-    for n in &result.input_names {
-        let _ = write!(out, ",u_{n}");
+    for n in inputs {
+        let _ = write!(out, ",u_{}", n.as_ref());
     }
-    for n in &result.diagnostic_names {
+    for n in diagnostics {
         let _ = write!(out, ",{n}");
     }
     out.push('\n');
-    for r in &result.rows {
-        out.push_str(&num(r.t_s));
-        for v in r
-            .truth
-            .iter()
-            .chain(r.reference.iter())
-            .chain(r.estimate.iter())
-            .chain(r.input.iter())
-        {
-            out.push(',');
-            out.push_str(&num(*v));
-        }
-        for v in &r.diagnostics {
-            out.push(',');
-            out.push_str(&num(*v));
-        }
-        out.push('\n');
-    }
     out
+}
+
+/// Appends one row of [`series_csv`], with its newline.
+pub fn push_series_line(out: &mut String, r: &super::Row) {
+    out.push_str(&num(r.t_s));
+    for v in r
+        .truth
+        .iter()
+        .chain(r.reference.iter())
+        .chain(r.estimate.iter())
+        .chain(r.input.iter())
+    {
+        out.push(',');
+        out.push_str(&num(*v));
+    }
+    for v in &r.diagnostics {
+        out.push(',');
+        out.push_str(&num(*v));
+    }
+    out.push('\n');
 }
 
 /// Writes all outputs of a run into `dir` (created if missing).
@@ -123,7 +139,23 @@ pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult) -> Result<
         toml::to_string(scenario).map_err(|e| e.to_string()),
     )?;
     write_atomic(dir, "scenario.resolved.toml", resolved.as_bytes())?;
-    write_atomic(dir, "series.csv", series_csv(result).as_bytes())?;
+    match &result.streamed {
+        // Streamed by the loop into its temporary file: now it takes its name.
+        Some(series) => {
+            let path = dir.join("series.csv");
+            if let Some(e) = &series.error {
+                return Err(OutputError::Io {
+                    path,
+                    source: std::io::Error::other(e.clone()),
+                });
+            }
+            std::fs::rename(&series.tmp, &path).map_err(|source| OutputError::Io {
+                path: path.clone(),
+                source,
+            })?;
+        }
+        None => write_atomic(dir, "series.csv", series_csv(result).as_bytes())?,
+    }
     write_atomic(dir, "timing.json", (timing + "\n").as_bytes())?;
     if let Some(c) = &result.internal_error {
         write_atomic(dir, "internal_error.txt", c.report().as_bytes())?;
