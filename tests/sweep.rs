@@ -271,3 +271,32 @@ fn every_shipped_sweep_loads_with_its_cases() {
     }
     assert!(n >= 7, "{n} sweeps");
 }
+
+/// Random draws are full-precision floats: a finished case must be recognised as
+/// finished when its record is read back (it was not: serde_json's default float
+/// parser is not round-trip exact, so most Monte-Carlo cases counted as missing and a
+/// resume ran them again).
+#[test]
+fn monte_carlo_cases_read_back_as_finished_and_resume_runs_none() {
+    let dir = temp_dir("mc-roundtrip");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let world = root().join("worlds/car_path_3.toml");
+    let file = dir.join("mc.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "[sweep]\nname = \"mc\"\nworlds = [{:?}]\ncontrollers = [\"lqr\"]\nplant = \"model\"\nduration_s = 0.5\nsamples = 24\nseed = 5\n\n\
+             [[random]]\nparameter = \"design_mass_scale\"\ndistribution = \"uniform\"\nmin = 0.7\nmax = 1.3\n\n\
+             [[random]]\nparameter = \"actuator_lag_s\"\ndistribution = \"uniform\"\nmin = 0.0\nmax = 0.05\n",
+            world.to_string_lossy()
+        ),
+    )
+    .expect("write");
+    let sweep = Sweep::load(&file).expect("loads");
+    assert_eq!(sweep.cases.len(), 24);
+    let out = dir.join("out");
+    let first = sweep::run(&sweep, &options(&out, 2, None)).expect("runs");
+    assert_eq!((first.ran_now, first.missing, first.records.len()), (24, 0, 24));
+    let again = sweep::run(&sweep, &options(&out, 2, None)).expect("resumes");
+    assert_eq!((again.ran_now, again.missing), (0, 0));
+}
