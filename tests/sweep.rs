@@ -296,7 +296,10 @@ fn monte_carlo_cases_read_back_as_finished_and_resume_runs_none() {
     assert_eq!(sweep.cases.len(), 24);
     let out = dir.join("out");
     let first = sweep::run(&sweep, &options(&out, 2, None)).expect("runs");
-    assert_eq!((first.ran_now, first.missing, first.records.len()), (24, 0, 24));
+    assert_eq!(
+        (first.ran_now, first.missing, first.records.len()),
+        (24, 0, 24)
+    );
     let again = sweep::run(&sweep, &options(&out, 2, None)).expect("resumes");
     assert_eq!((again.ran_now, again.missing), (0, 0));
 }
