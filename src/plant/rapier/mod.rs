@@ -691,13 +691,14 @@ impl RapierPlant {
             let spin_torque = drive + axial;
             let h = axle * r(c.spin.momentum());
             let mut gyro = -body_rate.cross(h);
-            let about_kingpin = d(gyro.dot(up));
-            match c.steer {
-                Steer::Fixed => {}
-                Steer::Front => kingpin.0 += about_kingpin,
-                Steer::Rear => kingpin.1 += about_kingpin,
-            }
-            if c.steer != Steer::Fixed {
+            let servo_moment = match c.steer {
+                Steer::Fixed => None,
+                Steer::Front => Some(&mut kingpin.0),
+                Steer::Rear => Some(&mut kingpin.1),
+            };
+            if let Some(m) = servo_moment {
+                let about_kingpin = d(gyro.dot(up));
+                *m += about_kingpin;
                 gyro -= up * r(about_kingpin);
             }
             let torque = axle * r(-spin_torque) + gyro;
