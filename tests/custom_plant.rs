@@ -131,6 +131,8 @@ fn the_loop_runs_on_a_users_plant() {
     }
     assert!((gap(&wind) - WIND).abs() < 0.05 * WIND, "{}", gap(&wind));
     assert!(gap(&calm) < 0.05 * WIND, "{}", gap(&calm));
-    // The servo adds its own gap (the design model steers with the command).
-    assert!(gap(&both) > 1.2 * gap(&wind));
+    // The servo adds its own gap (the design model steers with the command), in
+    // quadrature with the wind's: 0.10 m/s² with the shipped (speed-scheduled) weights.
+    let servo_part = (gap(&both).powi(2) - gap(&wind).powi(2)).sqrt();
+    assert!(servo_part > 0.05, "{servo_part}");
 }

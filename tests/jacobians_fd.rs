@@ -116,6 +116,36 @@ fn ws4_full_and_affine() {
     );
 }
 
+/// The car's and the 4WS's states with a command and a servo angle per steering
+/// channel; inputs with the steering rates.
+#[test]
+fn actuator_aware_car_and_ws4() {
+    use agvlab::model::actuated::{ActuatedBase, ActuatedModel};
+    let mut xb = CAR_X.to_vec();
+    xb.extend([(-0.5, 0.5), (-0.5, 0.5)]);
+    for (seed, form) in [(11, ModelForm::Full), (12, ModelForm::Affine)] {
+        let car = CarModel::new(CarParams::mid_size_car(), form);
+        check(
+            &format!("actuated car/{form:?}"),
+            &ActuatedModel::new(ActuatedBase::Car(car), 0.03),
+            seed,
+            &xb,
+            &[(-3000.0, 3000.0), (-1.0, 1.0)],
+        );
+    }
+    xb.extend([(-0.3, 0.3), (-0.3, 0.3)]);
+    for (seed, form) in [(13, ModelForm::Full), (14, ModelForm::Affine)] {
+        let ws4 = Ws4Model::new(Ws4Params::utility_vehicle(), form);
+        check(
+            &format!("actuated ws4/{form:?}"),
+            &ActuatedModel::new(ActuatedBase::Ws4(ws4), 0.05),
+            seed,
+            &xb,
+            &[(-4000.0, 4000.0), (-1.0, 1.0), (-1.0, 1.0)],
+        );
+    }
+}
+
 #[test]
 fn velocity3_full_and_affine() {
     let p = CarParams::mid_size_car();

@@ -88,7 +88,7 @@ fn hinf_tracks_on_mf_tires_and_the_resolved_file_reruns_identically() {
     let (mf_y, lin_y) = (r.summary.rmse.y_m, lin.summary.rmse.y_m);
     // The lane change stays in the linear range: the MF tires cost under 3 mm.
     assert!(
-        mf_y < 0.02 && (mf_y - lin_y).abs() < 0.003,
+        mf_y < 0.025 && (mf_y - lin_y).abs() < 0.003,
         "{mf_y} vs {lin_y}"
     );
     // The resolved scenario holds the coefficients: it reruns to the same bits.

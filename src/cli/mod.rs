@@ -18,6 +18,7 @@ use crate::sim::scenario::{
     ControllerChoice, EstimatorChoice, PlantChoice, Scenario, ScenarioError,
 };
 use crate::sim::{self, Outcome, output, output::OutputError};
+use crate::spec::vehicle::TuningName;
 use crate::spec::{self, vehicle::VehicleSpec, world::WorldSpec};
 use crate::telemetry::{self, RerunRecorder, Sink, TelemetryError};
 use std::path::{Path, PathBuf};
@@ -153,6 +154,9 @@ pub enum Command {
         /// Flatness control: compensate the observer's disturbance estimate.
         #[arg(long, value_enum, default_value_t = OnOff::On)]
         compensate: OnOff,
+        /// H∞ and LQR weights (default: the vehicle file's `[controller] tuning`).
+        #[arg(long, value_enum)]
+        tuning: Option<TuningName>,
         /// rerun sinks.
         #[command(flatten)]
         rerun: RerunArgs,
@@ -314,6 +318,12 @@ pub enum Command {
         /// stiffness, 0.03 s).
         #[arg(long)]
         servo_s: Option<f64>,
+        /// Steer command amplitude of the rate limit's describing-function column, deg.
+        #[arg(long, default_value_t = 5.0)]
+        amplitude_deg: f64,
+        /// Tuning (default: the vehicle file's `[controller] tuning`).
+        #[arg(long, value_enum)]
+        tuning: Option<TuningName>,
     },
     /// The tires of a vehicle as the truth plant mounts them, linear and Magic Formula
     /// side by side: per axle F_y(α) and F_x(κ) at 0.5, 1 and 1.5 × the static load and
@@ -622,6 +632,22 @@ impl CliError {
     }
 }
 
+/// Puts the tuning `t` in force in `vehicle` (`--tuning`).
+fn set_tuning(
+    vehicle: &mut crate::spec::vehicle::VehicleSpec,
+    t: TuningName,
+) -> Result<(), CliError> {
+    if t == TuningName::Scheduled && vehicle.controller.schedule.is_empty() {
+        return Err(CliError::Input {
+            what: "--tuning",
+            value: t.as_str().to_owned(),
+            why: "the vehicle file has no [[controller.schedule]] points",
+        });
+    }
+    vehicle.controller.tuning = t;
+    Ok(())
+}
+
 /// Runs a parsed command and returns what it prints on stdout.
 ///
 /// # Errors
@@ -644,6 +670,7 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
             resolved,
             plots,
             compensate,
+            tuning,
             rerun,
             exec_timeout_s,
         } => {
@@ -666,6 +693,9 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
                 scenario.run.controller_exec.clone_from(&controller.exec);
                 scenario.run.estimator_exec.clone_from(&estimator.exec);
                 scenario.run.exec_timeout_s = *exec_timeout_s;
+                if let Some(t) = tuning {
+                    set_tuning(&mut scenario.vehicle, *t)?;
+                }
             }
             let dir = out
                 .clone()
@@ -749,7 +779,9 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
             speeds,
             rho,
             servo_s,
-        } => margins(vehicle, speeds, *rho, *servo_s),
+            amplitude_deg,
+            tuning,
+        } => margins(vehicle, speeds, *rho, *servo_s, *amplitude_deg, *tuning),
         Command::Convergence {
             rates,
             worlds,

@@ -24,6 +24,7 @@ use nalgebra::DVector;
 
 use super::InputLimits;
 use crate::math::angle::wrap_pi;
+use crate::model::actuated::ActuatedModel;
 use crate::model::any::AnyModel;
 use crate::model::car::CarParams;
 use crate::reference::Reference;
@@ -120,6 +121,7 @@ impl Platform {
                 wheelbase_m: m.params.truck_wheelbase_m,
                 hitch_to_axle_m: m.params.hitch_to_axle_m,
             }),
+            AnyModel::Actuated(m) => Self::of(&m.base.into()),
             AnyModel::TruckTrailer(_) | AnyModel::Velocity3(_) => None,
         }
     }
@@ -175,6 +177,9 @@ pub struct GeometricController {
     speed_kp: f64,
     speed_ki: f64,
     integral: f64,
+    /// On an actuator-aware design model: steer angles become rates that take the
+    /// command state there in one control period.
+    steer_rates: Option<ActuatedModel>,
 }
 
 impl GeometricController {
@@ -188,7 +193,17 @@ impl GeometricController {
             speed_kp: 1.0,
             speed_ki: 0.2,
             integral: 0.0,
+            steer_rates: None,
         }
+    }
+
+    /// The same law on the actuator-aware `design` ([`ActuatedModel`]): its steer angle,
+    /// limited by `limits` (the base model's inputs), is commanded as the rate that takes
+    /// the command state `δ_c` there in one control period.
+    #[must_use]
+    pub fn with_steer_rates(mut self, design: ActuatedModel) -> Self {
+        self.steer_rates = Some(design);
+        self
     }
 
     /// The command at control step `k` of `reference`, control period `dt_secs`, and
@@ -274,7 +289,13 @@ impl super::Controller for GeometricController {
         self.law.name()
     }
     fn step(&mut self, c: &super::ControlContext<'_>) -> super::Command {
-        super::Command::new(GeometricController::step(self, c.x_hat, c.reference, c.k, c.dt_s).0)
+        let mut u = GeometricController::step(self, c.x_hat, c.reference, c.k, c.dt_s).0;
+        if let Some(m) = &self.steer_rates {
+            for (j, &ch) in m.channels().iter().enumerate() {
+                u[ch] = (u[ch] - c.x_hat[m.command_state(j)]) / c.dt_s;
+            }
+        }
+        super::Command::new(u)
     }
 }
 

@@ -65,6 +65,63 @@ pub enum DisturbanceInput {
     Matrix(DMatrix<f64>),
 }
 
+/// The weights at one forward speed of a [`Schedule`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SchedulePoint {
+    /// Forward speed, m/s.
+    pub speed_mps: f64,
+    /// Diagonal of `Q` at this speed.
+    pub q_diag: Vec<f64>,
+    /// Per-input weights `w` at this speed (`R = r·diag(w)`).
+    pub r_weights: Vec<f64>,
+    /// Attenuation level at this speed (ignored by LQR, whose ρ is ∞).
+    pub rho: f64,
+}
+
+/// Speed-scheduled weights: `Q`, `w` and `ρ` as functions of the forward speed `V_x`
+/// of the estimate, so that the loop's bandwidth can follow the vehicle's.
+///
+/// Between two points every weight is interpolated geometrically (linearly in its
+/// logarithm, as weights span decades; linearly where one of the two is 0), in `|V_x|`;
+/// below the first point and above the last the end point's weights hold.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Schedule {
+    /// The design state that is `V_x`.
+    pub speed_state: usize,
+    /// The points, in increasing speed (at least one).
+    pub points: Vec<SchedulePoint>,
+}
+
+impl Schedule {
+    /// `(Q diagonal, w, ρ)` at forward speed `v`.
+    #[must_use]
+    pub fn at(&self, v: f64) -> (Vec<f64>, Vec<f64>, f64) {
+        let v = if v.is_finite() { v.abs() } else { 0.0 };
+        let pts = &self.points;
+        let last = pts.len() - 1;
+        let hi = pts.iter().position(|p| p.speed_mps >= v).unwrap_or(last);
+        if hi == 0 || pts[hi].speed_mps <= v {
+            let p = &pts[hi];
+            return (p.q_diag.clone(), p.r_weights.clone(), p.rho);
+        }
+        let (a, b) = (&pts[hi - 1], &pts[hi]);
+        let s = (v - a.speed_mps) / (b.speed_mps - a.speed_mps);
+        let mix = |x: f64, y: f64| {
+            if x > 0.0 && y > 0.0 {
+                (x.ln() + s * (y.ln() - x.ln())).exp()
+            } else {
+                x + s * (y - x)
+            }
+        };
+        let lerp = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(x, y)| mix(*x, *y)).collect();
+        (
+            lerp(&a.q_diag, &b.q_diag),
+            lerp(&a.r_weights, &b.r_weights),
+            mix(a.rho, b.rho),
+        )
+    }
+}
+
 /// Tuning of the H∞ (and LQR) controller.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HinfTuning {
@@ -85,6 +142,10 @@ pub struct HinfTuning {
     pub law: ControlLaw,
     /// Chapter's or optimal gain multiple.
     pub gain: GainConvention,
+    /// Speed-scheduled weights: when set, `q_diag`, `r_weights` and `rho` are those of
+    /// the schedule at the estimate's forward speed, at every step (`rho` stays ∞ for
+    /// LQR).
+    pub schedule: Option<Schedule>,
 }
 
 impl HinfTuning {
@@ -99,7 +160,33 @@ impl HinfTuning {
             disturbance_input: DisturbanceInput::Identity,
             law: ControlLaw::FeedForward,
             gain: GainConvention::Chapter,
+            schedule: None,
         }
+    }
+
+    /// The fixed tuning in force at design state `x`: this one, or the schedule's
+    /// weights at `x`'s forward speed.
+    #[must_use]
+    pub fn at_state(&self, x: &DVector<f64>) -> Self {
+        match &self.schedule {
+            None => self.clone(),
+            Some(s) => self.at_speed(x.get(s.speed_state).copied().unwrap_or(0.0)),
+        }
+    }
+
+    /// The fixed tuning in force at forward speed `v` (see [`Self::at_state`]).
+    #[must_use]
+    pub fn at_speed(&self, v: f64) -> Self {
+        let mut t = self.clone();
+        if let Some(s) = t.schedule.take() {
+            let (q, w, rho) = s.at(v);
+            t.q_diag = q;
+            t.r_weights = w;
+            if t.rho.is_finite() {
+                t.rho = rho;
+            }
+        }
+        t
     }
 
     /// The Riccati problem (8.53) of this tuning for a linearization `(A, B)`:
@@ -163,6 +250,60 @@ pub enum TuningError {
     },
 }
 
+/// Checks one set of weights against an `n`-state, `m`-input model.
+fn check_weights(
+    q_diag: &[f64],
+    r: f64,
+    r_weights: &[f64],
+    rho: f64,
+    n: usize,
+    m: usize,
+) -> Result<(), TuningError> {
+    if q_diag.len() != n {
+        return Err(TuningError::Dimension {
+            what: "q_diag",
+            expected: n,
+            got: q_diag.len(),
+        });
+    }
+    if let Some(&bad) = q_diag.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
+        return Err(TuningError::Value {
+            what: "q_diag",
+            requirement: "finite and >= 0",
+            value: bad,
+        });
+    }
+    if !(r.is_finite() && r > 0.0) {
+        return Err(TuningError::Value {
+            what: "r",
+            requirement: "finite and > 0",
+            value: r,
+        });
+    }
+    if !r_weights.is_empty() && r_weights.len() != m {
+        return Err(TuningError::Dimension {
+            what: "r_weights",
+            expected: m,
+            got: r_weights.len(),
+        });
+    }
+    if let Some(&bad) = r_weights.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+        return Err(TuningError::Value {
+            what: "r_weights",
+            requirement: "finite and > 0",
+            value: bad,
+        });
+    }
+    if rho.is_nan() || rho <= 0.0 {
+        return Err(TuningError::Value {
+            what: "rho",
+            requirement: "> 0 (inf for LQR)",
+            value: rho,
+        });
+    }
+    Ok(())
+}
+
 /// Running Riccati statistics of one controller.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RiccatiStats {
@@ -212,6 +353,8 @@ pub struct HinfController<M: DynamicModel> {
     q: DMatrix<f64>,
     r: DMatrix<f64>,
     r_inv_diag: DVector<f64>,
+    /// ρ in force (the schedule's at the last step's speed, when scheduled).
+    rho: f64,
     l: DMatrix<f64>,
     limits: Option<InputLimits>,
     options: CareOptions,
@@ -232,57 +375,31 @@ impl<M: DynamicModel> HinfController<M> {
         limits: Option<InputLimits>,
     ) -> Result<Self, TuningError> {
         let (n, m) = (model.nx(), model.nu());
-        if tuning.q_diag.len() != n {
-            return Err(TuningError::Dimension {
-                what: "q_diag",
-                expected: n,
-                got: tuning.q_diag.len(),
-            });
-        }
-        if let Some(&bad) = tuning
-            .q_diag
-            .iter()
-            .find(|v| !(v.is_finite() && **v >= 0.0))
-        {
-            return Err(TuningError::Value {
-                what: "q_diag",
-                requirement: "finite and >= 0",
-                value: bad,
-            });
-        }
-        if !(tuning.r.is_finite() && tuning.r > 0.0) {
-            return Err(TuningError::Value {
-                what: "r",
-                requirement: "finite and > 0",
-                value: tuning.r,
-            });
+        check_weights(
+            &tuning.q_diag,
+            tuning.r,
+            &tuning.r_weights,
+            tuning.rho,
+            n,
+            m,
+        )?;
+        if let Some(s) = &tuning.schedule {
+            if s.points.is_empty() || s.speed_state >= n {
+                return Err(TuningError::Dimension {
+                    what: "schedule points",
+                    expected: 1,
+                    got: s.points.len(),
+                });
+            }
+            for p in &s.points {
+                check_weights(&p.q_diag, tuning.r, &p.r_weights, p.rho, n, m)?;
+            }
         }
         let weights = if tuning.r_weights.is_empty() {
             vec![1.0; m]
         } else {
             tuning.r_weights.clone()
         };
-        if weights.len() != m {
-            return Err(TuningError::Dimension {
-                what: "r_weights",
-                expected: m,
-                got: weights.len(),
-            });
-        }
-        if let Some(&bad) = weights.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
-            return Err(TuningError::Value {
-                what: "r_weights",
-                requirement: "finite and > 0",
-                value: bad,
-            });
-        }
-        if tuning.rho.is_nan() || tuning.rho <= 0.0 {
-            return Err(TuningError::Value {
-                what: "rho",
-                requirement: "> 0 (inf for LQR)",
-                value: tuning.rho,
-            });
-        }
         let l = match &tuning.disturbance_input {
             DisturbanceInput::Identity => DMatrix::identity(n, n),
             DisturbanceInput::Diagonal(d) if d.len() == n => linalg::diag(d),
@@ -317,6 +434,7 @@ impl<M: DynamicModel> HinfController<M> {
             q: linalg::diag(&tuning.q_diag),
             r: linalg::diag(&r_diag),
             r_inv_diag,
+            rho: tuning.rho,
             l,
             limits,
             options: CareOptions::default(),
@@ -384,8 +502,22 @@ impl<M: DynamicModel> HinfController<M> {
             q: self.q.clone(),
             r: self.r.clone(),
             l: self.l.clone(),
-            rho: self.tuning.rho,
+            rho: self.rho,
         }
+    }
+
+    /// Puts the schedule's weights at `x`'s forward speed in force (no-op when the
+    /// tuning is fixed).
+    fn schedule_at(&mut self, x: &DVector<f64>) {
+        if self.tuning.schedule.is_none() {
+            return;
+        }
+        let t = self.tuning.at_state(x);
+        let r: Vec<f64> = t.r_weights.iter().map(|w| w * t.r).collect();
+        self.q = linalg::diag(&t.q_diag);
+        self.r = linalg::diag(&r);
+        self.r_inv_diag = DVector::from_iterator(r.len(), r.iter().map(|v| 1.0 / v));
+        self.rho = t.rho;
     }
 
     /// One control step: linearize at `(x̂, u_prev)`, solve, apply the law, saturate.
@@ -396,6 +528,7 @@ impl<M: DynamicModel> HinfController<M> {
         u_d: &DVector<f64>,
     ) -> ControlStep {
         let started = Instant::now();
+        self.schedule_at(x_hat);
         let problem = self.care_problem(x_hat, &self.u_prev);
         self.stats.solves += 1;
         let (residual, method, care_error) =
@@ -484,5 +617,44 @@ impl<M: DynamicModel> super::Controller for HinfController<M> {
     }
     fn riccati_stats(&self) -> Option<RiccatiStats> {
         Some(self.stats().clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(v: f64, q: f64, w: f64, rho: f64) -> SchedulePoint {
+        SchedulePoint {
+            speed_mps: v,
+            q_diag: vec![q, 0.0],
+            r_weights: vec![w],
+            rho,
+        }
+    }
+
+    #[test]
+    fn a_schedule_interpolates_geometrically_and_holds_its_ends() {
+        let s = Schedule {
+            speed_state: 0,
+            points: vec![point(10.0, 100.0, 1.0, 10.0), point(20.0, 1.0, 100.0, 40.0)],
+        };
+        let (q, w, rho) = s.at(15.0);
+        assert!(
+            (q[0] - 10.0).abs() < 1e-12 && (w[0] - 10.0).abs() < 1e-12,
+            "{q:?} {w:?}"
+        );
+        assert!((rho - 20.0).abs() < 1e-12 && q[1] == 0.0, "{rho}");
+        assert_eq!(s.at(3.0), s.at(10.0));
+        assert_eq!(s.at(-30.0), s.at(20.0));
+        assert_eq!(s.at(f64::NAN), s.at(10.0));
+        let (q, ..) = s.at(20.0);
+        assert!((q[0] - 1.0).abs() < 1e-15);
+        // LQR keeps ρ = ∞ whatever the schedule says.
+        let mut t = HinfTuning::new(vec![1.0, 1.0], 1.0, vec![1.0], f64::INFINITY);
+        t.schedule = Some(s);
+        let at = t.at_speed(15.0);
+        assert!(at.rho.is_infinite() && at.schedule.is_none());
+        assert!((at.q_diag[0] - 10.0).abs() < 1e-12);
     }
 }

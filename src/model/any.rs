@@ -3,6 +3,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::actuated::ActuatedModel;
 use super::car::CarModel;
 use super::truck_trailer::{TrailerAxleModel, TruckTrailerModel};
 use super::velocity3::Velocity3Model;
@@ -22,6 +23,8 @@ pub enum AnyModel {
     TrailerAxle(TrailerAxleModel),
     /// 3-DOF velocity model.
     Velocity3(Velocity3Model),
+    /// Car or 4WS with its steering servos as states (`[model] steering = "servo"`).
+    Actuated(ActuatedModel),
 }
 
 macro_rules! delegate {
@@ -32,6 +35,7 @@ macro_rules! delegate {
             AnyModel::TruckTrailer($m) => $e,
             AnyModel::TrailerAxle($m) => $e,
             AnyModel::Velocity3($m) => $e,
+            AnyModel::Actuated($m) => $e,
         }
     };
 }

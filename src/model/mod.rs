@@ -12,9 +12,11 @@
 //! | [`truck_trailer::TrailerAxleModel`] | x_i, y_i, θ, ψ | v, ω | minimal model for design |
 //! | [`ws4::Ws4Model`] | X, Y, V_x, V_y, θ, r | F_l, δ_f, δ_r | §8.4, (8.146) affine form |
 //! | [`velocity3::Velocity3Model`] | V_x, V_y, r | T, δ | §8.5, flat outputs |
+//! | [`actuated::ActuatedModel`] | the car's or 4WS's, + δ_c, δ per steer | steer rates ν | actuator-aware design |
 
 use nalgebra::{DMatrix, DVector};
 
+pub mod actuated;
 pub mod any;
 pub mod car;
 pub mod truck_trailer;

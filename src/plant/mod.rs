@@ -10,6 +10,7 @@ use crate::math::integrate::rk4_step;
 use crate::model::DynamicModel;
 use crate::model::any::AnyModel;
 
+pub mod actuated;
 pub mod handling;
 pub mod rapier;
 pub mod tire;
@@ -78,6 +79,12 @@ pub trait Plant {
     fn name(&self) -> &str;
     /// Poses and forces for telemetry.
     fn visual(&self) -> PlantVisual;
+    /// The road-wheel steer angles and rates of the plant's steering servos, rad and
+    /// rad/s, per steering axle `[front, rear]`, when it models them (the Rapier
+    /// plant); `None` (the default) when a steer input acts at once.
+    fn steer_servos(&self) -> Option<([f64; 2], [f64; 2])> {
+        None
+    }
 }
 
 /// The design model (full form, the vehicle file's true parameters) integrated by RK4.
@@ -130,7 +137,7 @@ impl Plant for ModelPlant {
             ],
             AnyModel::TrailerAxle(_) => vec![BodyPose::planar(x[0], x[1], 0.5, x[2])],
             AnyModel::Car(_) | AnyModel::Ws4(_) => vec![BodyPose::planar(x[0], x[1], 0.5, x[4])],
-            AnyModel::Velocity3(_) => Vec::new(),
+            AnyModel::Velocity3(_) | AnyModel::Actuated(_) => Vec::new(),
         };
         PlantVisual {
             chassis,

@@ -41,6 +41,50 @@ impl Reference {
     }
 }
 
+/// The reference of the actuator-aware model `m` from its base model's `base`: per
+/// steering channel the servo angle follows the base reference's steer `δ_d`, its
+/// command leads it by the servo, `δ_c,d = δ_d + τ δ̇_d` (central differences), and
+/// the rate input is `ν_d = (δ_c,d(t_{k+1}) − δ_c,d(t_k)) / T_s`, which the command
+/// integrates exactly over the control period.
+#[must_use]
+pub fn with_servo(base: &Reference, m: &crate::model::actuated::ActuatedModel) -> Reference {
+    let n = base.x.len();
+    let dt = base.dt_s;
+    let steer = |k: usize, ch: usize| base.at(k.min(n - 1)).1[ch];
+    let command = |k: usize, ch: usize| {
+        let (lo, hi) = (k.saturating_sub(1), (k + 1).min(n - 1));
+        #[allow(clippy::cast_precision_loss)]
+        let rate = if hi > lo {
+            (steer(hi, ch) - steer(lo, ch)) / ((hi - lo) as f64 * dt)
+        } else {
+            0.0
+        };
+        steer(k, ch) + m.servo_s * rate
+    };
+    let channels = m.channels();
+    let mut x = Vec::with_capacity(n);
+    let mut u = Vec::with_capacity(n);
+    for k in 0..n {
+        let (xb, ub) = base.at(k);
+        let mut xa = DVector::zeros(xb.len() + 2 * channels.len());
+        xa.rows_mut(0, xb.len()).copy_from(xb);
+        let mut ua = ub.clone();
+        for (j, &ch) in channels.iter().enumerate() {
+            let i = m.command_state(j);
+            xa[i] = command(k, ch);
+            xa[i + 1] = steer(k, ch);
+            ua[ch] = if k + 1 < n {
+                (command(k + 1, ch) - command(k, ch)) / dt
+            } else {
+                0.0
+            };
+        }
+        x.push(xa);
+        u.push(ua);
+    }
+    Reference { dt_s: dt, x, u }
+}
+
 /// Cosine ramp from 0 (t ≤ t0) to 1 (t ≥ t0 + T) and its time derivative.
 fn ramp(t: f64, t0: f64, dur: f64) -> (f64, f64) {
     if t <= t0 {
@@ -258,6 +302,36 @@ pub fn build<M: DynamicModel, F: Fn(&ProfileSample, &DVector<f64>) -> DVector<f6
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[test]
+    fn the_servo_reference_integrates_its_own_rates() {
+        use crate::model::ModelForm;
+        use crate::model::actuated::{ActuatedBase, ActuatedModel};
+        use crate::model::car::{CarModel, CarParams};
+        let car = CarModel::new(CarParams::mid_size_car(), ModelForm::Affine);
+        let m = ActuatedModel::new(ActuatedBase::Car(car), 0.03);
+        let dt = 0.01;
+        let steer = |k: usize| 0.05 * (0.02 * k as f64).sin();
+        let base = Reference {
+            dt_s: dt,
+            x: (0..500)
+                .map(|_| DVector::from_column_slice(&[0.0, 0.0, 10.0, 0.0, 0.0, 0.0]))
+                .collect(),
+            u: (0..500)
+                .map(|k| DVector::from_column_slice(&[0.0, steer(k)]))
+                .collect(),
+        };
+        let r = with_servo(&base, &m);
+        for k in 1..498 {
+            let (x0, u0) = r.at(k);
+            let (x1, _) = r.at(k + 1);
+            // The command integrates the rate exactly over the period.
+            assert!((x0[6] + u0[1] * dt - x1[6]).abs() < 1e-15, "{k}");
+            // The servo angle is the base steer, and the command leads it by τ δ̇.
+            assert!((x0[7] - steer(k)).abs() < 1e-15);
+            let rate = (steer(k + 1) - steer(k - 1)) / (2.0 * dt);
+            assert!((x0[6] - steer(k) - 0.03 * rate).abs() < 1e-12);
+        }
+    }
 
     #[test]
     fn ramps_are_continuous_and_bounded() {

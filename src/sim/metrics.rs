@@ -201,6 +201,10 @@ pub struct Metrics {
     angles: Vec<usize>,
     // The design model the H∞ inequality linearizes (None: not tracked).
     hinf_model: Option<AnyModel>,
+    // A speed-scheduled tuning: `Q` and `ρ` of each step are the schedule's at the
+    // linearization point, and `int_d2` accumulates `ρ(t)²‖d̃‖²`.
+    schedule: Option<crate::control::hinf::HinfTuning>,
+    rho_now: f64,
 }
 
 impl Metrics {
@@ -232,6 +236,8 @@ impl Metrics {
             gap: vec![Rms::default(); n],
             angles: angles.to_vec(),
             hinf_model: None,
+            schedule: None,
+            rho_now: rho,
         }
     }
 
@@ -257,6 +263,9 @@ impl Metrics {
         );
         if tuning.rho.is_finite() && controller.riccati_stats().is_some() {
             m.hinf_model = Some(*design);
+        }
+        if tuning.schedule.is_some() {
+            m.schedule = Some(tuning);
         }
         m
     }
@@ -288,6 +297,11 @@ impl Metrics {
             acc.add(*v);
         }
         if let Some(model) = self.hinf_model {
+            if let Some(t) = &self.schedule {
+                let now = t.at_state(linearized_at.0);
+                self.q = DVector::from_vec(now.q_diag);
+                self.rho_now = now.rho;
+            }
             let (a, b) = model.ab(linearized_at.0, linearized_at.1);
             self.record_hinf(e, u, u_d, p, &a, &b, dt);
         }
@@ -327,7 +341,12 @@ impl Metrics {
         if let Some((pred, e_prev)) = self.prev.take() {
             let e_dot = crate::math::angle::state_difference(e, &e_prev, &self.angles) / dt;
             let d = e_dot - pred;
-            add_finite(&mut self.int_d2, d.norm_squared() * dt);
+            let weight = if self.schedule.is_some() {
+                self.rho_now * self.rho_now
+            } else {
+                1.0
+            };
+            add_finite(&mut self.int_d2, weight * d.norm_squared() * dt);
         }
         let u_tilde = u - u_d;
         self.prev = Some((a * e + b * u_tilde, e.clone()));
@@ -341,7 +360,12 @@ impl Metrics {
         (self.rho.is_finite() && self.hinf_model.is_some()).then(|| {
             (
                 2.0 * self.v_last + self.int_eqe,
-                2.0 * self.v0.unwrap_or(0.0) + self.rho * self.rho * self.int_d2,
+                2.0 * self.v0.unwrap_or(0.0)
+                    + if self.schedule.is_some() {
+                        self.int_d2
+                    } else {
+                        self.rho * self.rho * self.int_d2
+                    },
             )
         })
     }

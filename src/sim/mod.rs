@@ -40,6 +40,7 @@ use crate::estimate::{Estimator, FullState, Measurement, Source};
 use crate::math::angle::state_difference;
 use crate::model::DynamicModel;
 use crate::model::any::AnyModel;
+use crate::plant::actuated::RateSteered;
 use crate::plant::rapier::{PlantWorld, RapierPlant};
 use crate::plant::{ModelPlant, Plant, PlantFault};
 use crate::sensors::SensorSuite;
@@ -357,7 +358,15 @@ impl Blocks {
                             "geometric baselines need a path-tracking design model".to_owned(),
                         )
                     })?;
-                    Box::new(GeometricController::new(platform, law, Some(limits)))
+                    let c = GeometricController::new(
+                        platform,
+                        law,
+                        Some(scenario.vehicle.base_input_limits()),
+                    );
+                    Box::new(match setup.design {
+                        AnyModel::Actuated(m) => c.with_steer_rates(m),
+                        _ => c,
+                    })
                 }
                 (None, None, None) if scenario.run.controller == ControllerChoice::Flatness => {
                     let refs = setup.flat_reference.as_ref().ok_or_else(|| {
@@ -895,6 +904,19 @@ impl Loop {
         let v0 = u0.get(0).copied().unwrap_or(0.0);
         let plant =
             plant.unwrap_or_else(|| build_plant(scenario, &setup.x0_truth, setup.truth, v0, h));
+        // The actuator-aware design steers by rates: the plant behind their integrators.
+        let plant: Box<dyn Plant> = match setup.design {
+            AnyModel::Actuated(m) => {
+                let x0 = setup.design_state(&setup.x0_truth);
+                let start: Vec<f64> = (0..m.channels().len())
+                    .map(|j| x0[m.command_state(j) + 1])
+                    .collect();
+                let base = scenario.vehicle.base_input_limits();
+                let max_steer = m.channels().iter().map(|&ch| base.upper[ch]).collect();
+                Box::new(RateSteered::new(plant, m, max_steer, &start))
+            }
+            _ => plant,
+        };
         // The estimator starts at the true initial state (X, Y are unobservable from
         // the car's sensors, so an initial position error would never be corrected).
         blocks.estimator.start(&setup.design_state(plant.truth()));

@@ -10,6 +10,7 @@ use crate::control::InputLimits;
 use crate::control::hinf::{ControlLaw, HinfTuning};
 use crate::estimate::hinf_kf::FilterConfig;
 use crate::model::ModelForm;
+use crate::model::actuated::{ActuatedBase, ActuatedModel};
 use crate::model::any::AnyModel;
 use crate::model::car::{CarModel, CarParams};
 use crate::model::truck_trailer::{TrailerAxleModel, TruckTrailerModel};
@@ -316,10 +317,27 @@ impl Scenario {
         p
     }
 
-    /// Input limits.
+    /// Input limits of the design model's inputs.
     #[must_use]
     pub fn limits(&self) -> InputLimits {
         self.vehicle.input_limits()
+    }
+
+    /// The design model and reference with `[model] steering = "servo"`: the
+    /// actuator-aware model over `base` and its reference
+    /// ([`reference::with_servo`]); else `base` and `reference` as they are.
+    fn steering_design(&self, base: AnyModel, reference: Reference) -> (AnyModel, Reference) {
+        let Some(tau) = self.vehicle.steering_servo_s() else {
+            return (base, reference);
+        };
+        let base = match base {
+            AnyModel::Car(m) => ActuatedBase::Car(m),
+            AnyModel::Ws4(m) => ActuatedBase::Ws4(m),
+            other => return (other, reference),
+        };
+        let m = ActuatedModel::new(base, tau);
+        let reference = reference::with_servo(&reference, &m);
+        (AnyModel::Actuated(m), reference)
     }
 }
 
@@ -506,8 +524,9 @@ impl Setup {
                         |prof, xd| reference::car_feedforward(&p, prof, xd),
                     )
                 };
+                let (design, reference) = s.steering_design(AnyModel::Car(design), reference);
                 planar(
-                    AnyModel::Car(design),
+                    design,
                     AnyModel::Car(CarModel::new(truth_p, ModelForm::Full)),
                     reference,
                 )
@@ -529,8 +548,9 @@ impl Setup {
                     sub,
                     |prof, xd| reference::ws4_feedforward(&p, prof, xd),
                 );
+                let (design, reference) = s.steering_design(AnyModel::Ws4(design), reference);
                 planar(
-                    AnyModel::Ws4(design),
+                    design,
                     AnyModel::Ws4(Ws4Model::new(truth_p, ModelForm::Full)),
                     reference,
                 )
@@ -620,12 +640,21 @@ impl Setup {
     }
 
     /// The design-coordinate state of a plant-coordinate truth (the velocity loop's
-    /// 3-DOF model: `[V_x, V_y, r]` of the car's state).
+    /// 3-DOF model: `[V_x, V_y, r]` of the car's state; the actuator-aware model: the
+    /// truth of the rate-steered plant, [`crate::plant::actuated::RateSteered`], whose
+    /// actuator states a base truth lacks and takes from the reference's start).
     #[must_use]
     pub fn design_state(&self, truth: &DVector<f64>) -> DVector<f64> {
         match (&self.coords, &self.design) {
             (Coordinates::Planar, AnyModel::Velocity3(_)) => {
                 DVector::from_column_slice(&[truth[2], truth[3], truth[5]])
+            }
+            (Coordinates::Planar, AnyModel::Actuated(m))
+                if truth.len() < crate::model::DynamicModel::nx(m) =>
+            {
+                let mut x = self.reference.at(0).0.clone();
+                x.rows_mut(0, truth.len()).copy_from(truth);
+                x
             }
             (Coordinates::Planar, _) => truth.clone(),
             (Coordinates::Truck { .. }, _) => TrailerAxleModel::from_full(truth),

@@ -11,9 +11,12 @@
 //!               cornering_stiffness_n_per_rad (axle), cog_height_m (truck_trailer)
 //! [hitch]       offset_m (truck_trailer)
 //! [aero]        drag_kg_per_m (ws4)
-//! [model]       form = "affine" | "full", min_speed_mps
-//! [controller]  q_diag, r, r_weights, rho (inf or omitted for LQR is not allowed: use --controller lqr)
-//! [estimator]   process_noise_density, initial_variance, theta
+//! [model]       form = "affine" | "full", min_speed_mps, steering = "input" | "servo",
+//!               servo_time_constant_s, steer_rate_weight
+//! [controller]  q_diag, r, r_weights, rho (inf or omitted for LQR is not allowed: use
+//!               --controller lqr), tuning = "fixed" | "scheduled" | "chapter"
+//! [[controller.schedule]] speed_mps, q_diag, r_weights, rho (optional)
+//! [estimator]   process_noise_density, initial_variance, theta, servo_noise_density
 //! ```
 
 use std::path::Path;
@@ -22,7 +25,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{Check, SpecError, parse, read};
 use crate::control::InputLimits;
-use crate::control::hinf::HinfTuning;
+use crate::control::hinf::{DisturbanceInput, HinfTuning, Schedule, SchedulePoint};
 use crate::estimate::hinf_kf::FilterConfig;
 use crate::model::ModelForm;
 use crate::model::car::CarParams;
@@ -353,6 +356,18 @@ pub enum FormName {
     Affine,
 }
 
+/// How the design model sees the steering, as written in files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SteeringName {
+    /// The steer angle is an input (the chapter's models).
+    #[default]
+    Input,
+    /// The steering command and the servo's angle are states, the steering rate the
+    /// input ([`crate::model::actuated::ActuatedModel`]).
+    Servo,
+}
+
 /// `[model]`: how the design model is built from this file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -361,6 +376,79 @@ pub struct ModelTable {
     pub form: FormName,
     /// Speed below which slip angles hold `V_x` at this value, m/s.
     pub min_speed_mps: f64,
+    /// Steering as an input, or as servo states with the rate as the input.
+    #[serde(default, skip_serializing_if = "SteeringName::is_input")]
+    pub steering: SteeringName,
+    /// The design's servo time constant, s (`steering = "servo"`; default: the Rapier
+    /// plant's, its servo damping over stiffness).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub servo_time_constant_s: Option<f64>,
+    /// `steering = "servo"`: the steering rate's weight in `R` (times `r`).
+    #[serde(
+        default = "default_steer_rate_weight",
+        skip_serializing_if = "is_default_steer_rate_weight"
+    )]
+    pub steer_rate_weight: f64,
+}
+
+fn default_steer_rate_weight() -> f64 {
+    1.0
+}
+#[allow(clippy::trivially_copy_pass_by_ref, clippy::float_cmp)]
+fn is_default_steer_rate_weight(v: &f64) -> bool {
+    *v == default_steer_rate_weight()
+}
+
+impl SteeringName {
+    #[allow(clippy::trivially_copy_pass_by_ref)]
+    fn is_input(&self) -> bool {
+        *self == Self::Input
+    }
+}
+
+/// Which tuning of `[controller]` the H∞ and LQR controllers use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum TuningName {
+    /// The fixed weights `q_diag`, `r`, `r_weights`, `rho`.
+    #[default]
+    Fixed,
+    /// The weights of `[[controller.schedule]]`, interpolated in the forward speed.
+    Scheduled,
+    /// The chapter's own: `Q = I`, `R = r I` with `r = 0.01`, and `rho`.
+    Chapter,
+}
+
+impl TuningName {
+    #[allow(clippy::trivially_copy_pass_by_ref)]
+    fn is_fixed(&self) -> bool {
+        *self == Self::Fixed
+    }
+
+    /// The name as in files and on the command line.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Fixed => "fixed",
+            Self::Scheduled => "scheduled",
+            Self::Chapter => "chapter",
+        }
+    }
+}
+
+/// One `[[controller.schedule]]` point: the weights at one forward speed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SchedulePointTable {
+    /// Forward speed of this point, m/s.
+    pub speed_mps: f64,
+    /// Diagonal of `Q` at this speed.
+    pub q_diag: Vec<f64>,
+    /// Per-input weights at this speed.
+    pub r_weights: Vec<f64>,
+    /// ρ at this speed (default: `[controller] rho`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rho: Option<f64>,
 }
 
 /// `[controller]`: default H∞/LQR tuning.
@@ -375,6 +463,12 @@ pub struct ControllerTable {
     pub r_weights: Vec<f64>,
     /// Attenuation level ρ.
     pub rho: f64,
+    /// Which tuning the controllers use.
+    #[serde(default, skip_serializing_if = "TuningName::is_fixed")]
+    pub tuning: TuningName,
+    /// Weights by forward speed (`tuning = "scheduled"`), in increasing speed.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub schedule: Vec<SchedulePointTable>,
 }
 
 /// `[estimator]`: default H∞ Kalman filter tuning.
@@ -387,6 +481,21 @@ pub struct EstimatorTable {
     pub initial_variance: Vec<f64>,
     /// H∞ parameter θ (0 = EKF).
     pub theta: f64,
+    /// `[model] steering = "servo"`: process-noise density of the servo angles, rad²/s
+    /// (the commands are exact integrators: none).
+    #[serde(
+        default = "default_servo_noise",
+        skip_serializing_if = "is_default_servo_noise"
+    )]
+    pub servo_noise_density: f64,
+}
+
+fn default_servo_noise() -> f64 {
+    1e-4
+}
+#[allow(clippy::trivially_copy_pass_by_ref, clippy::float_cmp)]
+fn is_default_servo_noise(v: &f64) -> bool {
+    *v == default_servo_noise()
 }
 
 /// `[flatness]`: the flatness controller and its disturbance observer (car, §8.5).
@@ -694,7 +803,8 @@ impl VehicleSpec {
         }
     }
 
-    /// Number of design-model states and inputs of this kind.
+    /// Number of states and inputs of this kind's base design model (the lengths of
+    /// the files' weight lists; `steering = "servo"` adds two states per steer input).
     #[must_use]
     pub fn design_dims(&self) -> (usize, usize) {
         match self.vehicle.kind {
@@ -915,6 +1025,56 @@ impl VehicleSpec {
         c.range("controller", "r", ctl.r);
         c.range_list("controller", "r_weights", &ctl.r_weights, Some(m));
         c.range("controller", "rho", ctl.rho);
+        let mut last = f64::NEG_INFINITY;
+        for (i, p) in ctl.schedule.iter().enumerate() {
+            let t = format!("controller.schedule[{i}]");
+            c.range(&t, "speed_mps", p.speed_mps);
+            if p.speed_mps <= last {
+                c.fail(
+                    &t,
+                    "speed_mps",
+                    p.speed_mps,
+                    "must increase from point to point",
+                );
+            }
+            last = p.speed_mps;
+            c.range_list(&t, "q_diag", &p.q_diag, Some(n));
+            c.range_list(&t, "r_weights", &p.r_weights, Some(m));
+            if let Some(rho) = p.rho {
+                c.range(&t, "rho", rho);
+            }
+        }
+        if ctl.tuning == TuningName::Scheduled {
+            if self.vehicle.kind == VehicleKind::TruckTrailer {
+                c.fail(
+                    "controller",
+                    "tuning",
+                    "\"scheduled\"",
+                    "the truck's design model has no forward speed to schedule on",
+                );
+            } else if ctl.schedule.is_empty() {
+                c.fail(
+                    "controller",
+                    "tuning",
+                    "\"scheduled\"",
+                    "needs [[controller.schedule]] points (speed_mps, q_diag, r_weights)",
+                );
+            }
+        }
+        if self.model.steering == SteeringName::Servo
+            && self.vehicle.kind == VehicleKind::TruckTrailer
+        {
+            c.fail(
+                "model",
+                "steering",
+                "\"servo\"",
+                "the truck's design inputs are speed and yaw rate; it has no steering servo",
+            );
+        }
+        if let Some(tau) = self.model.servo_time_constant_s {
+            c.range("model", "servo_time_constant_s", tau);
+        }
+        c.range("model", "steer_rate_weight", self.model.steer_rate_weight);
         let est = &self.estimator;
         c.range_list(
             "estimator",
@@ -929,6 +1089,7 @@ impl VehicleSpec {
             Some(n),
         );
         c.range("estimator", "theta", est.theta);
+        c.range("estimator", "servo_noise_density", est.servo_noise_density);
         let fl = &self.flatness;
         c.range_list("flatness", "poles", &fl.poles, None);
         c.range_list(
@@ -991,16 +1152,119 @@ impl VehicleSpec {
         }
     }
 
-    /// Default controller tuning.
+    /// The design's servo time constant when `[model] steering = "servo"`, s.
+    #[must_use]
+    pub fn steering_servo_s(&self) -> Option<f64> {
+        (self.model.steering == SteeringName::Servo).then(|| {
+            self.model.servo_time_constant_s.unwrap_or(
+                crate::plant::rapier::assembly::STEER_DAMPING
+                    / crate::plant::rapier::assembly::STEER_STIFFNESS,
+            )
+        })
+    }
+
+    /// The design inputs that are steering angles (car: δ; 4WS: δ_f, δ_r).
+    #[must_use]
+    pub fn steer_inputs(&self) -> &'static [usize] {
+        match self.vehicle.kind {
+            VehicleKind::Car => &[1],
+            VehicleKind::Ws4 => &[1, 2],
+            VehicleKind::TruckTrailer => &[],
+        }
+    }
+
+    /// The controller tuning `[controller] tuning` names: the fixed weights, the
+    /// speed schedule, or the chapter's `Q = I`, `R = 0.01 I`. With
+    /// `[model] steering = "servo"` the weights are the actuator-aware model's: per
+    /// steering channel `Q` gains 0 on the command `δ_c` and `r·w_δ` on the servo angle
+    /// `δ` (the input form's steering cost, moved to the state), the rate `ν` takes
+    /// `w_δ`'s place in `R` with weight `steer_rate_weight`, and the disturbance input
+    /// `L` has no channel on the commands (they are the controller's own integrators).
     #[must_use]
     pub fn tuning(&self) -> HinfTuning {
         let c = &self.controller;
-        HinfTuning::new(c.q_diag.clone(), c.r, c.r_weights.clone(), c.rho)
+        let (n, m) = self.design_dims();
+        let mut t = match c.tuning {
+            TuningName::Fixed | TuningName::Scheduled => {
+                HinfTuning::new(c.q_diag.clone(), c.r, c.r_weights.clone(), c.rho)
+            }
+            TuningName::Chapter => HinfTuning::new(vec![1.0; n], 0.01, vec![1.0; m], c.rho),
+        };
+        if c.tuning == TuningName::Scheduled && !c.schedule.is_empty() {
+            t.schedule = Some(Schedule {
+                speed_state: 2,
+                points: c
+                    .schedule
+                    .iter()
+                    .map(|p| SchedulePoint {
+                        speed_mps: p.speed_mps,
+                        q_diag: p.q_diag.clone(),
+                        r_weights: p.r_weights.clone(),
+                        rho: p.rho.unwrap_or(c.rho),
+                    })
+                    .collect(),
+            });
+            // The fixed weights in force before the first step: the schedule's lowest.
+            let (q, w, rho) = t.schedule.as_ref().map_or_else(
+                || (t.q_diag.clone(), t.r_weights.clone(), t.rho),
+                |s| s.at(0.0),
+            );
+            (t.q_diag, t.r_weights, t.rho) = (q, w, rho);
+        }
+        if self.steering_servo_s().is_some() {
+            let channels = self.steer_inputs();
+            let rate_w = self.model.steer_rate_weight;
+            let r = t.r;
+            let augment = |q: &mut Vec<f64>, w: &mut Vec<f64>| {
+                if w.is_empty() {
+                    *w = vec![1.0; m];
+                }
+                for &ch in channels {
+                    q.extend([0.0, r * w[ch]]);
+                    w[ch] = rate_w;
+                }
+            };
+            augment(&mut t.q_diag, &mut t.r_weights);
+            // The commands are the controller's own integrators: no disturbance enters
+            // them (L has no column there); the servo angles keep theirs.
+            let mut l = vec![1.0; n];
+            for _ in channels {
+                l.extend([0.0, 1.0]);
+            }
+            t.disturbance_input = DisturbanceInput::Diagonal(l);
+            if let Some(s) = &mut t.schedule {
+                for p in &mut s.points {
+                    augment(&mut p.q_diag, &mut p.r_weights);
+                }
+            }
+        }
+        t
     }
 
-    /// Actuator limits of the design model's inputs.
+    /// Box limits of the design model's inputs: the actuators' (with
+    /// `steering = "servo"`, the steering-rate limit on each rate input).
     #[must_use]
     pub fn input_limits(&self) -> InputLimits {
+        let mut lim = self.base_input_limits();
+        if self.steering_servo_s().is_some() {
+            for (&ch, rate) in self.steer_inputs().iter().zip(self.steer_rate_limits()) {
+                lim.lower[ch] = -rate;
+                lim.upper[ch] = rate;
+            }
+        }
+        lim
+    }
+
+    /// The steering-rate limit of each steering input, rad/s.
+    fn steer_rate_limits(&self) -> Vec<f64> {
+        let rate = self.steering.max_rate_degps.to_radians();
+        vec![rate; self.steer_inputs().len()]
+    }
+
+    /// Actuator limits of the base model's inputs (the steer angles' box; what the
+    /// geometric baselines saturate against).
+    #[must_use]
+    pub fn base_input_limits(&self) -> InputLimits {
         let steer = self.steering.max_steer_deg.to_radians();
         match self.vehicle.kind {
             VehicleKind::Car => {
@@ -1026,6 +1290,10 @@ impl VehicleSpec {
     #[must_use]
     pub fn rate_limits(&self) -> Vec<Option<f64>> {
         let rate = self.steering.max_rate_degps.to_radians();
+        if self.steering_servo_s().is_some() {
+            // The rates are the inputs: their box is the limit.
+            return vec![None; self.design_dims().1];
+        }
         match self.vehicle.kind {
             VehicleKind::Car => vec![None, Some(rate)],
             VehicleKind::Ws4 => vec![None, Some(rate), Some(rate)],
@@ -1037,6 +1305,15 @@ impl VehicleSpec {
     #[must_use]
     pub fn filter_config(&self) -> FilterConfig {
         let e = &self.estimator;
-        FilterConfig::diagonal(&e.process_noise_density, &e.initial_variance, e.theta)
+        let (mut noise, mut var) = (e.process_noise_density.clone(), e.initial_variance.clone());
+        if self.steering_servo_s().is_some() {
+            // Per channel: the command is the integral of the applied rate (exact); the
+            // servo angle follows it with the servo's lag and this noise.
+            for _ in self.steer_inputs() {
+                noise.extend([0.0, e.servo_noise_density]);
+                var.extend([1e-12, 1e-6]);
+            }
+        }
+        FilterConfig::diagonal(&noise, &var, e.theta)
     }
 }

@@ -343,6 +343,39 @@ impl Sweep {
                 );
                 c.finish().map_err(Box::new)?;
             }
+            // A schedule or servo states on an axis need them to make sense for the vehicle.
+            for (i, a) in spec.axis.iter().enumerate() {
+                let problem = match a.parameter {
+                    spec::Parameter::Tuning
+                        if a.values.contains(&1.0) && s.vehicle.controller.schedule.is_empty() =>
+                    {
+                        Some("tuning = 1 needs [[controller.schedule]] points in the vehicle file")
+                    }
+                    spec::Parameter::SteeringModel
+                        if a.values.contains(&1.0)
+                            && s.vehicle.vehicle.kind
+                                == crate::spec::vehicle::VehicleKind::TruckTrailer =>
+                    {
+                        Some("steering_model = 1 is for the car and the 4WS vehicle")
+                    }
+                    _ => None,
+                };
+                if let Some(why) = problem {
+                    let text = crate::spec::read(path).map_err(Box::new)?;
+                    let mut c = crate::spec::Check::new(path, &text);
+                    c.fail(
+                        &format!("axis[{i}]"),
+                        "values",
+                        "1",
+                        format!(
+                            "{why} (world {} runs on {:?})",
+                            f.display(),
+                            s.vehicle.vehicle.name
+                        ),
+                    );
+                    c.finish().map_err(Box::new)?;
+                }
+            }
             // The resolved files, not their paths: an edited world changes the sweep.
             digest.push_str(&toml::to_string(&s).unwrap_or_default());
             worlds.push(s);

@@ -31,7 +31,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::sim::scenario::{ControllerChoice, PlantChoice, Scenario};
-use crate::spec::vehicle::TireModelName;
+use crate::spec::vehicle::{SteeringName, TireModelName, TuningName};
 use crate::spec::world::{
     DisturbanceChannel, DisturbanceKind, DisturbanceSpec, PlantEvent, SensorKind,
 };
@@ -78,11 +78,17 @@ pub enum Parameter {
     /// The plant's tire model: 0 the vehicle file's linear tires, 1 its Magic Formula
     /// tires (the vehicle needs a `[tires.magic_formula]` table) (plant only).
     TireModel,
+    /// The H∞/LQR tuning: 0 the vehicle file's fixed weights, 1 its speed schedule (the
+    /// vehicle needs `[[controller.schedule]]`), 2 the chapter's `Q = I`, `R = 0.01 I`.
+    Tuning,
+    /// The design model's steering: 0 an input (the chapter's), 1 the servo as design
+    /// states and the rate as the input (`[model] steering = "servo"`; car and 4WS).
+    SteeringModel,
 }
 
 impl Parameter {
     /// Every parameter, in column order.
-    pub const ALL: [Self; 17] = [
+    pub const ALL: [Self; 19] = [
         Self::DesignIzScale,
         Self::DesignMassScale,
         Self::DesignCfScale,
@@ -100,7 +106,20 @@ impl Parameter {
         Self::ActuatorDelayS,
         Self::SpeedMps,
         Self::TireModel,
+        Self::Tuning,
+        Self::SteeringModel,
     ];
+
+    /// The parameters that choose between alternatives, coded 0, 1, …: their values
+    /// must be one of the codes, and they are swept on axes, never drawn.
+    #[must_use]
+    pub fn choices(self) -> Option<&'static [f64]> {
+        match self {
+            Self::TireModel | Self::SteeringModel => Some(&[0.0, 1.0]),
+            Self::Tuning => Some(&[0.0, 1.0, 2.0]),
+            _ => None,
+        }
+    }
 
     /// The name in files and CSV columns.
     #[must_use]
@@ -123,6 +142,8 @@ impl Parameter {
             Self::ActuatorDelayS => "actuator_delay_s",
             Self::SpeedMps => "speed_mps",
             Self::TireModel => "tire_model",
+            Self::Tuning => "tuning",
+            Self::SteeringModel => "steering_model",
         }
     }
 
@@ -143,7 +164,12 @@ impl Parameter {
             | Self::GnssDropoutS
             | Self::ActuatorLagS
             | Self::ActuatorDelayS => Some(0.0),
-            Self::CogHeightM | Self::FrictionCoefficient | Self::SpeedMps | Self::TireModel => None,
+            Self::CogHeightM
+            | Self::FrictionCoefficient
+            | Self::SpeedMps
+            | Self::TireModel
+            | Self::Tuning
+            | Self::SteeringModel => None,
         }
     }
 
@@ -169,7 +195,8 @@ impl Parameter {
             Self::ActuatorLagS => (0.0, 2.0),
             Self::ActuatorDelayS => (0.0, 1.0),
             Self::SpeedMps => (0.5, 60.0),
-            Self::TireModel => (0.0, 1.0),
+            Self::TireModel | Self::SteeringModel => (0.0, 1.0),
+            Self::Tuning => (0.0, 2.0),
         }
     }
 
@@ -194,6 +221,8 @@ impl Parameter {
             Self::ActuatorDelayS => Some(("actuators", "delay_s")),
             Self::SpeedMps => Some(("reference", "speed_mps")),
             Self::TireModel => Some(("tires", "model")),
+            Self::Tuning => Some(("controller", "tuning")),
+            Self::SteeringModel => Some(("model", "steering")),
             Self::SensorNoiseScale => None,
         }
     }
@@ -262,6 +291,21 @@ impl Parameter {
                 v.tires.magic_formula = None;
             }
             Self::TireModel => v.tires.model = TireModelName::MagicFormula,
+            // Checked when the sweep loads: 1 only where the vehicle has a schedule.
+            Self::Tuning => {
+                v.controller.tuning = match value {
+                    0.0 => TuningName::Fixed,
+                    1.0 => TuningName::Scheduled,
+                    _ => TuningName::Chapter,
+                };
+            }
+            Self::SteeringModel => {
+                v.model.steering = if value == 0.0 {
+                    SteeringName::Input
+                } else {
+                    SteeringName::Servo
+                };
+            }
         }
     }
 }
@@ -561,15 +605,17 @@ impl SweepSpec {
                 c.fail(&t, "values", "[]", "at least one value is required");
             }
             let (lo, hi) = a.parameter.range();
-            if a.parameter == Parameter::TireModel
-                && let Some(v) = a.values.iter().find(|v| **v != 0.0 && **v != 1.0)
+            if let Some(codes) = a.parameter.choices()
+                && let Some(v) = a.values.iter().find(|v| !codes.contains(v))
             {
-                c.fail(
-                    &t,
-                    "values",
-                    v,
-                    "tire_model is 0 (linear tires) or 1 (Magic Formula tires)",
-                );
+                let what = match a.parameter {
+                    Parameter::TireModel => {
+                        "tire_model is 0 (linear tires) or 1 (Magic Formula tires)"
+                    }
+                    Parameter::Tuning => "tuning is 0 (fixed), 1 (scheduled) or 2 (the chapter's)",
+                    _ => "steering_model is 0 (steer angle input) or 1 (servo states, rate input)",
+                };
+                c.fail(&t, "values", v, what);
             }
             for v in &a.values {
                 if !(v.is_finite() && *v >= lo && *v <= hi) {
@@ -584,12 +630,12 @@ impl SweepSpec {
         }
         for (i, r) in self.random.iter().enumerate() {
             let t = format!("random[{i}]");
-            if r.parameter == Parameter::TireModel {
+            if r.parameter.choices().is_some() {
                 c.fail(
                     &t,
                     "parameter",
-                    "tire_model",
-                    "a tire model is chosen, not drawn: sweep it on an [[axis]]",
+                    r.parameter.name(),
+                    "a choice is made, not drawn: sweep it on an [[axis]]",
                 );
             }
             let (lo, hi) = r.parameter.range();
@@ -851,7 +897,7 @@ max = 10.0
                 .unwrap_or_else(|| panic!("{table}.{key} is not registered"));
             let crate::spec::params::Rule::Range(flo, fhi) = rule else {
                 // A choice coded as a number (0 linear, 1 Magic Formula tires).
-                assert_eq!(p, Parameter::TireModel, "{table}.{key} is not a range");
+                assert!(p.choices().is_some(), "{table}.{key} is not a range");
                 continue;
             };
             let (lo, hi) = p.range();

@@ -957,6 +957,13 @@ impl Plant for RapierPlant {
         "rapier"
     }
 
+    fn steer_servos(&self) -> Option<([f64; 2], [f64; 2])> {
+        Some((
+            [self.servo_front.angle(), self.servo_rear.angle()],
+            [self.servo_front.rate(), self.servo_rear.rate()],
+        ))
+    }
+
     fn visual(&self) -> PlantVisual {
         let (chassis, wheels) = self.body_poses();
         let hitch = self.hitch_local.and_then(|h| {
