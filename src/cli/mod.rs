@@ -325,6 +325,21 @@ pub enum Command {
         #[arg(long, value_enum)]
         tuning: Option<TuningName>,
     },
+    /// Open-loop rollover manoeuvres on the Rapier plant: NHTSA's fishhook and FMVSS
+    /// 126's sine with dwell at 50 mph, both directions, at 6.5 × the road-wheel steer of
+    /// 0.3 g — peak lateral acceleration, peak roll, two-wheel lift, tip-up — beside the
+    /// static stability factor t/(2h) (rollover.csv, rollover.svg).
+    Rollover {
+        /// Vehicle: car or ws4 (a file, or a name in vehicles/).
+        #[arg(default_value = "car")]
+        vehicle: PathBuf,
+        /// Entry speed, m/s (default: 50 mph).
+        #[arg(long)]
+        speed: Option<f64>,
+        /// Output directory.
+        #[arg(long, default_value = "out/rollover")]
+        out: PathBuf,
+    },
     /// The tires of a vehicle as the truth plant mounts them, linear and Magic Formula
     /// side by side: per axle F_y(α) and F_x(κ) at 0.5, 1 and 1.5 × the static load and
     /// combined slip at α = 1, 2, 4, 8° (tire_curves.csv, tire_curves.svg); for a car
@@ -774,6 +789,11 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
         Command::List { vehicles, worlds } => list(vehicles, worlds),
         Command::ValidatePlant { vehicle } => validate_plant(vehicle),
         Command::TireCurves { vehicle, out } => tire_curves(vehicle, out),
+        Command::Rollover {
+            vehicle,
+            speed,
+            out,
+        } => rollover(vehicle, *speed, out),
         Command::Margins {
             vehicle,
             speeds,
@@ -799,6 +819,7 @@ mod linearize;
 mod list;
 mod margins;
 mod reproduce;
+mod rollover;
 mod run;
 mod sweep;
 mod tire_curves;
@@ -812,6 +833,7 @@ use list::list;
 use margins::margins;
 use reproduce::reproduce;
 pub use reproduce::{ReproducedTable, reproduce_tables, reproduce_tables_with};
+use rollover::rollover;
 pub use run::{execute, execute_paced, run_one, run_one_with, run_velocity};
 use run::{guarded, incomplete, load_resolved};
 pub use sweep::run_sweep;

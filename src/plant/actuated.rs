@@ -135,6 +135,14 @@ impl Plant for RateSteered {
     fn steer_servos(&self) -> Option<([f64; 2], [f64; 2])> {
         self.inner.steer_servos()
     }
+
+    fn diagnostic_names(&self) -> Vec<String> {
+        self.inner.diagnostic_names()
+    }
+
+    fn diagnostics(&self) -> Vec<f64> {
+        self.inner.diagnostics()
+    }
 }
 
 #[cfg(test)]

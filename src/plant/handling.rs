@@ -233,3 +233,250 @@ pub fn braking_in_a_turn(
     }
     out
 }
+
+/// Handwheel-to-road-wheel steering ratio used to turn the NHTSA and FMVSS 126
+/// handwheel rates into road-wheel rates (the plant steers the road wheels).
+pub const STEERING_RATIO: f64 = 16.0;
+
+/// 50 mph, the speed of NHTSA's fishhook and (80 km/h ≈) FMVSS 126's sine with dwell.
+pub const ROLLOVER_TEST_SPEED_MPS: f64 = 22.352;
+
+/// One sample of an open-loop manoeuvre.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ManeuverSample {
+    /// Time from the start of the steering, s.
+    pub t_s: f64,
+    /// Road-wheel steer commanded, rad.
+    pub steer_rad: f64,
+    /// Forward speed, m/s.
+    pub speed_mps: f64,
+    /// Yaw rate, rad/s.
+    pub yaw_rate_radps: f64,
+    /// Lateral acceleration `V_x r + V̇_y`, m/s² (finite difference of `V_y`).
+    pub lateral_accel_mps2: f64,
+    /// Chassis roll angle, rad (positive: right side down).
+    pub roll_rad: f64,
+    /// Both left wheels off the ground.
+    pub left_lifted: bool,
+    /// Both right wheels off the ground.
+    pub right_lifted: bool,
+    /// The least loaded wheel's normal load over its load at the start, 0–1+ (0: off
+    /// the ground).
+    pub min_load_fraction: f64,
+}
+
+/// The outcome of an open-loop rollover manoeuvre.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Maneuver {
+    /// `fishhook` or `sine_with_dwell`, and the first steer's side.
+    pub name: String,
+    /// Entry speed, m/s.
+    pub speed_mps: f64,
+    /// Steer amplitude, rad (road wheel).
+    pub amplitude_rad: f64,
+    /// Largest `|roll|`, rad.
+    pub peak_roll_rad: f64,
+    /// Largest `|a_y|`, m/s².
+    pub peak_lateral_accel_mps2: f64,
+    /// Time with both wheels of one side off the ground, s (two-wheel lift).
+    pub two_wheel_lift_s: f64,
+    /// The plant tipped past 60°.
+    pub rolled_over: bool,
+    /// The samples, every 10 ms.
+    pub samples: Vec<ManeuverSample>,
+}
+
+/// The road-wheel steer at which the car reaches lateral acceleration `a_y` at speed
+/// `v`: the slowly increasing steer test (NHTSA, 13.5°/s of handwheel: 0.84°/s of road
+/// wheel at [`STEERING_RATIO`]) with the speed held; `NaN` if it is not reached at the
+/// steering limit.
+#[must_use]
+pub fn steer_at_lateral_accel(spec: &VehicleSpec, v: f64, a_y: f64) -> f64 {
+    let rate = (13.5 / STEERING_RATIO).to_radians();
+    let max_steer = spec.steering.max_steer_deg.to_radians();
+    let mut p = RapierPlant::new(
+        spec,
+        &DVector::from_column_slice(&[0.0, 0.0, v, 0.0, 0.0, 0.0]),
+        DT,
+    );
+    let mut int_v = 0.0;
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let steps = ((1.0 + max_steer / rate) / DT) as usize;
+    for k in 0..steps {
+        #[allow(clippy::cast_precision_loss)]
+        let t = k as f64 * DT;
+        let steer = (rate * (t - 1.0)).max(0.0);
+        let x = p.truth().clone();
+        if t > 1.5 && x[2] * x[5] >= a_y {
+            return steer;
+        }
+        let e_v = v - x[2];
+        int_v += e_v * DT;
+        let torque = 3000.0 * (e_v + int_v);
+        if p.step(&DVector::from_column_slice(&[torque, steer]), DT)
+            .is_err()
+        {
+            break;
+        }
+    }
+    f64::NAN
+}
+
+/// Runs the road-wheel steer program `steer(t)` (t from its start, over `duration_s`)
+/// open loop at entry speed `v`: one second straight with the speed held, then the
+/// throttle released (coasting) as the program starts.
+fn open_loop(
+    spec: &VehicleSpec,
+    name: String,
+    v: f64,
+    amplitude: f64,
+    duration_s: f64,
+    steer: impl Fn(f64) -> f64,
+) -> Maneuver {
+    let mut p = RapierPlant::new(
+        spec,
+        &DVector::from_column_slice(&[0.0, 0.0, v, 0.0, 0.0, 0.0]),
+        DT,
+    );
+    let mut int_v = 0.0;
+    let mut out = Maneuver {
+        name,
+        speed_mps: v,
+        amplitude_rad: amplitude,
+        peak_roll_rad: 0.0,
+        peak_lateral_accel_mps2: 0.0,
+        two_wheel_lift_s: 0.0,
+        rolled_over: false,
+        samples: Vec::new(),
+    };
+    let lead = 1.0;
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let steps = ((lead + duration_s) / DT) as usize;
+    let every = 10;
+    let mut vy_prev = 0.0;
+    let mut start_loads: Option<Vec<f64>> = None;
+    for k in 0..steps {
+        #[allow(clippy::cast_precision_loss)]
+        let t = k as f64 * DT - lead;
+        let x = p.truth().clone();
+        let (delta, torque) = if t < 0.0 {
+            let e_v = v - x[2];
+            int_v += e_v * DT;
+            (0.0, 3000.0 * (e_v + int_v))
+        } else {
+            (steer(t), 0.0)
+        };
+        if t >= 0.0 {
+            let roll = p.diagnostics().first().copied().unwrap_or(f64::NAN);
+            let a_y = x[2] * x[5] + (x[3] - vy_prev) / DT;
+            let [left, right] = p.side_lifted();
+            let loads = p.normal_loads();
+            let start = start_loads.get_or_insert_with(|| loads.clone());
+            let min_load_fraction = loads
+                .iter()
+                .zip(start.iter())
+                .map(|(f, f0)| f / f0.max(1.0))
+                .fold(f64::INFINITY, f64::min);
+            out.peak_roll_rad = out.peak_roll_rad.max(roll.abs());
+            out.peak_lateral_accel_mps2 = out.peak_lateral_accel_mps2.max(a_y.abs());
+            if left || right {
+                out.two_wheel_lift_s += DT;
+            }
+            if k % every == 0 {
+                out.samples.push(ManeuverSample {
+                    t_s: t,
+                    steer_rad: delta,
+                    speed_mps: x[2],
+                    yaw_rate_radps: x[5],
+                    lateral_accel_mps2: a_y,
+                    roll_rad: roll,
+                    left_lifted: left,
+                    right_lifted: right,
+                    min_load_fraction,
+                });
+            }
+        }
+        vy_prev = x[3];
+        match p.step(&DVector::from_column_slice(&[torque, delta]), DT) {
+            Ok(()) => {}
+            Err(super::PlantFault::Rollover) => {
+                out.rolled_over = true;
+                break;
+            }
+            Err(super::PlantFault::NonFinite) => break,
+        }
+    }
+    out
+}
+
+/// NHTSA's fishhook (road-edge recovery) at speed `v` with road-wheel amplitude
+/// `amplitude` (NHTSA: 6.5 × the steer of 0.3 g): steer to `±A` at 720°/s of handwheel,
+/// dwell 250 ms, reverse to `∓A` at the same rate, hold 3 s, return. `left_first`:
+/// the first steer is to the left.
+#[must_use]
+pub fn fishhook(spec: &VehicleSpec, v: f64, amplitude: f64, left_first: bool) -> Maneuver {
+    let rate = (720.0 / STEERING_RATIO).to_radians();
+    let sign = if left_first { 1.0 } else { -1.0 };
+    let a = amplitude;
+    let t1 = a / rate;
+    let t2 = t1 + 0.25;
+    let t3 = t2 + 2.0 * a / rate;
+    let t4 = t3 + 3.0;
+    let t5 = t4 + a / rate;
+    let program = move |t: f64| {
+        sign * if t < t1 {
+            rate * t
+        } else if t < t2 {
+            a
+        } else if t < t3 {
+            a - rate * (t - t2)
+        } else if t < t4 {
+            -a
+        } else if t < t5 {
+            -a + rate * (t - t4)
+        } else {
+            0.0
+        }
+    };
+    let side = if left_first { "left" } else { "right" };
+    open_loop(
+        spec,
+        format!("fishhook, {side} first"),
+        v,
+        a,
+        t5 + 1.0,
+        program,
+    )
+}
+
+/// FMVSS 126's sine with dwell at speed `v`, road-wheel amplitude `amplitude` (the
+/// standard's largest: 6.5 × the steer of 0.3 g): one 0.7 Hz sine period, its second
+/// peak held 500 ms, then 2 s at zero.
+#[must_use]
+pub fn sine_with_dwell(spec: &VehicleSpec, v: f64, amplitude: f64, left_first: bool) -> Maneuver {
+    let w = 2.0 * std::f64::consts::PI * 0.7;
+    let sign = if left_first { 1.0 } else { -1.0 };
+    let quarter = 0.25 / 0.7;
+    let (peak, dwell_end, end) = (3.0 * quarter, 3.0 * quarter + 0.5, 4.0 * quarter + 0.5);
+    let program = move |t: f64| {
+        sign * amplitude
+            * if t < peak {
+                (w * t).sin()
+            } else if t < dwell_end {
+                -1.0
+            } else if t < end {
+                (w * (t - 0.5)).sin()
+            } else {
+                0.0
+            }
+    };
+    let side = if left_first { "left" } else { "right" };
+    open_loop(
+        spec,
+        format!("sine with dwell, {side} first"),
+        v,
+        amplitude,
+        end + 2.0,
+        program,
+    )
+}

@@ -85,6 +85,16 @@ pub trait Plant {
     fn steer_servos(&self) -> Option<([f64; 2], [f64; 2])> {
         None
     }
+    /// Names of the plant's own per-step readings beyond the truth (`series.csv`
+    /// columns after the controller's and estimator's; the Rapier plant: the chassis
+    /// attitude and the wheels off the ground).
+    fn diagnostic_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+    /// Values of [`Self::diagnostic_names`] now.
+    fn diagnostics(&self) -> Vec<f64> {
+        Vec::new()
+    }
 }
 
 /// The design model (full form, the vehicle file's true parameters) integrated by RK4.

@@ -774,7 +774,7 @@ pub(crate) struct Trace {
     pub(crate) plant: String,
     /// The blocks, finished.
     pub(crate) blocks: Blocks,
-    /// Names of `Row::diagnostics`: the controller's, then the estimator's.
+    /// Names of `Row::diagnostics`: the controller's, the estimator's, the plant's.
     pub(crate) diagnostic_names: Vec<String>,
     /// When the run started.
     pub(crate) wall: Instant,
@@ -1049,9 +1049,11 @@ impl Loop {
         );
         let mut diagnostics = cmd.diagnostics;
         diagnostics.extend(estimator.diagnostics());
+        diagnostics.extend(self.plant.diagnostics());
         if self.rows.wants_header() {
             let mut names = controller.diagnostic_names();
             names.extend(estimator.diagnostic_names());
+            names.extend(self.plant.diagnostic_names());
             let design = &self.setup.design;
             self.rows
                 .header(design.state_names(), design.input_names(), &names);
@@ -1116,6 +1118,7 @@ impl Loop {
         self.blocks.estimator.finish(outcome.kind());
         let mut diagnostic_names = self.blocks.controller.diagnostic_names();
         diagnostic_names.extend(self.blocks.estimator.diagnostic_names());
+        diagnostic_names.extend(self.plant.diagnostic_names());
         let (rows, streamed) = self.rows.finish();
         Trace {
             rows,

@@ -516,6 +516,7 @@ impl RerunRecorder {
             let path = match name.as_str() {
                 "lyapunov_v" => "plots/lyapunov_v".to_owned(),
                 "riccati_residual" => "plots/riccati/residual".to_owned(),
+                "roll_rad" | "pitch_rad" | "wheels_lifted" => format!("plots/plant/{name}"),
                 other => format!("plots/controller/{other}"),
             };
             let value = |r: &Row| r.diagnostics.get(i).copied().unwrap_or(f64::NAN);

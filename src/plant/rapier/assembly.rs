@@ -189,6 +189,8 @@ pub struct Corner {
     pub damping_ns_per_m: f64,
     /// Normal load of the last step, N.
     pub normal_load_n: f64,
+    /// On the vehicle's left side.
+    pub left: bool,
     /// The last step's tire force: contact point and force (world), for telemetry.
     pub last_force: ([f64; 3], [f64; 3]),
     /// The last step's tire forces and slips in the wheel frame (zero off the ground).
@@ -361,6 +363,7 @@ impl Builder<'_> {
             bump_stop_n_per_m: BUMP_STOP_RATIO * k,
             damping_ns_per_m: damp,
             normal_load_n: c.static_load_n,
+            left: c.y_m > 0.0,
             last_force: ([0.0; 3], [0.0; 3]),
             last_tire: TireForces::default(),
         });

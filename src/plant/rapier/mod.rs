@@ -614,6 +614,20 @@ impl RapierPlant {
         self.corners.iter().map(|c| c.last_tire).collect()
     }
 
+    /// Whether each wheel of the (first) unit on one side is off the ground: `[left,
+    /// right]` (two-wheel lift, the onset of tip-up).
+    #[must_use]
+    pub fn side_lifted(&self) -> [bool; 2] {
+        let side = |left: bool| {
+            let mut wheels = self
+                .corners
+                .iter()
+                .filter(|c| c.unit == 0 && c.left == left);
+            wheels.clone().next().is_some() && wheels.all(|c| c.normal_load_n <= 0.0)
+        };
+        [side(true), side(false)]
+    }
+
     /// Normal loads of the last step, N (same order).
     #[must_use]
     pub fn normal_loads(&self) -> Vec<f64> {
@@ -955,6 +969,30 @@ impl Plant for RapierPlant {
 
     fn name(&self) -> &str {
         "rapier"
+    }
+
+    /// `roll_rad`, `pitch_rad`: the (tractor's) chassis attitude, Z-Y-X Euler angles
+    /// (roll positive with the right side down, as in a left turn; pitch positive nose
+    /// down); `wheels_lifted`: tires without ground contact load.
+    fn diagnostic_names(&self) -> Vec<String> {
+        ["roll_rad", "pitch_rad", "wheels_lifted"]
+            .map(str::to_owned)
+            .to_vec()
+    }
+
+    fn diagnostics(&self) -> Vec<f64> {
+        let (roll, pitch) = self.unit_body(0).map_or((f64::NAN, f64::NAN), |(_, rb)| {
+            let q = *rb.rotation();
+            let (ex, ey, ez) = (q * Vector::X, q * Vector::Y, q * Vector::Z);
+            (d(ey.z).atan2(d(ez.z)), d(ex.z).clamp(-1.0, 1.0).asin())
+        });
+        #[allow(clippy::cast_precision_loss)]
+        let lifted = self
+            .corners
+            .iter()
+            .filter(|c| c.normal_load_n <= 0.0)
+            .count() as f64;
+        vec![roll, pitch, lifted]
     }
 
     fn steer_servos(&self) -> Option<([f64; 2], [f64; 2])> {
