@@ -45,7 +45,8 @@ fn the_example_controller_tracks_the_shipped_car_paths_on_the_rapier_plant() {
         assert!(s.rmse.heading_rad < 0.02, "{world}: {:?}", s.rmse);
         // No Riccati equation, no covariance handed to the loop: no H∞ bound.
         assert!(s.hinf_bound.is_none());
-        // The run directory, with the controller's own diagnostics as columns.
+        // The run directory, with the controller's own diagnostics as columns (then the
+        // Rapier plant's).
         for f in [
             "summary.json",
             "series.csv",
@@ -61,7 +62,9 @@ fn the_example_controller_tracks_the_shipped_car_paths_on_the_rapier_plant() {
             .unwrap_or_default()
             .to_owned();
         assert!(
-            header.ends_with(",u_torque_nm,u_steer_rad,lateral_error_m,gain_lateral"),
+            header.ends_with(
+                ",u_torque_nm,u_steer_rad,lateral_error_m,gain_lateral,roll_rad,pitch_rad,wheels_lifted"
+            ),
             "{header}"
         );
     }

@@ -65,10 +65,9 @@ fn the_python_example_controller_tracks_on_the_rapier_plant() {
     assert!(x < 0.1 && y < 0.1, "{s}");
     let header = std::fs::read_to_string(out.join("series.csv")).expect("series");
     assert!(
-        header
-            .lines()
-            .next()
-            .is_some_and(|h| h.ends_with(",lateral_error_m,along_error_m")),
+        header.lines().next().is_some_and(
+            |h| h.ends_with(",lateral_error_m,along_error_m,roll_rad,pitch_rad,wheels_lifted")
+        ),
         "{}",
         header.lines().next().unwrap_or_default()
     );
