@@ -187,6 +187,12 @@ fn truth_plant(c: &mut Criterion) {
     group.bench_function("car 20 s on rapier (1 kHz physics, 100 Hz control)", |b| {
         b.iter(|| sim::run(black_box(&scenario)).expect("runs"))
     });
+    // The shipped speed schedule's cost: the same run on the fixed weights.
+    let mut fixed = scenario.clone();
+    fixed.vehicle.controller.tuning = agvlab::spec::vehicle::TuningName::Fixed;
+    group.bench_function("car 20 s on rapier, fixed weights", |b| {
+        b.iter(|| sim::run(black_box(&fixed)).expect("runs"))
+    });
     // The same run recorded to an .rrd file (poses at 30 Hz, every series): the cost of
     // telemetry against the plain run above.
     let rrd = std::env::temp_dir().join(format!("agvlab-bench-{}.rrd", std::process::id()));

@@ -30,7 +30,7 @@ class PythonControlLqr:
 
     def __init__(self, scenario: agvlab.Scenario):
         a, b = agvlab.linearize(scenario)
-        q = np.diag([400.0, 400.0, 25.0, 4.0, 1000.0, 25.0])  # vehicles/car.toml
+        q = np.diag([400.0, 400.0, 25.0, 4.0, 1000.0, 25.0])  # vehicles/car.toml, fixed weights
         r = np.diag([1e-6, 100.0])
         self.k, _, _ = control.lqr(a, b, q, r)
         self.heading = scenario.state_names.index("psi_rad")
