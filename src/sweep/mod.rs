@@ -322,39 +322,22 @@ impl Sweep {
                 file: f.clone(),
                 source: Box::new(source),
             })?;
-            // Magic Formula tires on an axis need them in the vehicle.
-            let wants_mf = spec.axis.iter().enumerate().find(|(_, a)| {
-                a.parameter == spec::Parameter::TireModel && a.values.contains(&1.0)
-            });
-            if let Some((i, _)) = wants_mf
-                && s.vehicle.tires.magic_formula.is_none()
-            {
-                let text = crate::spec::read(path).map_err(Box::new)?;
-                let mut c = crate::spec::Check::new(path, &text);
-                c.fail(
-                    &format!("axis[{i}]"),
-                    "values",
-                    "1",
-                    format!(
-                        "tire_model = 1 needs Magic Formula tires, and world {} runs on {:?}, which has no [tires.magic_formula] (run the sweep on an _mf vehicle: [sweep] vehicle = \"car_mf\")",
-                        f.display(),
-                        s.vehicle.vehicle.name
-                    ),
-                );
-                c.finish().map_err(Box::new)?;
-            }
-            // A schedule or servo states on an axis need them to make sense for the vehicle.
+            // A choice on an axis needs what it chooses in the vehicle: Magic Formula
+            // tires, a speed schedule, steering to make servo states of.
             for (i, a) in spec.axis.iter().enumerate() {
+                if !a.values.contains(&1.0) {
+                    continue;
+                }
                 let problem = match a.parameter {
-                    spec::Parameter::Tuning
-                        if a.values.contains(&1.0) && s.vehicle.controller.schedule.is_empty() =>
-                    {
+                    spec::Parameter::TireModel if s.vehicle.tires.magic_formula.is_none() => Some(
+                        "tire_model = 1 needs Magic Formula tires, and the vehicle has no [tires.magic_formula] (run the sweep on an _mf vehicle: [sweep] vehicle = \"car_mf\")",
+                    ),
+                    spec::Parameter::Tuning if s.vehicle.controller.schedule.is_empty() => {
                         Some("tuning = 1 needs [[controller.schedule]] points in the vehicle file")
                     }
                     spec::Parameter::SteeringModel
-                        if a.values.contains(&1.0)
-                            && s.vehicle.vehicle.kind
-                                == crate::spec::vehicle::VehicleKind::TruckTrailer =>
+                        if s.vehicle.vehicle.kind
+                            == crate::spec::vehicle::VehicleKind::TruckTrailer =>
                     {
                         Some("steering_model = 1 is for the car and the 4WS vehicle")
                     }
