@@ -636,14 +636,14 @@ impl RerunRecorder {
     }
 
     /// Live: the layout, once the first pose is known.
-    fn send_live_layout(&mut self) -> Result<(), TelemetryError> {
+    fn send_live_layout(&mut self, attitude: bool) -> Result<(), TelemetryError> {
         let Some(live) = self.live.as_ref() else {
             return Ok(());
         };
         let panels = if live.reference_xy.is_empty() && live.states.len() == 3 {
             velocity_panels()
         } else {
-            path_panels(&live.states)
+            path_panels(&live.states, attitude)
         };
         let xy = live.reference_xy.clone();
         if !xy.is_empty() {
@@ -849,7 +849,8 @@ impl RerunRecorder {
             .iter()
             .flat_map(|r| [[r.truth[0], r.truth[1]], [r.reference[0], r.reference[1]]])
             .collect();
-        let panels = path_panels(&result.state_names);
+        let attitude = result.diagnostic_names.iter().any(|n| n == "roll_rad");
+        let panels = path_panels(&result.state_names, attitude);
         layout::send(&self.rec.rec, &self.layout(&xy, panels))
     }
 
@@ -965,9 +966,10 @@ pub fn send_comparison_layout(
     layout::send(rec, &root)
 }
 
-/// The panels of a path run: states, inputs, estimator, controller.
-fn path_panels(states: &[String]) -> Node {
-    Node::Tabs(vec![
+/// The panels of a path run: states, inputs, estimator, controller, and the plant's
+/// attitude when it reports one (`attitude`: the Rapier plant).
+fn path_panels(states: &[String], attitude: bool) -> Node {
+    let mut tabs = vec![
         Node::Grid(
             "states".to_owned(),
             states
@@ -992,7 +994,18 @@ fn path_panels(states: &[String]) -> Node {
                 Node::series("H∞ inequality", "plots/hinf"),
             ],
         ),
-    ])
+    ];
+    if attitude {
+        tabs.push(Node::Grid(
+            "plant".to_owned(),
+            vec![
+                Node::series("roll (rad, right side down +)", "plots/plant/roll_rad"),
+                Node::series("pitch (rad)", "plots/plant/pitch_rad"),
+                Node::series("wheels off the ground", "plots/plant/wheels_lifted"),
+            ],
+        ));
+    }
+    Node::Tabs(tabs)
 }
 
 /// The panels of a velocity run (§8.5): velocities, inputs, disturbance observer.
@@ -1022,7 +1035,8 @@ impl RerunRecorder {
     fn live_step(&mut self, t_s: f64, plant: &dyn Plant, k: usize) {
         if k == 0 {
             self.first_pose = plant.visual().chassis.first().copied();
-            if self.send_live_layout().is_err() {
+            let attitude = plant.diagnostic_names().iter().any(|n| n == "roll_rad");
+            if self.send_live_layout(attitude).is_err() {
                 self.live = None;
                 return;
             }
