@@ -486,7 +486,8 @@ pub fn cross_track_distance(
     point: impl Fn(usize) -> [f64; 2],
     window: usize,
 ) -> f64 {
-    let seg = |a: [f64; 2], b: [f64; 2]| {
+    // The residual from the nearest point of segment (a, b).
+    let residual = |a: [f64; 2], b: [f64; 2]| {
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
         let len2 = dx * dx + dy * dy;
         let t = if len2 > 0.0 {
@@ -494,7 +495,7 @@ pub fn cross_track_distance(
         } else {
             0.0
         };
-        (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+        (p[0] - a[0] - t * dx, p[1] - a[1] - t * dy)
     };
     let lo = k.saturating_sub(window).min(len - 1);
     let hi = (k + window).min(len - 1);
@@ -502,15 +503,56 @@ pub fn cross_track_distance(
         let q = point(lo);
         (p[0] - q[0]).hypot(p[1] - q[1])
     } else {
-        (lo..hi)
-            .map(|i| seg(point(i), point(i + 1)))
-            .fold(f64::INFINITY, f64::min)
+        // The nearest segment by the squared distance (no square root per segment),
+        // its distance by `hypot`.
+        let (mut best, mut at) = (f64::INFINITY, (f64::INFINITY, 0.0));
+        for i in lo..hi {
+            let (ex, ey) = residual(point(i), point(i + 1));
+            let d2 = ex * ex + ey * ey;
+            if d2 < best {
+                best = d2;
+                at = (ex, ey);
+            }
+        }
+        at.0.hypot(at.1)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_nearest_segment_by_squared_distance_is_the_nearest_by_distance() {
+        // Against the plain minimum of `hypot` over every segment, on a figure eight
+        // sampled coarsely and points all around it.
+        let path: Vec<[f64; 2]> = (0..400)
+            .map(|i| {
+                let t = f64::from(i) * 0.05;
+                [30.0 * t.sin(), 15.0 * (2.0 * t).sin()]
+            })
+            .collect();
+        for j in 0..500_u32 {
+            let a = f64::from(j) * 0.37;
+            let p = [35.0 * a.cos() * (a * 0.1).sin(), 20.0 * a.sin()];
+            let k = (j as usize * 7) % path.len();
+            let got = cross_track_distance(p, k, path.len(), |i| path[i], 60);
+            let (lo, hi) = (k.saturating_sub(60), (k + 60).min(path.len() - 1));
+            let want = (lo..hi)
+                .map(|i| {
+                    let (a, b) = (path[i], path[i + 1]);
+                    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                    let t = (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy))
+                        .clamp(0.0, 1.0);
+                    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                (got - want).abs() <= 1e-12 * want.max(1.0),
+                "{j}: {got} vs {want}"
+            );
+        }
+    }
 
     #[test]
     fn cross_track_ignores_timing_and_measures_the_offset() {
