@@ -164,29 +164,37 @@ impl HinfTuning {
         }
     }
 
-    /// The fixed tuning in force at design state `x`: this one, or the schedule's
-    /// weights at `x`'s forward speed.
+    /// The schedule's `(Q diagonal, w, ρ)` at design state `x`'s forward speed (`ρ` stays
+    /// ∞ for LQR); `None` for a fixed tuning.
     #[must_use]
-    pub fn at_state(&self, x: &DVector<f64>) -> Self {
-        match &self.schedule {
-            None => self.clone(),
-            Some(s) => self.at_speed(x.get(s.speed_state).copied().unwrap_or(0.0)),
-        }
+    pub fn weights_at(&self, x: &DVector<f64>) -> Option<(Vec<f64>, Vec<f64>, f64)> {
+        let s = self.schedule.as_ref()?;
+        Some(self.weights_at_speed(s, x.get(s.speed_state).copied().unwrap_or(0.0)))
     }
 
-    /// The fixed tuning in force at forward speed `v` (see [`Self::at_state`]).
+    fn weights_at_speed(&self, s: &Schedule, v: f64) -> (Vec<f64>, Vec<f64>, f64) {
+        let (q, w, rho) = s.at(v);
+        (q, w, if self.rho.is_finite() { rho } else { self.rho })
+    }
+
+    /// The fixed tuning in force at forward speed `v`: this one, or the schedule's
+    /// weights there.
     #[must_use]
     pub fn at_speed(&self, v: f64) -> Self {
-        let mut t = self.clone();
-        if let Some(s) = t.schedule.take() {
-            let (q, w, rho) = s.at(v);
-            t.q_diag = q;
-            t.r_weights = w;
-            if t.rho.is_finite() {
-                t.rho = rho;
-            }
+        let Some(s) = &self.schedule else {
+            return self.clone();
+        };
+        let (q_diag, r_weights, rho) = self.weights_at_speed(s, v);
+        Self {
+            q_diag,
+            r: self.r,
+            r_weights,
+            rho,
+            disturbance_input: self.disturbance_input.clone(),
+            law: self.law,
+            gain: self.gain,
+            schedule: None,
         }
-        t
     }
 
     /// The Riccati problem (8.53) of this tuning for a linearization `(A, B)`:
@@ -509,15 +517,14 @@ impl<M: DynamicModel> HinfController<M> {
     /// Puts the schedule's weights at `x`'s forward speed in force (no-op when the
     /// tuning is fixed).
     fn schedule_at(&mut self, x: &DVector<f64>) {
-        if self.tuning.schedule.is_none() {
+        let Some((q, w, rho)) = self.tuning.weights_at(x) else {
             return;
-        }
-        let t = self.tuning.at_state(x);
-        let r: Vec<f64> = t.r_weights.iter().map(|w| w * t.r).collect();
-        self.q = linalg::diag(&t.q_diag);
+        };
+        let r: Vec<f64> = w.iter().map(|w| w * self.tuning.r).collect();
+        self.q = linalg::diag(&q);
         self.r = linalg::diag(&r);
         self.r_inv_diag = DVector::from_iterator(r.len(), r.iter().map(|v| 1.0 / v));
-        self.rho = t.rho;
+        self.rho = rho;
     }
 
     /// One control step: linearize at `(x̂, u_prev)`, solve, apply the law, saturate.

@@ -34,9 +34,8 @@ pub fn rate_limiter_ratio(s: f64) -> Complex<f64> {
     if !(s < 1.0) {
         return Complex::new(1.0, 0.0);
     }
-    let (amplitude, omega) = (1.0, 1.0);
     #[allow(clippy::cast_precision_loss)]
-    let h = 2.0 * PI / omega / SAMPLES as f64;
+    let h = 2.0 * PI / SAMPLES as f64;
     let step = s.max(0.0) * h;
     let mut y = 0.0_f64;
     let (mut a1, mut b1) = (0.0, 0.0);
@@ -45,16 +44,15 @@ pub fn rate_limiter_ratio(s: f64) -> Complex<f64> {
     for k in 0..4 * SAMPLES {
         #[allow(clippy::cast_precision_loss)]
         let t = (k + 1) as f64 * h;
-        let x = amplitude * (omega * t).sin();
-        y += (x - y).clamp(-step, step);
+        let (s, c) = t.sin_cos();
+        y += (s - y).clamp(-step, step);
         if k >= 3 * SAMPLES {
-            let (s, c) = (omega * t).sin_cos();
             b1 += y * s;
             a1 += y * c;
         }
     }
     #[allow(clippy::cast_precision_loss)]
-    let scale = 2.0 / SAMPLES as f64 / amplitude;
+    let scale = 2.0 / SAMPLES as f64;
     Complex::new(b1 * scale, a1 * scale)
 }
 

@@ -297,10 +297,13 @@ impl Metrics {
             acc.add(*v);
         }
         if let Some(model) = self.hinf_model {
-            if let Some(t) = &self.schedule {
-                let now = t.at_state(linearized_at.0);
-                self.q = DVector::from_vec(now.q_diag);
-                self.rho_now = now.rho;
+            if let Some((q, _, rho)) = self
+                .schedule
+                .as_ref()
+                .and_then(|t| t.weights_at(linearized_at.0))
+            {
+                self.q = DVector::from_vec(q);
+                self.rho_now = rho;
             }
             let (a, b) = model.ab(linearized_at.0, linearized_at.1);
             self.record_hinf(e, u, u_d, p, &a, &b, dt);

@@ -10,7 +10,7 @@ use crate::control::InputLimits;
 use crate::control::hinf::{ControlLaw, HinfTuning};
 use crate::estimate::hinf_kf::FilterConfig;
 use crate::model::ModelForm;
-use crate::model::actuated::{ActuatedBase, ActuatedModel};
+use crate::model::actuated::ActuatedModel;
 use crate::model::any::AnyModel;
 use crate::model::car::{CarModel, CarParams};
 use crate::model::truck_trailer::{TrailerAxleModel, TruckTrailerModel};
@@ -327,17 +327,10 @@ impl Scenario {
     /// actuator-aware model over `base` and its reference
     /// ([`reference::with_servo`]); else `base` and `reference` as they are.
     fn steering_design(&self, base: AnyModel, reference: Reference) -> (AnyModel, Reference) {
-        let Some(tau) = self.vehicle.steering_servo_s() else {
-            return (base, reference);
-        };
-        let base = match base {
-            AnyModel::Car(m) => ActuatedBase::Car(m),
-            AnyModel::Ws4(m) => ActuatedBase::Ws4(m),
-            other => return (other, reference),
-        };
-        let m = ActuatedModel::new(base, tau);
-        let reference = reference::with_servo(&reference, &m);
-        (AnyModel::Actuated(m), reference)
+        match ActuatedModel::over(base, self.vehicle.steering_servo_s()) {
+            AnyModel::Actuated(m) => (AnyModel::Actuated(m), reference::with_servo(&reference, &m)),
+            other => (other, reference),
+        }
     }
 }
 

@@ -1191,7 +1191,7 @@ impl VehicleSpec {
             TuningName::Chapter => HinfTuning::new(vec![1.0; n], 0.01, vec![1.0; m], c.rho),
         };
         if c.tuning == TuningName::Scheduled && !c.schedule.is_empty() {
-            t.schedule = Some(Schedule {
+            let schedule = Schedule {
                 speed_state: 2,
                 points: c
                     .schedule
@@ -1203,13 +1203,10 @@ impl VehicleSpec {
                         rho: p.rho.unwrap_or(c.rho),
                     })
                     .collect(),
-            });
+            };
             // The fixed weights in force before the first step: the schedule's lowest.
-            let (q, w, rho) = t.schedule.as_ref().map_or_else(
-                || (t.q_diag.clone(), t.r_weights.clone(), t.rho),
-                |s| s.at(0.0),
-            );
-            (t.q_diag, t.r_weights, t.rho) = (q, w, rho);
+            (t.q_diag, t.r_weights, t.rho) = schedule.at(0.0);
+            t.schedule = Some(schedule);
         }
         if self.steering_servo_s().is_some() {
             let channels = self.steer_inputs();
