@@ -472,21 +472,54 @@ pub fn cross_track_rms(truth: &[[f64; 2]], path: &[[f64; 2]], window: usize) -> 
     if truth.is_empty() || path.is_empty() {
         return f64::NAN;
     }
+    let arc = arc_lengths(path.len(), |i| path[i]);
     let mut acc = Rms::default();
     for (k, p) in truth.iter().enumerate() {
-        acc.add(cross_track_distance(*p, k, path.len(), |i| path[i], window));
+        acc.add(cross_track_distance(
+            *p,
+            k,
+            path.len(),
+            |i| path[i],
+            &arc,
+            window,
+        ));
     }
     acc.rms()
 }
 
+/// Cumulative arc lengths of the polyline `point(i)`, `i < len`: `arc[i]` is its length
+/// from point 0 to point `i` (for [`cross_track_distance`]).
+#[must_use]
+pub fn arc_lengths(len: usize, point: impl Fn(usize) -> [f64; 2]) -> Vec<f64> {
+    let mut arc = Vec::with_capacity(len);
+    let mut s = 0.0;
+    for i in 0..len {
+        if i > 0 {
+            let (a, b) = (point(i - 1), point(i));
+            s += (b[0] - a[0]).hypot(b[1] - a[1]);
+        }
+        arc.push(s);
+    }
+    arc
+}
+
 /// One term of [`cross_track_rms`]: the distance of `p`, the truth at step `k`, from
 /// the path's segments within `window` steps of `k` (`point(i)`, `i < len`, gives the
-/// path; `len > 0`).
+/// path, `arc` its [`arc_lengths`]; `len > 0`).
+///
+/// The result is the plain minimum over the window, found without visiting every
+/// segment: every point of the segments after vertex `j` lies within their arc length
+/// of `a_j`, so by the triangle inequality none of them is nearer to `p` than
+/// `|p − a_j| − (arc[m + 1] − arc[j])` up to segment `m`. The scan skips the segments
+/// that bound puts at least the distance of a segment already known (plus a rounding
+/// margin) away; they could not have won, so the winner and its bits are the full
+/// scan's.
 pub fn cross_track_distance(
     p: [f64; 2],
     k: usize,
     len: usize,
     point: impl Fn(usize) -> [f64; 2],
+    arc: &[f64],
     window: usize,
 ) -> f64 {
     // The residual from the nearest point of segment (a, b).
@@ -508,13 +541,32 @@ pub fn cross_track_distance(
     } else {
         // The nearest segment by the squared distance (no square root per segment),
         // its distance by `hypot`.
+        // Rounding of the arc lengths' differences (sums of up to `len` terms) and of
+        // the distances, far below it.
+        let margin = 1e-9 * (1.0 + arc[len - 1].abs());
+        // The bound starts from the segment at the point's own instant (near it when
+        // the vehicle tracks): it is in the window, so no segment it rules out could
+        // have won, and the scan still takes the first nearest as the full scan does.
+        let seed = k.clamp(lo, hi - 1);
+        let (sx, sy) = residual(point(seed), point(seed + 1));
+        let mut bound = sx * sx + sy * sy;
         let (mut best, mut at) = (f64::INFINITY, (f64::INFINITY, 0.0));
-        for i in lo..hi {
-            let (ex, ey) = residual(point(i), point(i + 1));
+        let mut i = lo;
+        while i < hi {
+            let b = point(i + 1);
+            let (ex, ey) = residual(point(i), b);
             let d2 = ex * ex + ey * ey;
             if d2 < best {
                 best = d2;
                 at = (ex, ey);
+            }
+            bound = bound.min(best);
+            i += 1;
+            // Skip the segments m ≥ i with arc[m + 1] − arc[i] ≤ |p − a_i| − bound − margin.
+            let reach = (p[0] - b[0]).hypot(p[1] - b[1]) - bound.sqrt() - margin;
+            if i < hi && reach > 0.0 {
+                let limit = arc[i] + reach;
+                i += arc[i + 1..=hi].partition_point(|&s| s <= limit);
             }
         }
         at.0.hypot(at.1)
@@ -525,35 +577,78 @@ pub fn cross_track_distance(
 mod tests {
     use super::*;
 
+    /// The residual to the nearest segment in the window by visiting every one of
+    /// them (the scan [`cross_track_distance`] prunes).
+    fn full_scan(p: [f64; 2], k: usize, path: &[[f64; 2]], window: usize) -> (f64, f64) {
+        let (lo, hi) = (k.saturating_sub(window), (k + window).min(path.len() - 1));
+        let (mut best, mut at) = (f64::INFINITY, (f64::INFINITY, 0.0));
+        for i in lo..hi {
+            let (a, b) = (path[i], path[i + 1]);
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let t =
+                (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+            let (ex, ey) = (p[0] - a[0] - t * dx, p[1] - a[1] - t * dy);
+            if ex * ex + ey * ey < best {
+                best = ex * ex + ey * ey;
+                at = (ex, ey);
+            }
+        }
+        at
+    }
+
     #[test]
-    fn the_nearest_segment_by_squared_distance_is_the_nearest_by_distance() {
-        // Against the plain minimum of `hypot` over every segment, on a figure eight
-        // sampled coarsely and points all around it.
-        let path: Vec<[f64; 2]> = (0..400)
+    fn the_pruned_scan_finds_the_plain_minimum_bit_for_bit() {
+        // A figure eight sampled coarsely, a spiral of many turns sampled finely (the
+        // window spans several turns, so far segments come back near the point) and a
+        // straight line with a repeated vertex; points all around them; windows from a
+        // few segments to the whole path.
+        let eight: Vec<[f64; 2]> = (0..400)
             .map(|i| {
                 let t = f64::from(i) * 0.05;
                 [30.0 * t.sin(), 15.0 * (2.0 * t).sin()]
             })
             .collect();
-        for j in 0..500_u32 {
-            let a = f64::from(j) * 0.37;
-            let p = [35.0 * a.cos() * (a * 0.1).sin(), 20.0 * a.sin()];
-            let k = (j as usize * 7) % path.len();
-            let got = cross_track_distance(p, k, path.len(), |i| path[i], 60);
-            let (lo, hi) = (k.saturating_sub(60), (k + 60).min(path.len() - 1));
-            let want = (lo..hi)
-                .map(|i| {
-                    let (a, b) = (path[i], path[i + 1]);
-                    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-                    let t = (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy))
-                        .clamp(0.0, 1.0);
-                    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
-                })
-                .fold(f64::INFINITY, f64::min);
-            assert!(
-                (got - want).abs() <= 1e-12 * want.max(1.0),
-                "{j}: {got} vs {want}"
-            );
+        let spiral: Vec<[f64; 2]> = (0..4000)
+            .map(|i| {
+                let t = f64::from(i) * 0.01;
+                let r = 20.0 + 0.2 * t;
+                [r * t.cos(), r * t.sin()]
+            })
+            .collect();
+        let mut line: Vec<[f64; 2]> = (0..300).map(|i| [0.1 * f64::from(i), 0.0]).collect();
+        line.insert(150, line[150]);
+        for path in [&eight, &spiral, &line] {
+            let arc = arc_lengths(path.len(), |i| path[i]);
+            for window in [3, 60, 400, path.len()] {
+                for j in 0..500_u32 {
+                    let a = f64::from(j) * 0.37;
+                    let p = [35.0 * a.cos() * (a * 0.1).sin(), 20.0 * a.sin()];
+                    let k = (j as usize * 7) % path.len();
+                    let got = cross_track_distance(p, k, path.len(), |i| path[i], &arc, window);
+                    let (ex, ey) = full_scan(p, k, path, window);
+                    assert_eq!(
+                        got.to_bits(),
+                        ex.hypot(ey).to_bits(),
+                        "{j}, window {window}"
+                    );
+                    // The plain minimum of the distances, not only of their squares.
+                    let (lo, hi) = (k.saturating_sub(window), (k + window).min(path.len() - 1));
+                    let want = (lo..hi)
+                        .map(|i| {
+                            let (a, b) = (path[i], path[i + 1]);
+                            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                            let t = (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy)
+                                / (dx * dx + dy * dy))
+                                .clamp(0.0, 1.0);
+                            (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+                        })
+                        .fold(f64::INFINITY, f64::min);
+                    assert!(
+                        (got - want).abs() <= 1e-12 * want.max(1.0),
+                        "{got} vs {want}"
+                    );
+                }
+            }
         }
     }
 

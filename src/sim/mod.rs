@@ -810,6 +810,8 @@ struct Loop {
     /// Cross-track RMS so far (path loops), and its window of reference steps.
     cross_track: metrics::Rms,
     cross_track_window: usize,
+    /// The reference path's arc lengths (path loops; empty else).
+    cross_track_arc: Vec<f64>,
     solve_times: Vec<f64>,
     saturated_steps: u64,
 }
@@ -922,6 +924,12 @@ impl Loop {
         blocks.estimator.start(&setup.design_state(plant.truth()));
         let metrics = Metrics::for_scenario(scenario, &setup.design, blocks.controller.as_ref());
         let judge = Judge::new(dt, setup.design.nx(), setup.tracks_position());
+        let path = &setup.reference.x;
+        let cross_track_arc = if setup.tracks_position() {
+            metrics::arc_lengths(path.len(), |i| [path[i][0], path[i][1]])
+        } else {
+            Vec::new()
+        };
         Self {
             measurements: Measurements::new(scenario, &setup),
             setup,
@@ -939,6 +947,7 @@ impl Loop {
             // Path following whatever the timing: ±10 s of reference around each instant.
             #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
             cross_track_window: (10.0 / dt).round() as usize,
+            cross_track_arc,
             solve_times: Vec::with_capacity(steps),
             saturated_steps: 0,
         }
@@ -1065,6 +1074,7 @@ impl Loop {
                 k,
                 path.len(),
                 |i| [path[i][0], path[i][1]],
+                &self.cross_track_arc,
                 self.cross_track_window,
             ));
         }
