@@ -841,12 +841,14 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepReport, SweepEr
         .num_threads(options.jobs.max(1))
         .build()
         .map_err(|e| SweepError::Mismatch(format!("thread pool: {e}")))?;
-    let results: Vec<Result<CaseRecord, OutputError>> = pool.install(|| {
+    // Each case's record is on disk once it finishes (`case.json`); only whether it
+    // could be written is kept here, so the memory does not grow with the cases run.
+    let results: Vec<Result<(), OutputError>> = pool.install(|| {
         todo.par_iter()
             .map(|c| {
                 let r = run_case(sweep, c, out, options.series, options.rerun_save.as_deref());
                 bar.inc(1);
-                r
+                r.map(drop)
             })
             .collect()
     });
