@@ -3,7 +3,6 @@
 //! `scenario.resolved.toml` (enough to rerun: `agvlab run --resolved FILE`).
 
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::RunResult;
@@ -35,14 +34,30 @@ pub enum OutputError {
 /// # Errors
 /// [`OutputError::Io`].
 pub fn write_atomic(dir: &Path, name: &str, contents: &[u8]) -> Result<(), OutputError> {
+    write_atomic_with(dir, name, |w| w.write_all(contents))
+}
+
+/// Writes `dir/name` atomically from `write`, which streams the contents into a
+/// buffered temporary file (so a large file is never held in memory whole); the file
+/// appears under its name only once complete.
+///
+/// # Errors
+/// [`OutputError::Io`].
+pub fn write_atomic_with(
+    dir: &Path,
+    name: &str,
+    write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>,
+) -> Result<(), OutputError> {
     let path = dir.join(name);
     let tmp = dir.join(format!(".{name}.tmp"));
     let io = |p: &Path| {
         let p = p.to_owned();
         move |source| OutputError::Io { path: p, source }
     };
-    let mut f = std::fs::File::create(&tmp).map_err(io(&tmp))?;
-    f.write_all(contents).map_err(io(&tmp))?;
+    let f = std::fs::File::create(&tmp).map_err(io(&tmp))?;
+    let mut w = std::io::BufWriter::new(f);
+    write(&mut w).map_err(io(&tmp))?;
+    let f = w.into_inner().map_err(|e| io(&tmp)(e.into_error()))?;
     f.sync_all().map_err(io(&tmp))?;
     drop(f);
     std::fs::rename(&tmp, &path).map_err(io(&path))

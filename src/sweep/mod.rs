@@ -32,7 +32,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::sim::output::{OutputError, write_atomic};
+use crate::sim::output::{OutputError, write_atomic, write_atomic_with};
 use crate::sim::scenario::{ControllerChoice, EstimatorChoice, Scenario, ScenarioError};
 use crate::sim::{self, Outcome, velocity};
 use crate::spec::SpecError;
@@ -878,11 +878,9 @@ fn write_tables(
     manifest: &Manifest,
     records: &[CaseRecord],
 ) -> Result<String, SweepError> {
-    write_atomic(
-        out,
-        "cases.csv",
-        summary::cases_csv(manifest, records).as_bytes(),
-    )?;
+    write_atomic_with(out, "cases.csv", |w| {
+        summary::write_cases_csv(w, manifest, records)
+    })?;
     let s = summary::summarize(manifest, records);
     let json = serde_json::to_string_pretty(&s).unwrap_or_default();
     write_atomic(out, "summary.json", json.as_bytes())?;

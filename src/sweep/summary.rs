@@ -55,29 +55,45 @@ fn num(v: Option<f64>) -> String {
 /// effort per input (`effort_1` …), Riccati solves and failures, H∞ margin, broken.
 #[must_use]
 pub fn cases_csv(manifest: &Manifest, records: &[CaseRecord]) -> String {
+    let mut out = Vec::new();
+    // Writing into a Vec cannot fail; the rows are UTF-8.
+    let _ = write_cases_csv(&mut out, manifest, records);
+    String::from_utf8(out).unwrap_or_default()
+}
+
+/// [`cases_csv`], written row by row into `w` (a sweep's table is never held whole).
+///
+/// # Errors
+/// Those of `w`.
+pub fn write_cases_csv(
+    w: &mut dyn std::io::Write,
+    manifest: &Manifest,
+    records: &[CaseRecord],
+) -> std::io::Result<()> {
     let n_effort = records.iter().map(|r| r.effort.len()).max().unwrap_or(0);
-    let mut out = String::from("index,world,vehicle_kind,controller,estimator,seed");
+    write!(w, "index,world,vehicle_kind,controller,estimator,seed")?;
     for p in &manifest.parameters {
-        let _ = write!(out, ",{p}");
+        write!(w, ",{p}")?;
     }
-    out.push_str(
-        ",outcome,sim_s,rmse_x_m,rmse_y_m,rmse_heading_rad,rmse_pos_m,cross_track_m,rmse_vx_mps,rmse_vy_mps,rmse_r_radps",
-    );
+    write!(
+        w,
+        ",outcome,sim_s,rmse_x_m,rmse_y_m,rmse_heading_rad,rmse_pos_m,cross_track_m,rmse_vx_mps,rmse_vy_mps,rmse_r_radps"
+    )?;
     for i in 1..=n_effort {
-        let _ = write!(out, ",effort_{i}");
+        write!(w, ",effort_{i}")?;
     }
-    out.push_str(",riccati_solves,riccati_failures,hinf_margin,broken\n");
+    writeln!(w, ",riccati_solves,riccati_failures,hinf_margin,broken")?;
     for r in records {
-        let _ = write!(
-            out,
+        write!(
+            w,
             "{},{},{},{},{},{}",
             r.index, r.world, r.vehicle_kind, r.controller, r.estimator, r.seed
-        );
+        )?;
         for p in &manifest.parameters {
-            let _ = write!(out, ",{}", num(r.params.get(p).copied()));
+            write!(w, ",{}", num(r.params.get(p).copied()))?;
         }
-        let _ = write!(
-            out,
+        write!(
+            w,
             ",{},{},{},{},{},{},{},{},{},{}",
             r.outcome,
             r.sim_s,
@@ -89,20 +105,20 @@ pub fn cases_csv(manifest: &Manifest, records: &[CaseRecord]) -> String {
             num(r.rmse_vx_mps),
             num(r.rmse_vy_mps),
             num(r.rmse_r_radps)
-        );
+        )?;
         for i in 0..n_effort {
-            let _ = write!(out, ",{}", num(r.effort.get(i).copied()));
+            write!(w, ",{}", num(r.effort.get(i).copied()))?;
         }
-        let _ = writeln!(
-            out,
+        writeln!(
+            w,
             ",{},{},{},{}",
             r.riccati_solves,
             r.riccati_failures,
             num(r.hinf_margin),
             r.broken
-        );
+        )?;
     }
-    out
+    Ok(())
 }
 
 /// The summary of one controller on one vehicle kind.
