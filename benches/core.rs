@@ -1,6 +1,6 @@
 //! Benchmarks: Riccati solves (cold and warm-started) for the three vehicles' design
 //! models, one full H∞ controller step, one H∞ KF step, one Rapier physics step (car,
-//! 4WS), a whole 20 s car closed loop on the Rapier plant, and a small sweep on one and
+//! 4WS), Rapier's own step for the same multibodies without agvlab, a whole 20 s car closed loop on the Rapier plant, and a small sweep on one and
 //! two workers (the parallel speed-up).
 //!
 //! Warm starts use the `P` of the previous control step (10 ms earlier on a smooth
@@ -206,6 +206,15 @@ fn truth_plant(c: &mut Criterion) {
         })
     });
     let _ = std::fs::remove_file(&rrd);
+    // The physics rate's price: the same run at 500 Hz and 2 kHz physics (control 100 Hz
+    // unchanged; what each rate costs in truth is in `agvlab convergence`).
+    for hz in [500.0, 2000.0] {
+        let mut rate = scenario.clone();
+        rate.world.rates.physics_hz = hz;
+        group.bench_function(format!("car 20 s on rapier, {hz} Hz physics"), |b| {
+            b.iter(|| sim::run(black_box(&rate)).expect("runs"))
+        });
+    }
     // The same run with an external controller in Python
     // (examples/controllers/pd_steer.py over the JSON-lines protocol).
     let mut exec = scenario.clone();
@@ -353,11 +362,135 @@ fn sweep_parallel(c: &mut Criterion) {
     group.finish();
 }
 
+/// Rapier's own cost for the plant's topologies, without agvlab: a free chassis with
+/// `corners` one-DoF prismatic links (the suspension struts), optionally a second free
+/// unit on a one-DoF hitch with its own `trailer_corners`, no colliders, no user forces;
+/// one pipeline step of 1 ms with the plant's one solver iteration. The floor under
+/// the truth plant's physics step: what the multibody and the pipeline cost alone.
+fn rapier_floor(c: &mut Criterion) {
+    use rapier3d::prelude::*;
+    let build = |corners: usize, trailer_corners: Option<usize>| {
+        let mut bodies = RigidBodySet::new();
+        let mut joints = MultibodyJointSet::new();
+        let unit = |bodies: &mut RigidBodySet, x: f64| {
+            bodies.insert(
+                RigidBodyBuilder::dynamic()
+                    .translation(Vector::new(x, 0.0, 0.5))
+                    .additional_mass_properties(MassProperties::new(
+                        Vector::ZERO,
+                        1400.0,
+                        Vector::new(500.0, 2000.0, 2200.0),
+                    ))
+                    .angvel(Vector::new(0.05, 0.02, 0.3))
+                    .linvel(Vector::new(10.0, 0.0, 0.0))
+                    .can_sleep(false),
+            )
+        };
+        let struts = |bodies: &mut RigidBodySet,
+                      joints: &mut MultibodyJointSet,
+                      chassis: RigidBodyHandle,
+                      x0: f64,
+                      n: usize| {
+            for i in 0..n {
+                let (x, y) = (
+                    if i < 2 { 1.2 } else { -1.4 },
+                    if i % 2 == 0 { 0.8 } else { -0.8 },
+                );
+                let body = bodies.insert(
+                    RigidBodyBuilder::dynamic()
+                        .translation(Vector::new(x0 + x, y, 0.3))
+                        .additional_mass_properties(MassProperties::new(
+                            Vector::ZERO,
+                            40.0,
+                            Vector::new(0.6, 0.1, 0.6),
+                        ))
+                        .can_sleep(false),
+                );
+                let strut = GenericJointBuilder::new(
+                    JointAxesMask::LIN_X
+                        | JointAxesMask::LIN_Y
+                        | JointAxesMask::ANG_X
+                        | JointAxesMask::ANG_Y
+                        | JointAxesMask::ANG_Z,
+                )
+                .local_anchor1(Vector::new(x, y, -0.2));
+                joints.insert(chassis, body, strut, true);
+            }
+        };
+        let chassis = unit(&mut bodies, 0.0);
+        struts(&mut bodies, &mut joints, chassis, 0.0, corners);
+        if let Some(n) = trailer_corners {
+            let trailer = unit(&mut bodies, -5.0);
+            let hitch = GenericJointBuilder::new(
+                JointAxesMask::LIN_X
+                    | JointAxesMask::LIN_Y
+                    | JointAxesMask::LIN_Z
+                    | JointAxesMask::ANG_X
+                    | JointAxesMask::ANG_Y,
+            )
+            .local_anchor1(Vector::new(-2.0, 0.0, 0.0))
+            .local_anchor2(Vector::new(3.0, 0.0, 0.0));
+            joints.insert(chassis, trailer, hitch, true);
+            struts(&mut bodies, &mut joints, trailer, -5.0, n);
+        }
+        (bodies, joints)
+    };
+    for (name, corners, trailer) in [
+        ("chassis alone (6 DoF, 1 link)", 0, None),
+        ("chassis + 2 struts (8 DoF, 3 links)", 2, None),
+        ("chassis + 4 struts: car, 4WS (10 DoF, 5 links)", 4, None),
+        (
+            "truck + 4 struts, trailer + 2 struts (13 DoF, 8 links)",
+            4,
+            Some(2),
+        ),
+    ] {
+        let (mut bodies, mut multibody_joints) = build(corners, trailer);
+        let params = IntegrationParameters {
+            dt: 0.001,
+            num_solver_iterations: 1,
+            ..IntegrationParameters::default()
+        };
+        let mut pipeline = PhysicsPipeline::new();
+        let (mut islands, mut broad_phase, mut narrow_phase) = (
+            IslandManager::new(),
+            BroadPhaseBvh::new(),
+            NarrowPhase::new(),
+        );
+        let (mut colliders, mut impulse_joints, mut soft_bodies, mut ccd) = (
+            ColliderSet::new(),
+            ImpulseJointSet::new(),
+            SoftBodySet::new(),
+            CCDSolver::new(),
+        );
+        c.bench_function(&format!("rapier_floor/{name}"), |b| {
+            b.iter(|| {
+                pipeline.step(
+                    Vector::ZERO,
+                    &params,
+                    &mut islands,
+                    &mut broad_phase,
+                    &mut narrow_phase,
+                    &mut bodies,
+                    &mut colliders,
+                    &mut impulse_joints,
+                    &mut multibody_joints,
+                    &mut soft_bodies,
+                    &mut ccd,
+                    &(),
+                    &(),
+                );
+            });
+        });
+    }
+}
+
 criterion_group!(
     benches,
     riccati,
     controller_and_filter,
     truth_plant,
+    rapier_floor,
     exec_protocol,
     sweep_parallel
 );
