@@ -539,10 +539,10 @@ pub fn cross_track_distance(
         let q = point(lo);
         (p[0] - q[0]).hypot(p[1] - q[1])
     } else {
-        // The nearest segment by the squared distance (no square root per segment),
-        // its distance by `hypot`.
-        // Rounding of the arc lengths' differences (sums of up to `len` terms) and of
-        // the distances, far below it.
+        // The nearest segment by the squared distance, its distance by `hypot`; a
+        // square root per visited segment only for the skip bound. The margin covers
+        // the rounding of the arc lengths' differences (sums of up to `len` terms) and
+        // of the distances, far below it.
         let margin = 1e-9 * (1.0 + arc[len - 1].abs());
         // The bound starts from the segment at the point's own instant (near it when
         // the vehicle tracks): it is in the window, so no segment it rules out could
