@@ -475,14 +475,7 @@ pub fn cross_track_rms(truth: &[[f64; 2]], path: &[[f64; 2]], window: usize) -> 
     let arc = arc_lengths(path.len(), |i| path[i]);
     let mut acc = Rms::default();
     for (k, p) in truth.iter().enumerate() {
-        acc.add(cross_track_distance(
-            *p,
-            k,
-            path.len(),
-            |i| path[i],
-            &arc,
-            window,
-        ));
+        acc.add(cross_track_distance(*p, k, |i| path[i], &arc, window));
     }
     acc.rms()
 }
@@ -504,8 +497,8 @@ pub fn arc_lengths(len: usize, point: impl Fn(usize) -> [f64; 2]) -> Vec<f64> {
 }
 
 /// One term of [`cross_track_rms`]: the distance of `p`, the truth at step `k`, from
-/// the path's segments within `window` steps of `k` (`point(i)`, `i < len`, gives the
-/// path, `arc` its [`arc_lengths`]; `len > 0`).
+/// the path's segments within `window` steps of `k` (`point(i)` gives the path, `arc`
+/// its [`arc_lengths`], one per point; not empty).
 ///
 /// The result is the plain minimum over the window, found without visiting every
 /// segment: every point of the segments after vertex `j` lies within their arc length
@@ -517,11 +510,11 @@ pub fn arc_lengths(len: usize, point: impl Fn(usize) -> [f64; 2]) -> Vec<f64> {
 pub fn cross_track_distance(
     p: [f64; 2],
     k: usize,
-    len: usize,
     point: impl Fn(usize) -> [f64; 2],
     arc: &[f64],
     window: usize,
 ) -> f64 {
+    let len = arc.len();
     // The residual from the nearest point of segment (a, b).
     let residual = |a: [f64; 2], b: [f64; 2]| {
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
@@ -624,7 +617,7 @@ mod tests {
                     let a = f64::from(j) * 0.37;
                     let p = [35.0 * a.cos() * (a * 0.1).sin(), 20.0 * a.sin()];
                     let k = (j as usize * 7) % path.len();
-                    let got = cross_track_distance(p, k, path.len(), |i| path[i], &arc, window);
+                    let got = cross_track_distance(p, k, |i| path[i], &arc, window);
                     let (ex, ey) = full_scan(p, k, path, window);
                     assert_eq!(
                         got.to_bits(),

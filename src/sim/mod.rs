@@ -1072,7 +1072,6 @@ impl Loop {
             self.cross_track.add(metrics::cross_track_distance(
                 [s.truth[0], s.truth[1]],
                 k,
-                path.len(),
                 |i| [path[i][0], path[i][1]],
                 &self.cross_track_arc,
                 self.cross_track_window,
