@@ -310,7 +310,7 @@ pub fn run_on(world: &Path, out: &Path) -> Result<RunResult, Box<dyn std::error:
         controller: Box::new(LqrIntegral::new(params, dt)),
         estimator: Box::new(LinearKf::new(params)),
     };
-    let result = agvlab::sim::run_blocks(&scenario, blocks, &mut NoObserver);
+    let result = agvlab::sim::run_blocks(&scenario, blocks, &mut NoObserver)?;
     agvlab::sim::output::write_run(out, &scenario, &result)?;
     Ok(result)
 }
@@ -327,7 +327,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         PathBuf::from,
     );
     let r = run_on(&world, &out)?;
-    let s = &r.summary;
+    let s = r.summary.path().ok_or("LQR runs the path loop")?;
     println!(
         "{} / {} + {} on plant {}: {:?}\nRMSE  X {:.4} m  Y {:.4} m  heading {:.5} rad; outputs in {}",
         s.world,

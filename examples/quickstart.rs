@@ -18,7 +18,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         None,
     )?;
     let result = agvlab::sim::run(&scenario)?; // the loop of `agvlab run`
-    let s = &result.summary;
+    let s = result.summary.path().ok_or("H∞ runs the path loop")?; // Tables 8.1–8.4's figures
     println!("{}: RMSE Y {:.4} m", s.outcome.kind(), s.rmse.y_m);
     agvlab::sim::output::write_run(Path::new("out/mine"), &scenario, &result)?; // its run directory
     Ok(())

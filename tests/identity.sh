@@ -8,7 +8,8 @@
 # pursuit, Stanley and the literal H-inf law; the 4WS paths with LQR and Stanley; the
 # truck with LQR and pure pursuit; every path world on the design-model plant; the EKF
 # and perfect state feedback; the Magic Formula vehicles; the disturbance profiles
-# without compensation; the fixed and chapter tunings; other seeds; the external
+# without compensation; the flatness velocity loop with and without compensation; the
+# fixed and chapter tunings; other seeds; the external
 # controller and estimator examples and a failing external controller. Then
 # `reproduce all` and the smoke sweep. Compared: every file of every run directory
 # (timing.json and the wall-clock fields aside), stdout without the wall time, stderr
@@ -36,6 +37,7 @@ matrix() { # BIN OUT
   for w in car_path_3 car_path_4 ws4_path_3 ws4_path_4; do run $w --estimator ekf; run $w --estimator truth; done
   run car_path_3 --vehicle car_mf; run ws4_path_3 --vehicle ws4_mf; run truck_setpoint_2 --vehicle truck_trailer_mf
   for n in 1 2 3 4; do run disturbance_profile_$n --compensate off; done
+  for n in 1 2 3 4; do for c in on off; do run disturbance_profile_$n --controller flatness --estimator dfkf --compensate $c; done; done
   for t in fixed chapter; do run car_path_3 --tuning $t; run ws4_path_5 --tuning $t; done
   run car_path_3 --seed 7; run truck_setpoint_1 --seed 11
   run car_path_3 --controller "exec:python3 examples/controllers/pd_steer.py"

@@ -149,7 +149,7 @@ fn work(
                         };
                         if let Some(done) = run.take() {
                             let result = done.finish();
-                            r.t_s = result.summary.sim_s;
+                            r.t_s = result.summary.sim_s();
                             r.summary = serde_json::to_string(&result.summary).ok();
                         }
                     }

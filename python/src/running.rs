@@ -8,8 +8,8 @@ use crate::errors::{InternalError, cli_error};
 use crate::scenario::{PyScenario, plant_choice};
 use agvlab::control::{ControlContext, Controller};
 use agvlab::model::DynamicModel;
-use agvlab::sim::scenario::{ControllerChoice, Scenario, Setup};
-use agvlab::sim::{self, Blocks, NoObserver, Observer, output, velocity};
+use agvlab::sim::scenario::{Scenario, Setup};
+use agvlab::sim::{self, Blocks, Columns, NoObserver, Observer, output};
 use agvlab::telemetry::{self, RerunRecorder, Sink};
 use nalgebra::{DMatrix, DVector};
 use numpy::ndarray::Array2;
@@ -20,25 +20,6 @@ use pyo3::prelude::*;
 /// `(summary JSON, column names, rows × columns array, outcome kind)`.
 type Ran = (String, Vec<String>, Vec<f64>, usize, String);
 
-/// Parses our own `series.csv` text back into columns (shortest round-trip digits:
-/// the numbers are the file's, bit for bit).
-pub(crate) fn columns(csv: &str) -> (Vec<String>, Vec<f64>, usize) {
-    let mut lines = csv.lines();
-    let names: Vec<String> = lines
-        .next()
-        .unwrap_or_default()
-        .split(',')
-        .map(str::to_owned)
-        .collect();
-    let mut data = Vec::new();
-    let mut rows = 0;
-    for l in lines {
-        data.extend(l.split(',').map(|v| v.parse::<f64>().unwrap_or(f64::NAN)));
-        rows += 1;
-    }
-    (names, data, rows)
-}
-
 /// Runs `scenario` (already with its choices), with Python blocks if given, writing
 /// the run directory `out` and the recording `rerun_save` if given.
 pub(crate) fn run_inner(
@@ -48,7 +29,6 @@ pub(crate) fn run_inner(
     out: Option<&Path>,
     rerun_save: Option<&Path>,
 ) -> Result<Ran, String> {
-    let setup_velocity = scenario.run.controller == ControllerChoice::Flatness;
     let name = out.and_then(|d| d.file_name()).map_or_else(
         || scenario.world.world.name.clone(),
         |n| n.to_string_lossy().into_owned(),
@@ -65,11 +45,7 @@ pub(crate) fn run_inner(
         Some(r) => r,
         None => &mut NoObserver,
     };
-    let setup = if setup_velocity {
-        Setup::velocity(scenario).map_err(|e| e.to_string())?
-    } else {
-        Setup::new(scenario)
-    };
+    let setup = Setup::of(scenario).map_err(|e| e.to_string())?;
     let mut blocks = Blocks::of(scenario, &setup).map_err(|e| e.to_string())?;
     Python::attach(|py| -> PyResult<()> {
         if let Some(c) = controller {
@@ -81,29 +57,22 @@ pub(crate) fn run_inner(
         Ok(())
     })
     .map_err(|e| Python::attach(|py| traceback(py, &e)))?;
-    if setup_velocity {
-        let r = velocity::run_blocks(scenario, blocks, observer).map_err(|e| e.to_string())?;
-        if let Some(dir) = out {
-            velocity::write(dir, scenario, &r).map_err(|e| e.to_string())?;
-        }
-        if let Some(rec) = recorder {
-            rec.finish_velocity(&r).map_err(|e| e.to_string())?;
-        }
-        let (names, data, rows) = columns(&velocity::series_csv(&r));
-        let json = serde_json::to_string_pretty(&r.summary).map_err(|e| e.to_string())?;
-        Ok((json, names, data, rows, r.summary.outcome.kind().to_owned()))
-    } else {
-        let r = sim::run_blocks(scenario, blocks, observer);
-        if let Some(dir) = out {
-            output::write_run(dir, scenario, &r).map_err(|e| e.to_string())?;
-        }
-        if let Some(rec) = recorder {
-            rec.finish(&r).map_err(|e| e.to_string())?;
-        }
-        let (names, data, rows) = columns(&output::series_csv(&r));
-        let json = serde_json::to_string_pretty(&r.summary).map_err(|e| e.to_string())?;
-        Ok((json, names, data, rows, r.summary.outcome.kind().to_owned()))
+    let r = sim::run_blocks(scenario, blocks, observer).map_err(|e| e.to_string())?;
+    if let Some(dir) = out {
+        output::write_run(dir, scenario, &r).map_err(|e| e.to_string())?;
     }
+    if let Some(rec) = recorder {
+        rec.finish(&r).map_err(|e| e.to_string())?;
+    }
+    let Columns { names, data, rows } = r.columns();
+    let json = serde_json::to_string_pretty(&r.summary).map_err(|e| e.to_string())?;
+    Ok((
+        json,
+        names,
+        data,
+        rows,
+        r.summary.outcome().kind().to_owned(),
+    ))
 }
 
 /// `(summary JSON, column names, rows × columns, outcome kind)`.

@@ -246,7 +246,7 @@ fn compare_scenarios(
         first.map_or("", |s| s.run.estimator.as_str())
     );
     for (label, r) in labels.iter().zip(&results) {
-        let s = &r.summary;
+        let s = path_summary(r, "compare")?;
         let _ = writeln!(
             text,
             "| {label} | {} | {:.4} | {:.4} | {:.5} | {:.4} | {:.4} | {} |",

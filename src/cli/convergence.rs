@@ -49,6 +49,7 @@ fn run_at(scenario: &Scenario, rate_hz: f64) -> Result<Point, CliError> {
     let mut s = scenario.clone();
     s.world.rates.physics_hz = rate_hz;
     let r = sim::run(&s)?;
+    let summary = path_summary(&r, "convergence")?;
     let gap_state = match s.vehicle.vehicle.kind {
         VehicleKind::Car | VehicleKind::Ws4 => "vy_mps",
         VehicleKind::TruckTrailer => "psi_rad",
@@ -56,15 +57,10 @@ fn run_at(scenario: &Scenario, rate_hz: f64) -> Result<Point, CliError> {
     Ok(Point {
         world: s.world.world.name.clone(),
         rate_hz,
-        outcome: r.summary.outcome.kind().to_owned(),
-        rmse: [
-            r.summary.rmse.x_m,
-            r.summary.rmse.y_m,
-            r.summary.rmse.heading_rad,
-        ],
+        outcome: summary.outcome.kind().to_owned(),
+        rmse: [summary.rmse.x_m, summary.rmse.y_m, summary.rmse.heading_rad],
         max_dev_m: f64::NAN,
-        gap: r
-            .summary
+        gap: summary
             .model_plant_gap_rms
             .get(gap_state)
             .copied()

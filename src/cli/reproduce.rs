@@ -134,10 +134,11 @@ pub fn reproduce_tables_with(
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         let result = execute(&s, &dir, rerun.sink(Some(&case)), rerun.rerun_hz, plots)?;
-        if result.summary.outcome != Outcome::Completed {
-            return Err(incomplete(&s, &result.summary.outcome, &dir));
+        let summary = path_summary(&result, "reproduce")?;
+        if summary.outcome != Outcome::Completed {
+            return Err(incomplete(&s, &summary.outcome, &dir));
         }
-        let r = &result.summary.rmse;
+        let r = &summary.rmse;
         Ok([r.x_m * 1e3, r.y_m * 1e3, r.heading_rad * 1e3])
     };
     let paths = |name: &'static str,

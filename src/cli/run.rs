@@ -1,6 +1,8 @@
 //! `agvlab run`: one scenario, its outputs and report, behind the panic boundary.
 
 use super::*;
+use crate::sim::metrics::PathSummary;
+use crate::sim::velocity::VelocitySummary;
 
 /// The arguments of `agvlab run`.
 #[derive(Debug, clap::Args)]
@@ -59,13 +61,6 @@ pub(super) fn command(a: &RunArgs) -> Result<String, CliError> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&scenario.world.world.name));
     guarded(&scenario, &dir, || {
-        if scenario.run.controller == ControllerChoice::Flatness {
-            let report = run_velocity(&scenario, &dir, &a.rerun)?;
-            if a.plots {
-                telemetry::plots::plot_run(&dir)?;
-            }
-            return Ok(report);
-        }
         run_one_with(&scenario, &dir, &a.rerun, a.plots)
     })
 }
@@ -178,63 +173,45 @@ pub(super) fn recording_name(scenario: &Scenario, dir: &Path) -> String {
     )
 }
 
-/// Runs a velocity scenario (flatness + DFKF), writes its outputs into `dir` (and to
-/// the rerun `sink`, poses at `poses_hz`), and returns the report.
+/// [`run_one`] with rerun sinks and figures.
 ///
 /// # Errors
-/// [`CliError`]; an incomplete run is [`CliError::Incomplete`] after its files are
-/// written.
-pub fn run_velocity(
+/// As [`run_one`], and [`CliError::Telemetry`].
+pub fn run_one_with(
     scenario: &Scenario,
     dir: &Path,
     rerun: &RerunArgs,
+    plots: bool,
 ) -> Result<String, CliError> {
-    let r = match rerun.sink(None) {
-        None => {
-            let r = sim::velocity::run(scenario)?;
-            sim::velocity::write(dir, scenario, &r)?;
-            r
-        }
-        Some(sink) => {
-            let mut recorder = recorder(&sink, scenario, dir, rerun.rerun_hz, rerun.realtime)?;
-            let r = sim::velocity::run_observed(scenario, &mut recorder)?;
-            sim::velocity::write(dir, scenario, &r)?;
-            recorder.finish_velocity(&r)?;
-            r
-        }
-    };
-    let s = &r.summary;
-    if s.outcome != Outcome::Completed {
-        return Err(incomplete(scenario, &s.outcome, dir));
+    let result = execute_paced(
+        scenario,
+        dir,
+        rerun.sink(None),
+        rerun.rerun_hz,
+        plots,
+        rerun.realtime,
+    )?;
+    let outcome = result.summary.outcome();
+    if *outcome != Outcome::Completed {
+        return Err(incomplete(scenario, outcome, dir));
     }
-    let nan = DisturbancePairView::default();
-    let (rms, err) = (
-        s.disturbance_rms.map_or(nan, DisturbancePairView::from),
-        s.disturbance_rmse.map_or(nan, DisturbancePairView::from),
-    );
-    Ok(format!(
-        "{} / {} / flatness + dfkf / compensate {} / plant {} / seed {}\n\
-         RMSE  V_x {:.4} m/s  V_y {:.4} m/s  r {:.5} rad/s\n\
-         disturbance f_a: RMS {:.4}, estimation RMSE {:.4} ({:.1} %)\n\
-         disturbance f_b: RMS {:.1}, estimation RMSE {:.1} ({:.1} %)\n\
-         outputs in {} ({:.2} s wall)\n",
-        s.world,
-        s.vehicle,
-        if s.compensate { "on" } else { "off" },
-        s.plant,
-        s.seed,
-        s.rmse.vx_mps,
-        s.rmse.vy_mps,
-        s.rmse.yaw_rate_radps,
-        rms.f_a,
-        err.f_a,
-        100.0 * err.f_a / rms.f_a,
-        rms.f_b,
-        err.f_b,
-        100.0 * err.f_b / rms.f_b,
-        dir.display(),
-        r.wall_s
-    ))
+    Ok(match &result.summary {
+        sim::Summary::Path(s) => path_report(s, &result, dir),
+        sim::Summary::Velocity(s) => velocity_report(s, &result, dir),
+    })
+}
+
+/// The summary of a run a command needs to be a path run (compare, the tables, the
+/// convergence study).
+pub(super) fn path_summary<'r>(
+    r: &'r sim::RunResult,
+    command: &str,
+) -> Result<&'r PathSummary, CliError> {
+    r.summary.path().ok_or_else(|| {
+        CliError::Scenario(ScenarioError::Unavailable(format!(
+            "{command} runs path worlds (the flatness controller's velocity loop has its own report: agvlab run)"
+        )))
+    })
 }
 
 /// The disturbance figures for printing (NaN when the run was too short to have them).
@@ -262,28 +239,8 @@ impl From<sim::velocity::DisturbancePair> for DisturbancePairView {
     }
 }
 
-/// [`run_one`] with rerun sinks and figures.
-///
-/// # Errors
-/// As [`run_one`], and [`CliError::Telemetry`].
-pub fn run_one_with(
-    scenario: &Scenario,
-    dir: &Path,
-    rerun: &RerunArgs,
-    plots: bool,
-) -> Result<String, CliError> {
-    let result = execute_paced(
-        scenario,
-        dir,
-        rerun.sink(None),
-        rerun.rerun_hz,
-        plots,
-        rerun.realtime,
-    )?;
-    let s = &result.summary;
-    if s.outcome != Outcome::Completed {
-        return Err(incomplete(scenario, &s.outcome, dir));
-    }
+/// What `agvlab run` prints of a completed path run.
+fn path_report(s: &PathSummary, result: &sim::RunResult, dir: &Path) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -327,7 +284,39 @@ pub fn run_one_with(
         dir.display(),
         result.timing.wall_s
     );
-    Ok(out)
+    out
+}
+
+/// What `agvlab run` prints of a completed velocity run (flatness + DFKF).
+fn velocity_report(s: &VelocitySummary, result: &sim::RunResult, dir: &Path) -> String {
+    let nan = DisturbancePairView::default();
+    let (rms, err) = (
+        s.disturbance_rms.map_or(nan, DisturbancePairView::from),
+        s.disturbance_rmse.map_or(nan, DisturbancePairView::from),
+    );
+    format!(
+        "{} / {} / flatness + dfkf / compensate {} / plant {} / seed {}\n\
+         RMSE  V_x {:.4} m/s  V_y {:.4} m/s  r {:.5} rad/s\n\
+         disturbance f_a: RMS {:.4}, estimation RMSE {:.4} ({:.1} %)\n\
+         disturbance f_b: RMS {:.1}, estimation RMSE {:.1} ({:.1} %)\n\
+         outputs in {} ({:.2} s wall)\n",
+        s.world,
+        s.vehicle,
+        if s.compensate { "on" } else { "off" },
+        s.plant,
+        s.seed,
+        s.rmse.vx_mps,
+        s.rmse.vy_mps,
+        s.rmse.yaw_rate_radps,
+        rms.f_a,
+        err.f_a,
+        100.0 * err.f_a / rms.f_a,
+        rms.f_b,
+        err.f_b,
+        100.0 * err.f_b / rms.f_b,
+        dir.display(),
+        result.timing.wall_s
+    )
 }
 
 /// One line naming a scenario: world, files, choices and seed.

@@ -53,9 +53,9 @@ pub struct HinfBound {
     pub holds: bool,
 }
 
-/// `summary.json` (deterministic: no wall-clock figures).
+/// `summary.json` of a path run (deterministic: no wall-clock figures).
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Summary {
+pub struct PathSummary {
     /// Vehicle name (`[vehicle] name`).
     pub vehicle: String,
     /// Vehicle kind.
@@ -383,7 +383,7 @@ impl Metrics {
         estimator: &dyn crate::estimate::Estimator,
         state_names: &[String],
         input_names: &[String],
-    ) -> Summary {
+    ) -> PathSummary {
         let stats: RiccatiStats = controller.riccati_stats().unwrap_or_default();
         let theta_violations = estimator
             .counters()
@@ -413,7 +413,7 @@ impl Metrics {
             rhs,
             holds: lhs <= rhs,
         });
-        Summary {
+        PathSummary {
             vehicle: s.vehicle.vehicle.name.clone(),
             vehicle_kind: s.vehicle.vehicle.kind.as_str().to_owned(),
             world: s.world.world.name.clone(),

@@ -26,10 +26,10 @@
 //! | `measurements` | the readings due at a step, handed to the estimator |
 //! | `record` | what recorders see of a step; the solve statistics |
 //! | [`judge`], [`metrics`], [`cross_track`], `series`, [`observer`] | the recorders: failure checks, the summary's accumulators, the cross-track distance, the rows, telemetry |
-//! | [`outcome`], [`result`] | how a run ended; what it produced |
+//! | [`outcome`], [`result`] | how a run ended; what it produced, in either mode (one [`RunResult`]) |
 //! | [`scenario`] | a scenario's files and choices, and the design model, reference and plant coordinates they give ([`scenario::Setup`]) |
 //! | [`stepper`] | the loop stepped from outside (Gymnasium, agents) |
-//! | [`velocity`] | the §8.5 velocity loop's metrics and outputs |
+//! | [`velocity`] | the §8.5 velocity loop's metrics and series |
 //! | [`output`] | the run directory's files, written atomically |
 //! | [`guard`] | the panic boundary: a bug ends a run as `internal_error` |
 //! | [`registry`] | controllers registered by name (`lib:NAME`) |
@@ -56,20 +56,22 @@ pub use blocks::Blocks;
 pub use judge::NEES_LIMIT;
 pub use observer::{NoObserver, Observer};
 pub use outcome::Outcome;
-pub use result::{Row, RunResult};
+pub use result::{Columns, Row, RunResult, Summary};
 pub use series::{StreamedSeries, tmp_path as series_tmp_path};
 pub use stepper::{External, StepState, Stepper};
 
 use closed_loop::{Loop, drive};
-use result::{Trace, finish_path};
+use result::{Trace, finish};
 use scenario::{Scenario, ScenarioError, Setup};
 use series::Rows;
 
-/// Runs a scenario.
+/// Runs a scenario, in the loop its controller runs in ([`Setup::of`]: the path loop,
+/// or the §8.5 velocity loop for flatness control).
 ///
 /// # Errors
 /// [`ScenarioError::Unavailable`] when the vehicle's tuning does not fit its design
-/// model (validated files never do this).
+/// model, or flatness control is asked of a vehicle or reference it is not defined
+/// for (validated files never do the first).
 pub fn run(scenario: &Scenario) -> Result<RunResult, ScenarioError> {
     run_observed(scenario, &mut NoObserver)
 }
@@ -82,16 +84,17 @@ pub fn run_observed(
     scenario: &Scenario,
     observer: &mut dyn Observer,
 ) -> Result<RunResult, ScenarioError> {
-    let setup = Setup::new(scenario);
+    let setup = Setup::of(scenario)?;
     let blocks = Blocks::of(scenario, &setup)?;
     let trace = run_loop(scenario, setup, blocks, None, observer);
-    Ok(finish_path(scenario, trace))
+    Ok(finish(scenario, trace))
 }
 
 /// [`run`] with the series streamed to a temporary file in `dir` (created if missing)
 /// as the loop runs, rather than held: memory does not grow with the run's duration.
 /// [`output::write_run`] into the same `dir` gives it its name; the bytes are those of
-/// [`run`]'s `series.csv`.
+/// [`run`]'s `series.csv`. (A velocity run holds its rows: its disturbance columns
+/// are measured from the whole run once it ended.)
 ///
 /// # Errors
 /// As [`run`]. A directory or file that cannot be written is reported by
@@ -100,40 +103,54 @@ pub fn run_streamed(
     scenario: &Scenario,
     dir: &std::path::Path,
 ) -> Result<RunResult, ScenarioError> {
-    let setup = Setup::new(scenario);
+    let setup = Setup::of(scenario)?;
     let blocks = Blocks::of(scenario, &setup)?;
+    let streams = setup.mode() == scenario::Mode::Path;
     let mut l = Loop::new(scenario, setup, blocks, None);
-    l.rows = Rows::Streamed(Box::new(series::Stream::create(dir)));
-    Ok(finish_path(scenario, drive(l, &mut NoObserver)))
+    if streams {
+        l.rows = Rows::Streamed(Box::new(series::Stream::create(dir)));
+    }
+    Ok(finish(scenario, drive(l, &mut NoObserver)))
 }
 
 /// Runs a scenario with your own controller and estimator (see [`Blocks`]): the plant,
 /// sensors, actuators, reference, metrics and outputs are the scenario's, as for
-/// `agvlab run`.
-#[must_use]
-pub fn run_blocks(scenario: &Scenario, blocks: Blocks, observer: &mut dyn Observer) -> RunResult {
-    let setup = Setup::new(scenario);
+/// `agvlab run`. The loop is the scenario's ([`Setup::of`]); in the velocity loop
+/// the design state is `[V_x, V_y, r]`, the input `[T, δ]`, the reference the flat
+/// setpoints' (with `u_d = 0`), and the estimator's diagnostics `f_a_est`, `f_b_est`
+/// are the `f̂` columns (NaN without them).
+///
+/// # Errors
+/// As [`run`].
+pub fn run_blocks(
+    scenario: &Scenario,
+    blocks: Blocks,
+    observer: &mut dyn Observer,
+) -> Result<RunResult, ScenarioError> {
+    let setup = Setup::of(scenario)?;
     let trace = run_loop(scenario, setup, blocks, None, observer);
-    finish_path(scenario, trace)
+    Ok(finish(scenario, trace))
 }
 
 /// [`run_blocks`] on your own truth plant: any [`crate::plant::Plant`] (another
 /// simulator, a hardware-in-the-loop bridge, a variant of a shipped one). It must start
-/// at [`Setup::x0_truth`] of `Setup::new(scenario)` in plant coordinates (car and 4WS:
+/// at [`Setup::x0_truth`] of `Setup::of(scenario)` in plant coordinates (car and 4WS:
 /// `[X, Y, V_x, V_y, ψ, r]`; truck: the raw model's `[x_t, y_t, θ, x_i, y_i, ψ]`) and
 /// is stepped at the world's physics rate with the applied input held over each
 /// control period; the sensors read its `truth()`, the model–plant gap uses its
 /// `derivative`, and `summary.json` names it.
-#[must_use]
+///
+/// # Errors
+/// As [`run`].
 pub fn run_on_plant(
     scenario: &Scenario,
     blocks: Blocks,
     plant: Box<dyn crate::plant::Plant>,
     observer: &mut dyn Observer,
-) -> RunResult {
-    let setup = Setup::new(scenario);
+) -> Result<RunResult, ScenarioError> {
+    let setup = Setup::of(scenario)?;
     let trace = run_loop(scenario, setup, blocks, Some(plant), observer);
-    finish_path(scenario, trace)
+    Ok(finish(scenario, trace))
 }
 
 /// The loop of every mode, built and run to its end: what differs (the design model,

@@ -5,7 +5,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use super::RunResult;
+use super::result::{Columns, RunResult};
 use super::scenario::Scenario;
 
 /// Why outputs could not be written.
@@ -74,20 +74,53 @@ fn num(v: f64) -> String {
     }
 }
 
-/// The series as CSV: `t_s`, then `truth_*`, `ref_*`, `est_*` per design state, `u_*`
-/// per input, then the controller's diagnostics (H∞: `lyapunov_v`, `riccati_residual`).
-/// Numbers use Rust's shortest round-trip formatting, so equal runs give equal bytes.
+/// The series as CSV, as [`RunResult::columns`] gives it: for a path run `t_s`, then
+/// `truth_*`, `ref_*`, `est_*` per design state, `u_*` per input, then the blocks'
+/// diagnostics (H∞: `lyapunov_v`, `riccati_residual`); for a velocity run the
+/// columns of [`super::velocity`]. Numbers use Rust's shortest round-trip digits, so
+/// equal runs give equal bytes.
 #[must_use]
 pub fn series_csv(result: &RunResult) -> String {
-    let mut out = series_header(
-        &result.state_names,
-        &result.input_names,
-        &result.diagnostic_names,
-    );
-    for r in &result.rows {
-        push_series_line(&mut out, r);
+    let c = result.columns();
+    let number: fn(f64) -> String = match result.summary {
+        super::Summary::Path(_) => num,
+        super::Summary::Velocity(_) => super::velocity::number,
+    };
+    let mut out = c.names.join(",");
+    out.push('\n');
+    for row in c.data.chunks(c.names.len().max(1)).take(c.rows) {
+        for (i, v) in row.iter().enumerate() {
+            if i > 0 {
+                out.push(',');
+            }
+            out.push_str(&number(*v));
+        }
+        out.push('\n');
     }
     out
+}
+
+/// The columns of a path run's held rows ([`push_series_line`]'s order).
+pub(crate) fn path_columns(result: &RunResult) -> Columns {
+    let mut names = vec!["t_s".to_owned()];
+    for prefix in ["truth", "ref", "est"] {
+        names.extend(result.state_names.iter().map(|n| format!("{prefix}_{n}")));
+    }
+    names.extend(result.input_names.iter().map(|n| format!("u_{n}")));
+    names.extend(result.diagnostic_names.iter().cloned());
+    let mut data = Vec::with_capacity(result.rows.len() * names.len());
+    for r in &result.rows {
+        data.push(r.t_s);
+        for v in [&r.truth, &r.reference, &r.estimate, &r.input] {
+            data.extend(v.iter());
+        }
+        data.extend(&r.diagnostics);
+    }
+    Columns {
+        names,
+        data,
+        rows: result.rows.len(),
+    }
 }
 
 /// The header line of [`series_csv`], with its newline.
@@ -129,11 +162,44 @@ pub fn push_series_line(out: &mut String, r: &super::Row) {
     out.push('\n');
 }
 
-/// Writes all outputs of a run into `dir` (created if missing).
+/// Which of a run's files [`write_run_with`] writes beside `summary.json`,
+/// `scenario.resolved.toml` and `internal_error.txt` (when there is one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Files {
+    /// `series.csv`.
+    pub series: bool,
+    /// `timing.json`.
+    pub timing: bool,
+}
+
+impl Files {
+    /// Every file of a run directory (`agvlab run`'s).
+    pub const ALL: Self = Self {
+        series: true,
+        timing: true,
+    };
+}
+
+/// Writes all outputs of a run into `dir` (created if missing), in either mode.
 ///
 /// # Errors
 /// [`OutputError`].
 pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult) -> Result<(), OutputError> {
+    write_run_with(dir, scenario, result, Files::ALL)
+}
+
+/// [`write_run`] of the chosen `files` (a sweep's case keeps its series only when
+/// asked, and its wall time in `case.json`). `summary.json` is written last, so a run
+/// directory with one is complete.
+///
+/// # Errors
+/// [`OutputError`].
+pub fn write_run_with(
+    dir: &Path,
+    scenario: &Scenario,
+    result: &RunResult,
+    files: Files,
+) -> Result<(), OutputError> {
     std::fs::create_dir_all(dir).map_err(|source| OutputError::Io {
         path: dir.to_owned(),
         source,
@@ -145,18 +211,15 @@ pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult) -> Result<
         "summary.json",
         serde_json::to_string_pretty(&result.summary).map_err(|e| e.to_string()),
     )?;
-    let timing = ser(
-        "timing.json",
-        serde_json::to_string_pretty(&result.timing).map_err(|e| e.to_string()),
-    )?;
     let resolved = ser(
         "scenario.resolved.toml",
         toml::to_string(scenario).map_err(|e| e.to_string()),
     )?;
     write_atomic(dir, "scenario.resolved.toml", resolved.as_bytes())?;
     match &result.streamed {
-        // Streamed by the loop into its temporary file: now it takes its name.
-        Some(series) => {
+        // Streamed by the loop into its temporary file: now it takes its name (or
+        // goes, when the series is not kept).
+        Some(series) if files.series => {
             let path = dir.join("series.csv");
             if let Some(e) = &series.error {
                 return Err(OutputError::Io {
@@ -169,9 +232,21 @@ pub fn write_run(dir: &Path, scenario: &Scenario, result: &RunResult) -> Result<
                 source,
             })?;
         }
-        None => write_atomic(dir, "series.csv", series_csv(result).as_bytes())?,
+        Some(series) => {
+            let _ = std::fs::remove_file(&series.tmp);
+        }
+        None if files.series => {
+            write_atomic(dir, "series.csv", series_csv(result).as_bytes())?;
+        }
+        None => {}
     }
-    write_atomic(dir, "timing.json", (timing + "\n").as_bytes())?;
+    if files.timing {
+        let timing = ser(
+            "timing.json",
+            serde_json::to_string_pretty(&result.timing).map_err(|e| e.to_string()),
+        )?;
+        write_atomic(dir, "timing.json", (timing + "\n").as_bytes())?;
+    }
     if let Some(c) = &result.internal_error {
         write_atomic(dir, "internal_error.txt", c.report().as_bytes())?;
     }

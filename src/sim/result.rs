@@ -1,16 +1,19 @@
-//! What a run produces: its rows ([`Row`]), the loop's trace before a mode's summary,
-//! and the path loop's result ([`RunResult`]).
+//! What a run produces, in either mode: its rows ([`Row`]), its summary ([`Summary`]:
+//! what the path loop or the §8.5 velocity loop measures), its series as columns
+//! ([`Columns`]), all in one [`RunResult`]; and the loop's trace before the summary.
 
 use std::time::Instant;
 
 use nalgebra::DVector;
+use serde::Serialize;
 
 use super::blocks::Blocks;
 use super::guard;
-use super::metrics::{Metrics, Summary, Timing};
+use super::metrics::{Metrics, PathSummary, Timing};
 use super::outcome::Outcome;
-use super::scenario::{Scenario, Setup};
+use super::scenario::{Mode, Scenario, Setup};
 use super::series::StreamedSeries;
+use super::velocity::VelocitySummary;
 use crate::model::DynamicModel;
 
 /// One row of the time series (control rate).
@@ -35,7 +38,87 @@ pub struct Row {
     pub hinf_rhs: f64,
 }
 
-/// Everything a run produced.
+/// `summary.json`: what the run's mode measures (written as the variant's fields alone).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum Summary {
+    /// A path run: Tables 8.1–8.4's errors, the H∞ inequality, Riccati and estimation
+    /// figures, the cross-track distance.
+    Path(Box<PathSummary>),
+    /// A velocity run (§8.5): the velocity errors and the lumped disturbances against
+    /// the observer's estimates.
+    Velocity(Box<VelocitySummary>),
+}
+
+impl Summary {
+    /// How the run ended.
+    #[must_use]
+    pub fn outcome(&self) -> &Outcome {
+        match self {
+            Self::Path(s) => &s.outcome,
+            Self::Velocity(s) => &s.outcome,
+        }
+    }
+
+    /// Simulated time reached, s.
+    #[must_use]
+    pub fn sim_s(&self) -> f64 {
+        match self {
+            Self::Path(s) => s.sim_s,
+            Self::Velocity(s) => s.sim_s,
+        }
+    }
+
+    /// The legal values that make the run less than it seems.
+    #[must_use]
+    pub fn warnings(&self) -> &[String] {
+        match self {
+            Self::Path(s) => &s.warnings,
+            Self::Velocity(s) => &s.warnings,
+        }
+    }
+
+    /// The path run's summary (`None` for a velocity run).
+    #[must_use]
+    pub fn path(&self) -> Option<&PathSummary> {
+        match self {
+            Self::Path(s) => Some(s),
+            Self::Velocity(_) => None,
+        }
+    }
+
+    /// The velocity run's summary (`None` for a path run).
+    #[must_use]
+    pub fn velocity(&self) -> Option<&VelocitySummary> {
+        match self {
+            Self::Velocity(s) => Some(s),
+            Self::Path(_) => None,
+        }
+    }
+}
+
+/// The series as named columns, row-major: what `series.csv` holds, as numbers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Columns {
+    /// Column names (`t_s`, `truth_*`, …), as the file's header.
+    pub names: Vec<String>,
+    /// The values, row after row (`rows × names.len()`).
+    pub data: Vec<f64>,
+    /// Rows.
+    pub rows: usize,
+}
+
+impl Columns {
+    /// The column named `name`, if there is one.
+    #[must_use]
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let c = self.names.iter().position(|n| n == name)?;
+        let w = self.names.len();
+        Some((0..self.rows).map(|r| self.data[r * w + c]).collect())
+    }
+}
+
+/// Everything a run produced, in either mode.
 #[derive(Debug, Clone)]
 pub struct RunResult {
     /// The deterministic summary (`summary.json`).
@@ -60,10 +143,33 @@ pub struct RunResult {
     pub solve_times_s: Vec<f64>,
     /// The caught panic of an `internal_error` outcome (`internal_error.txt`).
     pub internal_error: Option<guard::Caught>,
+    /// The true lumped disturbances `[f_a, f_b]` of a velocity run, one per row (NaN at
+    /// the ends), measured from the plant after the run; empty for a path run.
+    pub disturbance_truth: Vec<[f64; 2]>,
+}
+
+impl RunResult {
+    /// The series as columns (the rows held: a streamed run holds only its last, and
+    /// its series is the file).
+    #[must_use]
+    pub fn columns(&self) -> Columns {
+        match &self.summary {
+            Summary::Path(_) => super::output::path_columns(self),
+            Summary::Velocity(_) => super::velocity::columns(self),
+        }
+    }
+}
+
+/// The loop's trace made into a run's result, by the mode the loop ran in.
+pub(crate) fn finish(scenario: &Scenario, trace: Trace) -> RunResult {
+    match trace.setup.mode() {
+        Mode::Path => finish_path(scenario, trace),
+        Mode::Velocity => super::velocity::finish(scenario, trace),
+    }
 }
 
 /// What the loop produced, before a mode's summary (the path loop's
-/// [`finish_path`], the velocity loop's [`velocity`] metrics).
+/// [`finish_path`], the velocity loop's [`super::velocity`] metrics).
 pub(crate) struct Trace {
     /// The rows (when streamed, the last).
     pub(crate) rows: Vec<Row>,
@@ -95,7 +201,7 @@ pub(crate) struct Trace {
 
 /// The path loop's results from its trace: the summary (Tables 8.1–8.4 metrics, the
 /// H∞ inequality, Riccati statistics, estimation RMSE, cross-track) and timing.
-pub(crate) fn finish_path(scenario: &Scenario, trace: Trace) -> RunResult {
+fn finish_path(scenario: &Scenario, trace: Trace) -> RunResult {
     let setup = &trace.setup;
     let design = setup.design;
     let names = |v: &[&str]| v.iter().map(|s| (*s).to_owned()).collect::<Vec<_>>();
@@ -116,7 +222,7 @@ pub(crate) fn finish_path(scenario: &Scenario, trace: Trace) -> RunResult {
     summary.cross_track_rmse_m = trace.cross_track;
     let timing = Timing::new(trace.wall.elapsed().as_secs_f64(), &trace.solve_times);
     RunResult {
-        summary,
+        summary: Summary::Path(Box::new(summary)),
         timing,
         state_names,
         input_names,
@@ -126,5 +232,6 @@ pub(crate) fn finish_path(scenario: &Scenario, trace: Trace) -> RunResult {
         streamed: trace.streamed,
         solve_times_s: trace.solve_times,
         internal_error: trace.internal_error,
+        disturbance_truth: Vec::new(),
     }
 }

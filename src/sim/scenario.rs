@@ -448,6 +448,16 @@ pub struct Overrides {
     pub vehicle: Vec<Override>,
 }
 
+/// Which loop a scenario runs: the path loop (every controller but flatness) or the
+/// §8.5 velocity loop (flatness control of `[V_x, V_y, r]`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Pose tracking of the world's reference path.
+    Path,
+    /// Velocity tracking of the flat setpoints.
+    Velocity,
+}
+
 /// The models and initial conditions built from a scenario.
 #[derive(Debug, Clone)]
 pub struct Setup {
@@ -467,7 +477,30 @@ pub struct Setup {
 }
 
 impl Setup {
-    /// Builds models, reference and initial states.
+    /// The setup of the loop the scenario's controller runs in: [`Setup::velocity`]
+    /// for flatness control, [`Setup::new`] for every other.
+    ///
+    /// # Errors
+    /// As [`Setup::velocity`].
+    pub fn of(s: &Scenario) -> Result<Self, ScenarioError> {
+        if s.run.controller == ControllerChoice::Flatness {
+            Self::velocity(s)
+        } else {
+            Ok(Self::new(s))
+        }
+    }
+
+    /// Which loop this setup is for.
+    #[must_use]
+    pub fn mode(&self) -> Mode {
+        if self.flat_reference.is_some() {
+            Mode::Velocity
+        } else {
+            Mode::Path
+        }
+    }
+
+    /// The path loop's models, reference and initial states.
     #[must_use]
     pub fn new(s: &Scenario) -> Self {
         let w = &s.world;

@@ -14,7 +14,7 @@ use super::blocks::Blocks;
 use super::closed_loop::Loop;
 use super::observer::NoObserver;
 use super::outcome::Outcome;
-use super::result::{RunResult, finish_path};
+use super::result::{RunResult, finish};
 use super::scenario::{Scenario, ScenarioError, Setup};
 use crate::control::{Command, ControlContext, Controller, InputLimits};
 use crate::model::DynamicModel;
@@ -159,6 +159,6 @@ impl Stepper {
     #[must_use]
     pub fn finish(self) -> RunResult {
         let trace = self.l.finish(Ok(()), self.wall);
-        finish_path(&self.scenario, trace)
+        finish(&self.scenario, trace)
     }
 }

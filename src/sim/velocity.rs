@@ -1,8 +1,10 @@
 //! The velocity loop of chapter §8.5: flatness-based control of `V_x, V_y, r` with the
 //! derivative-free Kalman filter as disturbance observer, on the truth plant — the
-//! same loop as every run ([`super::run_blocks`]'s), on [`Setup::velocity`] with the
-//! blocks [`crate::control::flatness::SetpointController`] and
-//! [`crate::estimate::dfkf::DfkfEstimator`], and its own metrics and outputs.
+//! same loop and entry points as every run ([`super::run`], [`super::run_blocks`]),
+//! on [`Setup::velocity`](super::scenario::Setup::velocity) with the blocks
+//! [`crate::control::flatness::SetpointController`] and
+//! [`crate::estimate::dfkf::DfkfEstimator`]; this file holds what the mode measures
+//! ([`VelocitySummary`]) and its series' columns.
 //!
 //! At each control instant: the `velocity` and `yaw_rate` sensors (the world's) give
 //! `x̂ = [V_x, V_y, r]` (the last reading of each held); the observer corrects with
@@ -13,13 +15,15 @@
 //! the flat outputs' derivatives from the truth by finite differences over the control
 //! period and `v` the applied `Δu + Φ` of the nominal model.
 
-use nalgebra::{DVector, Vector2};
+use nalgebra::Vector2;
 use serde::Serialize;
 
-use super::output::{OutputError, write_atomic};
-use super::scenario::{Scenario, ScenarioError, Setup};
-use super::{Blocks, Outcome};
+use super::Outcome;
+use super::metrics::Timing;
+use super::result::{Columns, RunResult, Summary, Trace};
+use super::scenario::Scenario;
 use crate::estimate::dfkf::DfkfConfig;
+use crate::model::DynamicModel;
 use crate::model::any::AnyModel;
 use crate::model::velocity3::Velocity3Model;
 use crate::spec::world::SensorKind;
@@ -27,24 +31,8 @@ use crate::spec::world::SensorKind;
 /// The first second is the observer's convergence: left out of the disturbance RMSE.
 const SETTLE_S: f64 = 1.0;
 
-/// One control-rate row.
-#[derive(Debug, Clone, PartialEq)]
-pub struct VelocityRow {
-    /// Time, s.
-    pub t_s: f64,
-    /// Truth `[V_x, V_y, r]`.
-    pub truth: [f64; 3],
-    /// Reference `[V_x, V_y, r]`.
-    pub reference: [f64; 3],
-    /// Measured/held `[V_x, V_y, r]` the law used.
-    pub measured: [f64; 3],
-    /// Applied input `[T, δ]`.
-    pub input: [f64; 2],
-    /// True lumped disturbances `[f_a, f_b]` (NaN where not measurable: the ends).
-    pub f_true: [f64; 2],
-    /// Observer estimates `[f̂_a, f̂_b]`.
-    pub f_hat: [f64; 2],
-}
+/// The design state's names in the series.
+const STATES: [&str; 3] = ["vx_mps", "vy_mps", "r_radps"];
 
 /// RMS of `V_x, V_y, r` errors.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -102,19 +90,6 @@ pub struct VelocitySummary {
     pub warnings: Vec<String>,
 }
 
-/// A velocity run's results.
-#[derive(Debug, Clone)]
-pub struct VelocityResult {
-    /// Summary.
-    pub summary: VelocitySummary,
-    /// Rows.
-    pub rows: Vec<VelocityRow>,
-    /// Wall time, s.
-    pub wall_s: f64,
-    /// The caught panic of an `internal_error` outcome (`internal_error.txt`).
-    pub internal_error: Option<super::guard::Caught>,
-}
-
 /// The observer's noise settings from the world's sensors and the design model.
 pub(crate) fn observer_config(scenario: &Scenario, model: &Velocity3Model) -> DfkfConfig {
     let p = &model.params;
@@ -150,57 +125,12 @@ fn rms(v: impl Iterator<Item = f64>) -> f64 {
     acc.rms()
 }
 
-/// Runs a velocity scenario (`--controller flatness --estimator dfkf`).
-///
-/// # Errors
-/// [`ScenarioError::Unavailable`] for a vehicle other than the car or a reference the
-/// flat map cannot invert.
-pub fn run(scenario: &Scenario) -> Result<VelocityResult, ScenarioError> {
-    run_observed(scenario, &mut super::NoObserver)
-}
-
-/// [`run`] with `observer` watching every control step (telemetry).
-///
-/// # Errors
-/// As [`run`].
-pub fn run_observed(
-    scenario: &Scenario,
-    observer: &mut dyn super::Observer,
-) -> Result<VelocityResult, ScenarioError> {
-    let setup = Setup::velocity(scenario)?;
-    let blocks = Blocks::of(scenario, &setup)?;
-    Ok(finish(
-        scenario,
-        super::run_loop(scenario, setup, blocks, None, observer),
-    ))
-}
-
-/// The velocity loop ([`Setup::velocity`]) with your own controller and estimator:
-/// the design state is `[V_x, V_y, r]`, the input `[T, δ]`, the reference the flat
-/// setpoints' state reference (with `u_d = 0`), and the measurements the world's
-/// sensors (their models on the car's 6-state). The `f̂` columns are the estimator's
-/// diagnostics `f_a_est`, `f_b_est` (NaN without them).
-///
-/// # Errors
-/// As [`run`].
-pub fn run_blocks(
-    scenario: &Scenario,
-    blocks: Blocks,
-    observer: &mut dyn super::Observer,
-) -> Result<VelocityResult, ScenarioError> {
-    let setup = Setup::velocity(scenario)?;
-    Ok(finish(
-        scenario,
-        super::run_loop(scenario, setup, blocks, None, observer),
-    ))
-}
-
 /// The §8.5 metrics of a velocity run from the loop's trace: the velocity RMSE, and
 /// the true lumped disturbances measured from the plant — `f_a(k) = (y₁(k+1) −
 /// y₁(k))/dt − v₁(k)`, `f_b(k) = (y₂(k+1) − 2y₂(k) + y₂(k−1))/dt² − (v₂(k−1) +
 /// v₂(k))/2`, with `v` the virtual input `Δ u + Φ` of the applied input on the nominal
 /// model at the estimate — against the observer's estimates.
-fn finish(scenario: &Scenario, trace: super::result::Trace) -> VelocityResult {
+pub(crate) fn finish(scenario: &Scenario, trace: Trace) -> RunResult {
     let dt = 1.0 / scenario.world.rates.control_hz;
     let AnyModel::Velocity3(model) = trace.setup.design else {
         unreachable!("Setup::velocity has the 3-DOF model")
@@ -209,26 +139,18 @@ fn finish(scenario: &Scenario, trace: super::result::Trace) -> VelocityResult {
     let lfm = p.lf_m * p.mass_kg;
     let column = |name: &str| trace.diagnostic_names.iter().position(|n| n == name);
     let (fa_col, fb_col) = (column("f_a_est"), column("f_b_est"));
-    let three = |v: &DVector<f64>| [v[0], v[1], v[2]];
-    let mut rows: Vec<VelocityRow> = trace
-        .rows
+    let rows = &trace.rows;
+    let f_hat: Vec<[f64; 2]> = rows
         .iter()
         .map(|r| {
             let diag = |c: Option<usize>| c.and_then(|i| r.diagnostics.get(i).copied());
-            VelocityRow {
-                t_s: r.t_s,
-                truth: three(&r.truth),
-                reference: three(&r.reference),
-                measured: three(&r.estimate),
-                input: [r.input[0], r.input[1]],
-                f_true: [f64::NAN; 2],
-                f_hat: [
-                    diag(fa_col).unwrap_or(f64::NAN),
-                    diag(fb_col).unwrap_or(f64::NAN),
-                ],
-            }
+            [
+                diag(fa_col).unwrap_or(f64::NAN),
+                diag(fb_col).unwrap_or(f64::NAN),
+            ]
         })
         .collect();
+    let mut f_true = vec![[f64::NAN; 2]; rows.len()];
     // What the applied (limited) input does on the nominal model at the estimate.
     let v_applied: Vec<[f64; 2]> = trace
         .rows
@@ -250,32 +172,39 @@ fn finish(scenario: &Scenario, trace: super::result::Trace) -> VelocityResult {
         let fa = (y[k + 1].0 - y[k].0) / dt - v_applied[k][0];
         let fb = (y[k + 1].1 - 2.0 * y[k].1 + y[k - 1].1) / (dt * dt)
             - 0.5 * (v_applied[k - 1][1] + v_applied[k][1]);
-        rows[k].f_true = [fa, fb];
+        f_true[k] = [fa, fb];
     }
     // The disturbance errors after the observer settles (all rows if the run was
     // shorter).
     let settle = if rows
         .iter()
-        .any(|r| r.t_s >= SETTLE_S && r.f_true[0].is_finite())
+        .zip(&f_true)
+        .any(|(r, f)| r.t_s >= SETTLE_S && f[0].is_finite())
     {
         SETTLE_S
     } else {
         0.0
     };
-    let after = |r: &&VelocityRow| r.t_s >= settle;
+    // (time, f, f̂) of each row after the observer settled.
+    let settled: Vec<(f64, [f64; 2], [f64; 2])> = rows
+        .iter()
+        .zip(f_true.iter().zip(&f_hat))
+        .map(|(r, (f, fh))| (r.t_s, *f, *fh))
+        .filter(|(t, _, _)| *t >= settle)
+        .collect();
     let rmse = VelocityErrors {
         vx_mps: rms(rows.iter().map(|r| r.truth[0] - r.reference[0])),
         vy_mps: rms(rows.iter().map(|r| r.truth[1] - r.reference[1])),
         yaw_rate_radps: rms(rows.iter().map(|r| r.truth[2] - r.reference[2])),
     };
-    let has_truth = rows.iter().any(|r| r.f_true[0].is_finite());
+    let has_truth = f_true.iter().any(|f| f[0].is_finite());
     let disturbance_rmse = has_truth.then(|| DisturbancePair {
-        f_a: rms(rows.iter().filter(after).map(|r| r.f_hat[0] - r.f_true[0])),
-        f_b: rms(rows.iter().filter(after).map(|r| r.f_hat[1] - r.f_true[1])),
+        f_a: rms(settled.iter().map(|(_, f, fh)| fh[0] - f[0])),
+        f_b: rms(settled.iter().map(|(_, f, fh)| fh[1] - f[1])),
     });
     let disturbance_rms = has_truth.then(|| DisturbancePair {
-        f_a: rms(rows.iter().filter(after).map(|r| r.f_true[0])),
-        f_b: rms(rows.iter().filter(after).map(|r| r.f_true[1])),
+        f_a: rms(settled.iter().map(|(_, f, _)| f[0])),
+        f_b: rms(settled.iter().map(|(_, f, _)| f[1])),
     });
     let summary = VelocitySummary {
         vehicle: scenario.vehicle.vehicle.name.clone(),
@@ -296,62 +225,71 @@ fn finish(scenario: &Scenario, trace: super::result::Trace) -> VelocityResult {
         saturated_steps: trace.saturated_steps,
         warnings: scenario.warnings(),
     };
-    VelocityResult {
-        summary,
-        rows,
-        wall_s: trace.wall.elapsed().as_secs_f64(),
+    let names = |v: &[&str]| v.iter().map(|s| (*s).to_owned()).collect::<Vec<_>>();
+    let design = trace.setup.design;
+    RunResult {
+        summary: Summary::Velocity(Box::new(summary)),
+        timing: Timing::new(trace.wall.elapsed().as_secs_f64(), &trace.solve_times),
+        state_names: names(design.state_names()),
+        input_names: names(design.input_names()),
+        diagnostic_names: trace.diagnostic_names,
+        angle_states: design.angle_states().to_vec(),
+        rows: trace.rows,
+        streamed: None,
+        solve_times_s: trace.solve_times,
         internal_error: trace.internal_error,
+        disturbance_truth: f_true,
     }
 }
 
-/// `series.csv` of a velocity run (same column scheme as the other runs, plus the
-/// disturbances).
-#[must_use]
-pub fn series_csv(result: &VelocityResult) -> String {
-    use std::fmt::Write as _;
-    let names = ["vx_mps", "vy_mps", "r_radps"];
-    let mut out = String::from("t_s");
+/// The series of a velocity run: `t_s`, `truth_*`, `ref_*`, `est_*` of `[V_x, V_y, r]`
+/// (the estimate is what the law used), the inputs, then each lumped disturbance
+/// against its estimate (`f_a_true, f_a_est, f_b_true, f_b_est`).
+pub(crate) fn columns(result: &RunResult) -> Columns {
+    let mut names = vec!["t_s".to_owned()];
     for prefix in ["truth", "ref", "est"] {
-        for n in names {
-            let _ = write!(out, ",{prefix}_{n}");
+        names.extend(STATES.iter().map(|n| format!("{prefix}_{n}")));
+    }
+    names.extend(
+        [
+            "u_torque_nm",
+            "u_steer_rad",
+            "f_a_true",
+            "f_a_est",
+            "f_b_true",
+            "f_b_est",
+        ]
+        .map(str::to_owned),
+    );
+    let column = |name: &str| result.diagnostic_names.iter().position(|n| n == name);
+    let (fa_col, fb_col) = (column("f_a_est"), column("f_b_est"));
+    let mut data = Vec::with_capacity(result.rows.len() * names.len());
+    for (k, r) in result.rows.iter().enumerate() {
+        let diag = |c: Option<usize>| {
+            c.and_then(|i| r.diagnostics.get(i).copied())
+                .unwrap_or(f64::NAN)
+        };
+        let f = result
+            .disturbance_truth
+            .get(k)
+            .copied()
+            .unwrap_or([f64::NAN; 2]);
+        data.push(r.t_s);
+        for v in [&r.truth, &r.reference, &r.estimate] {
+            data.extend(v.iter().take(3));
         }
+        data.extend(r.input.iter().take(2));
+        data.extend([f[0], diag(fa_col), f[1], diag(fb_col)]);
     }
-    out.push_str(",u_torque_nm,u_steer_rad,f_a_true,f_a_est,f_b_true,f_b_est\n");
-    for r in &result.rows {
-        let vals = [r.t_s]
-            .into_iter()
-            .chain(r.truth)
-            .chain(r.reference)
-            .chain(r.measured)
-            .chain(r.input)
-            .chain([r.f_true[0], r.f_hat[0], r.f_true[1], r.f_hat[1]]);
-        let line: Vec<String> = vals.map(|v| format!("{v:?}")).collect();
-        out.push_str(&line.join(","));
-        out.push('\n');
+    Columns {
+        names,
+        data,
+        rows: result.rows.len(),
     }
-    out
 }
 
-/// Writes `summary.json`, `series.csv` and `scenario.resolved.toml` into `dir`.
-///
-/// # Errors
-/// [`OutputError`].
-pub fn write(
-    dir: &std::path::Path,
-    scenario: &Scenario,
-    result: &VelocityResult,
-) -> Result<(), OutputError> {
-    std::fs::create_dir_all(dir).map_err(|source| OutputError::Io {
-        path: dir.to_owned(),
-        source,
-    })?;
-    let json = serde_json::to_string_pretty(&result.summary).unwrap_or_default();
-    write_atomic(dir, "summary.json", json.as_bytes())?;
-    write_atomic(dir, "series.csv", series_csv(result).as_bytes())?;
-    let resolved = toml::to_string(scenario).unwrap_or_default();
-    write_atomic(dir, "scenario.resolved.toml", resolved.as_bytes())?;
-    if let Some(c) = &result.internal_error {
-        write_atomic(dir, "internal_error.txt", c.report().as_bytes())?;
-    }
-    Ok(())
+/// A number of a velocity run's `series.csv`: Rust's `Debug` form (shortest
+/// round-trip digits, always with a decimal point or exponent).
+pub(crate) fn number(v: f64) -> String {
+    format!("{v:?}")
 }

@@ -32,9 +32,9 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::sim::output::{OutputError, write_atomic, write_atomic_with};
+use crate::sim::output::{Files, OutputError, write_atomic, write_atomic_with};
 use crate::sim::scenario::{ControllerChoice, EstimatorChoice, Scenario, ScenarioError};
-use crate::sim::{self, Outcome, velocity};
+use crate::sim::{self, Outcome};
 use crate::spec::SpecError;
 use crate::spec::world::PathKind;
 use spec::{Distribution, Parameter, SweepSpec};
@@ -618,78 +618,56 @@ pub fn run_case(
     write_atomic(&dir, "scenario.resolved.toml", resolved.as_bytes())?;
     // A panic is a bug: catch it so the sweep goes on, and classify it (the loops
     // catch panics in a step themselves; this catches the rest).
-    let ran = crate::sim::guard::catch(|| {
-        if case.controller.choice() == ControllerChoice::Flatness {
-            velocity::run(&scenario).map(|r| Ran::Velocity(Box::new(r)))
-        } else {
-            sim::run(&scenario).map(|r| Ran::Path(Box::new(r)))
-        }
-    });
+    let ran = crate::sim::guard::catch(|| sim::run(&scenario));
     let keep_series = |broken: bool| match series {
         SeriesPolicy::All => true,
         SeriesPolicy::Failed => broken,
         SeriesPolicy::None => false,
     };
     match ran {
-        Ok(Ok(Ran::Path(r))) => {
-            let s = &r.summary;
-            record.outcome = outcome_kind(&s.outcome);
-            record.sim_s = s.sim_s;
-            record.rmse_x_m = finite(s.rmse.x_m);
-            record.rmse_y_m = finite(s.rmse.y_m);
-            record.rmse_heading_rad = finite(s.rmse.heading_rad);
-            record.rmse_pos_m = finite(s.rmse.x_m.hypot(s.rmse.y_m));
-            record.cross_track_m = finite(s.cross_track_rmse_m);
-            record.effort = r
-                .input_names
-                .iter()
-                .filter_map(|n| s.control_effort.get(n).copied())
-                .collect();
-            record.riccati_solves = s.riccati.solves;
-            record.riccati_failures = s.riccati.failures;
-            record.hinf_margin = s
-                .hinf_bound
-                .as_ref()
-                .and_then(|b| finite(1.0 - b.lhs / b.rhs));
-            let judged = match h.break_on {
-                spec::BreakOn::Position => record.rmse_pos_m,
-                spec::BreakOn::CrossTrack => record.cross_track_m,
+        Ok(Ok(r)) => {
+            record.outcome = outcome_kind(r.summary.outcome());
+            record.sim_s = r.summary.sim_s();
+            match &r.summary {
+                sim::Summary::Path(s) => {
+                    record.rmse_x_m = finite(s.rmse.x_m);
+                    record.rmse_y_m = finite(s.rmse.y_m);
+                    record.rmse_heading_rad = finite(s.rmse.heading_rad);
+                    record.rmse_pos_m = finite(s.rmse.x_m.hypot(s.rmse.y_m));
+                    record.cross_track_m = finite(s.cross_track_rmse_m);
+                    record.effort = r
+                        .input_names
+                        .iter()
+                        .filter_map(|n| s.control_effort.get(n).copied())
+                        .collect();
+                    record.riccati_solves = s.riccati.solves;
+                    record.riccati_failures = s.riccati.failures;
+                    record.hinf_margin = s
+                        .hinf_bound
+                        .as_ref()
+                        .and_then(|b| finite(1.0 - b.lhs / b.rhs));
+                    let judged = match h.break_on {
+                        spec::BreakOn::Position => record.rmse_pos_m,
+                        spec::BreakOn::CrossTrack => record.cross_track_m,
+                    };
+                    record.broken = judged.is_none_or(|e| e > h.rmse_threshold_m);
+                }
+                sim::Summary::Velocity(s) => {
+                    record.rmse_vx_mps = finite(s.rmse.vx_mps);
+                    record.rmse_vy_mps = finite(s.rmse.vy_mps);
+                    record.rmse_r_radps = finite(s.rmse.yaw_rate_radps);
+                    record.effort.clone_from(&s.control_effort);
+                    record.broken = record
+                        .rmse_r_radps
+                        .is_none_or(|e| e > h.rmse_threshold_radps);
+                }
+            }
+            record.broken |= *r.summary.outcome() != Outcome::Completed;
+            let files = Files {
+                series: keep_series(record.broken),
+                timing: false,
             };
-            record.broken =
-                s.outcome != Outcome::Completed || judged.is_none_or(|e| e > h.rmse_threshold_m);
-            let json = serde_json::to_string_pretty(s).unwrap_or_default();
-            write_atomic(&dir, "summary.json", json.as_bytes())?;
-            if let Some(c) = &r.internal_error {
-                write_atomic(&dir, "internal_error.txt", c.report().as_bytes())?;
-            }
-            if keep_series(record.broken) {
-                write_atomic(
-                    &dir,
-                    "series.csv",
-                    crate::sim::output::series_csv(&r).as_bytes(),
-                )?;
-            }
-        }
-        Ok(Ok(Ran::Velocity(r))) => {
-            let s = &r.summary;
-            record.outcome = outcome_kind(&s.outcome);
-            record.sim_s = s.sim_s;
-            record.rmse_vx_mps = finite(s.rmse.vx_mps);
-            record.rmse_vy_mps = finite(s.rmse.vy_mps);
-            record.rmse_r_radps = finite(s.rmse.yaw_rate_radps);
-            record.effort.clone_from(&s.control_effort);
-            record.broken = s.outcome != Outcome::Completed
-                || record
-                    .rmse_r_radps
-                    .is_none_or(|e| e > h.rmse_threshold_radps);
-            let json = serde_json::to_string_pretty(s).unwrap_or_default();
-            write_atomic(&dir, "summary.json", json.as_bytes())?;
-            if let Some(c) = &r.internal_error {
-                write_atomic(&dir, "internal_error.txt", c.report().as_bytes())?;
-            }
-            if keep_series(record.broken) {
-                write_atomic(&dir, "series.csv", velocity::series_csv(&r).as_bytes())?;
-            }
+            crate::sim::output::write_run_with(&dir, &scenario, &r, files)?;
         }
         Ok(Err(e)) => {
             record.outcome = "unavailable".to_owned();
@@ -742,24 +720,12 @@ fn record_case(scenario: &Scenario, case: &Case, dir: &Path) -> Result<(), Strin
     let rec = telemetry::open(&Sink::Save(file.clone()), &recording_name(case, scenario))
         .map_err(|e| e.to_string())?;
     let mut recorder = RerunRecorder::new(rec, scenario, 30.0).map_err(|e| e.to_string())?;
-    let done = crate::sim::guard::catch(|| {
-        if case.controller.choice() == ControllerChoice::Flatness {
-            velocity::run_observed(scenario, &mut recorder).map(|r| Ran::Velocity(Box::new(r)))
-        } else {
-            sim::run_observed(scenario, &mut recorder).map(|r| Ran::Path(Box::new(r)))
-        }
-    });
+    let done = crate::sim::guard::catch(|| sim::run_observed(scenario, &mut recorder));
     match done {
-        Ok(Ok(Ran::Path(r))) => recorder.finish(&r).map_err(|e| e.to_string()),
-        Ok(Ok(Ran::Velocity(r))) => recorder.finish_velocity(&r).map_err(|e| e.to_string()),
+        Ok(Ok(r)) => recorder.finish(&r).map_err(|e| e.to_string()),
         Ok(Err(e)) => Err(e.to_string()),
         Err(caught) => Err(caught.report()),
     }
-}
-
-enum Ran {
-    Path(Box<sim::RunResult>),
-    Velocity(Box<velocity::VelocityResult>),
 }
 
 /// The `kind` of an outcome (`completed`, `diverged`, …).

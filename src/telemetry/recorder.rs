@@ -15,8 +15,7 @@ use nalgebra::DVector;
 use crate::math::angle::wrap_pi;
 use crate::plant::{BodyPose, Plant};
 use crate::sim::scenario::Scenario;
-use crate::sim::velocity::{VelocityResult, VelocityRow};
-use crate::sim::{Observer, Row, RunResult};
+use crate::sim::{Observer, Row, RunResult, Summary};
 
 /// The velocity loop's state names (entity paths under `plots/state`).
 pub(super) const VELOCITY_STATES: [&str; 3] = ["vx_mps", "vy_mps", "r_radps"];
@@ -158,12 +157,21 @@ impl RerunRecorder {
         Ok(me)
     }
 
-    /// Sends the whole run: series, sampled poses, trajectories, and the blueprint.
+    /// Sends the whole run: series, sampled poses, trajectories, and the blueprint —
+    /// the panels of the run's mode.
     ///
     /// # Errors
     /// [`TelemetryError::Rerun`].
+    pub fn finish(self, result: &RunResult) -> Result<(), TelemetryError> {
+        match result.summary {
+            Summary::Path(_) => self.finish_path(result),
+            Summary::Velocity(_) => self.finish_velocity(result),
+        }
+    }
+
+    /// A path run's panels.
     #[allow(clippy::too_many_lines)]
-    pub fn finish(mut self, result: &RunResult) -> Result<(), TelemetryError> {
+    fn finish_path(mut self, result: &RunResult) -> Result<(), TelemetryError> {
         let rows = &result.rows;
         let times: Vec<f64> = rows.iter().map(|r| r.t_s).collect();
         if self.live.is_some() {
@@ -400,20 +408,21 @@ impl RerunRecorder {
         Ok(())
     }
 
-    /// Sends a velocity run (flatness + DFKF, §8.5): the velocities against their
+    /// A velocity run's panels (flatness + DFKF, §8.5): the velocities against their
     /// setpoints and measurements, the inputs, the lumped disturbances against their
     /// estimates, the chassis path from the sampled poses, and a blueprint.
-    ///
-    /// # Errors
-    /// [`TelemetryError::Rerun`].
-    pub fn finish_velocity(mut self, result: &VelocityResult) -> Result<(), TelemetryError> {
+    fn finish_velocity(mut self, result: &RunResult) -> Result<(), TelemetryError> {
         let live = self.live.is_some();
         if live {
             self.flush()?;
         }
         let rows = &result.rows;
         let times: Vec<f64> = rows.iter().map(|r| r.t_s).collect();
-        let col = |f: &dyn Fn(&VelocityRow) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
+        let col = |f: &dyn Fn(&Row) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
+        let diagnostic = |name: &str| result.diagnostic_names.iter().position(|n| n == name);
+        let f_hat = [diagnostic("f_a_est"), diagnostic("f_b_est")];
+        let f_true =
+            |k: usize, i: usize| result.disturbance_truth.get(k).map_or(f64::NAN, |f| f[i]);
         // Live, the loop's rows (velocities, their estimates, inputs) went out already.
         for (i, name) in VELOCITY_STATES.iter().enumerate().filter(|_| !live) {
             self.series(
@@ -429,7 +438,7 @@ impl RerunRecorder {
             self.series(
                 format!("plots/state/{name}/estimate"),
                 &times,
-                col(&|r| r.measured[i]),
+                col(&|r| r.estimate[i]),
             )?;
         }
         for (i, name) in crate::model::car::CarInput::NAMES
@@ -443,12 +452,16 @@ impl RerunRecorder {
             self.series(
                 format!("plots/disturbance/{name}/truth"),
                 &times,
-                col(&|r| r.f_true[i]),
+                (0..rows.len()).map(|k| f_true(k, i)).collect(),
             )?;
             self.series(
                 format!("plots/disturbance/{name}/estimate"),
                 &times,
-                col(&|r| r.f_hat[i]),
+                col(&|r| {
+                    f_hat[i]
+                        .and_then(|c| r.diagnostics.get(c).copied())
+                        .unwrap_or(f64::NAN)
+                }),
             )?;
         }
         let path: Vec<[f32; 3]> = self.path.iter().map(|p| f32s([p[0], p[1], 0.05])).collect();

@@ -130,3 +130,38 @@ pub fn assert_checks_pass(checks: &[agvlab::plant::validate::CheckResult]) {
         );
     }
 }
+
+/// A run's summary as the mode the test ran: a test of a path run reads its path
+/// figures, a test of a velocity run its velocity figures (and fails loudly if the run
+/// was of the other mode).
+pub trait SummaryOf {
+    /// The path run's summary.
+    fn expect_path(&self) -> &agvlab::sim::metrics::PathSummary;
+    /// The velocity run's summary.
+    fn expect_velocity(&self) -> &agvlab::sim::velocity::VelocitySummary;
+    /// The path run's summary, owned.
+    fn into_path(self) -> agvlab::sim::metrics::PathSummary;
+    /// The velocity run's summary, owned.
+    fn into_velocity(self) -> agvlab::sim::velocity::VelocitySummary;
+}
+
+impl SummaryOf for agvlab::sim::Summary {
+    fn expect_path(&self) -> &agvlab::sim::metrics::PathSummary {
+        self.path().expect("a path run")
+    }
+    fn expect_velocity(&self) -> &agvlab::sim::velocity::VelocitySummary {
+        self.velocity().expect("a velocity run")
+    }
+    fn into_path(self) -> agvlab::sim::metrics::PathSummary {
+        match self {
+            Self::Path(s) => *s,
+            Self::Velocity(_) => panic!("a path run"),
+        }
+    }
+    fn into_velocity(self) -> agvlab::sim::velocity::VelocitySummary {
+        match self {
+            Self::Velocity(s) => *s,
+            Self::Path(_) => panic!("a velocity run"),
+        }
+    }
+}

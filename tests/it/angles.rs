@@ -4,6 +4,7 @@
 //! on both plants; the metrics in `summary.json` are recomputed from `series.csv` with
 //! wrapped differences and must agree.
 
+use crate::common::SummaryOf as _;
 use std::collections::HashMap;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -93,7 +94,7 @@ fn check(world: &str, duration_s: f64, plant: PlantChoice) {
     .expect("loads");
     let dir = path.with_extension("out");
     let result = agvlab::cli::execute(&scenario, &dir, None, 30.0, false).expect("runs");
-    let s = &result.summary;
+    let s = result.summary.expect_path();
     assert_eq!(s.outcome, agvlab::sim::Outcome::Completed, "{tag}");
     let cols = read_series(&dir);
     let names = &result.state_names;

@@ -4,6 +4,7 @@
 //! bounded error; the model-based H∞ loop, which has the timed reference and the model,
 //! tracks tighter.
 
+use crate::common::SummaryOf as _;
 use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice};
 use agvlab::sim::{self, Outcome};
 
@@ -24,11 +25,12 @@ fn pure_pursuit_and_stanley_track_on_every_vehicle() {
             PlantChoice::Rapier,
         ))
         .expect("runs")
-        .summary;
+        .summary
+        .into_path();
         for c in [ControllerChoice::PurePursuit, ControllerChoice::Stanley] {
             let s = common::scenario(world, c, EstimatorChoice::HinfKf, PlantChoice::Rapier);
             let r = sim::run(&s).expect("runs");
-            let sum = &r.summary;
+            let sum = r.summary.expect_path();
             eprintln!(
                 "{world} {}: RMSE X {:.4} Y {:.4} heading {:.4} (H∞ {:.4} {:.4} {:.4})",
                 c.as_str(),

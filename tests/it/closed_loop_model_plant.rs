@@ -6,6 +6,7 @@
 //! with the file's parameters; the controller and filter use the affine model (and, for
 //! Table 8.2/8.4, a wrong I_z).
 
+use crate::common::SummaryOf as _;
 use std::path::Path;
 
 use agvlab::cli::{TableChoice, reproduce_tables};
@@ -37,7 +38,7 @@ fn car_and_ws4_paths_meet_the_accuracy_bounds() {
         "ws4_path_6",
     ] {
         let r = run(world, ControllerChoice::Hinf, EstimatorChoice::HinfKf);
-        let s = &r.summary;
+        let s = r.summary.expect_path();
         eprintln!(
             "{world}: RMSE X {:.4} Y {:.4} heading {:.5}; Riccati failures {}",
             s.rmse.x_m, s.rmse.y_m, s.rmse.heading_rad, s.riccati.failures
@@ -61,7 +62,7 @@ fn car_and_ws4_paths_meet_the_accuracy_bounds() {
 fn truck_setpoints_meet_the_accuracy_bound() {
     for world in ["truck_setpoint_1", "truck_setpoint_2", "truck_setpoint_3"] {
         let r = run(world, ControllerChoice::Hinf, EstimatorChoice::HinfKf);
-        let s = &r.summary;
+        let s = r.summary.expect_path();
         let axle = s.rmse.x_m.hypot(s.rmse.y_m);
         eprintln!(
             "{world}: trailer-axle RMSE {axle:.4} m, truck heading {:.4} rad, hitch {:.4} rad",
@@ -97,7 +98,9 @@ fn table_8_2_is_robust_to_the_inertia_error() {
 
 #[test]
 fn lqr_and_literal_law_run_and_differ() {
-    let lqr = run("car_path_2", ControllerChoice::Lqr, EstimatorChoice::HinfKf).summary;
+    let lqr = run("car_path_2", ControllerChoice::Lqr, EstimatorChoice::HinfKf)
+        .summary
+        .into_path();
     assert!(lqr.hinf_bound.is_none());
     assert_eq!(lqr.outcome, Outcome::Completed);
     let lit = run(
@@ -105,13 +108,15 @@ fn lqr_and_literal_law_run_and_differ() {
         ControllerChoice::HinfLiteral,
         EstimatorChoice::HinfKf,
     )
-    .summary;
+    .summary
+    .into_path();
     let hinf = run(
         "car_path_2",
         ControllerChoice::Hinf,
         EstimatorChoice::HinfKf,
     )
-    .summary;
+    .summary
+    .into_path();
     // Without feed-forward the circle needs a standing error to steer.
     assert!(
         lit.rmse.x_m + lit.rmse.y_m > 2.0 * (hinf.rmse.x_m + hinf.rmse.y_m),
@@ -128,8 +133,11 @@ fn the_estimator_never_sees_the_truth_and_estimation_error_is_reported() {
         ControllerChoice::Hinf,
         EstimatorChoice::HinfKf,
     )
-    .summary;
-    let perfect = run("car_path_3", ControllerChoice::Hinf, EstimatorChoice::Truth).summary;
+    .summary
+    .into_path();
+    let perfect = run("car_path_3", ControllerChoice::Hinf, EstimatorChoice::Truth)
+        .summary
+        .into_path();
     assert!(perfect.estimation_rmse.values().all(|v| *v == 0.0));
     assert!(filtered.estimation_rmse["vx_mps"] > 0.0 && filtered.estimation_rmse["vx_mps"] < 0.02);
     assert!(filtered.estimation_rmse["psi_rad"] < 0.002);

@@ -5,6 +5,7 @@
 //! heading ≤ 0.03 rad, zero Riccati failures, and byte-identical outputs for a seed.
 //! `validate-plant` prints passing tables for the car and the truck–trailer.
 
+use crate::common::SummaryOf as _;
 use std::path::Path;
 
 use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
@@ -31,7 +32,7 @@ fn car_paths_on_the_rapier_plant() {
         "car_path_5",
     ] {
         let r = sim::run(&scenario(world)).unwrap_or_else(|e| panic!("{e}"));
-        let s = &r.summary;
+        let s = r.summary.expect_path();
         eprintln!(
             "{world} (rapier): RMSE X {:.4} Y {:.4} heading {:.5}; gap vx {:.3} vy {:.3} r {:.3}",
             s.rmse.x_m,

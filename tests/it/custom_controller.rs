@@ -3,6 +3,7 @@
 //! Kalman filter on a single-track model) run on the Rapier car through `Scenario` and
 //! `sim::run_blocks`, writing the run directory `agvlab run` writes, and track.
 
+use crate::common::SummaryOf as _;
 use crate::example;
 
 use crate::common::root;
@@ -20,7 +21,7 @@ fn the_example_controller_tracks_the_shipped_car_paths_on_the_rapier_plant() {
         let dir = out.join(world);
         let r = example::run_on(&root().join("worlds").join(format!("{world}.toml")), &dir)
             .expect("runs");
-        let s = &r.summary;
+        let s = r.summary.expect_path();
         eprintln!(
             "{world}: lqr-integral + linear-kf RMSE X {:.4} Y {:.4} heading {:.5}",
             s.rmse.x_m, s.rmse.y_m, s.rmse.heading_rad

@@ -4,6 +4,7 @@
 //! by RK4 at the physics rate. The shipped H∞ + H∞ KF track the lane change on it; the
 //! summary names it; the model–plant gap the loop measures on `V_y` is the wind.
 
+use crate::common::SummaryOf as _;
 use agvlab::math::integrate::rk4_step;
 use agvlab::model::DynamicModel;
 use agvlab::model::ModelForm;
@@ -95,19 +96,19 @@ fn windy(s: &Scenario, servo_s: f64) -> agvlab::sim::RunResult {
         servo_s,
     };
     let blocks = Blocks::of(s, &setup).expect("shipped blocks");
-    agvlab::sim::run_on_plant(s, blocks, Box::new(plant), &mut NoObserver)
+    agvlab::sim::run_on_plant(s, blocks, Box::new(plant), &mut NoObserver).expect("runs")
 }
 
 #[test]
 fn the_loop_runs_on_a_users_plant() {
     let s = scenario();
-    let calm = agvlab::sim::run(&s).expect("runs").summary;
+    let calm = agvlab::sim::run(&s).expect("runs").summary.into_path();
     // Wind only (a servo of 1 µs follows the command within each physics step): the
     // gap the loop measures on V̇_y is the wind.
-    let wind = windy(&s, 1e-6).summary;
-    let gap = |r: &agvlab::sim::metrics::Summary| r.model_plant_gap_rms["vy_mps"];
+    let wind = windy(&s, 1e-6).summary.into_path();
+    let gap = |r: &agvlab::sim::metrics::PathSummary| r.model_plant_gap_rms["vy_mps"];
     // Wind and a 50 ms steering servo.
-    let both = windy(&s, 0.05).summary;
+    let both = windy(&s, 0.05).summary.into_path();
     eprintln!(
         "calm (model plant): RMSE X {:.4} Y {:.4} m, gap V_y {:.2e}; wind: X {:.4} Y {:.4}, gap {:.4}; wind + servo: X {:.4} Y {:.4}, gap {:.4}",
         calm.rmse.x_m,

@@ -105,14 +105,14 @@ fn streamed_series_is_the_held_series() {
         output::write_run(&held, &s, &r).expect("writes");
         let q = sim::run_streamed(&s, &streamed).expect("runs");
         assert!(q.rows.len() <= 1, "streamed rows are not held");
-        assert_eq!(r.summary.outcome, q.summary.outcome);
+        assert_eq!(r.summary.outcome().clone(), q.summary.outcome().clone());
         output::write_run(&streamed, &s, &q).expect("writes");
         for f in ["series.csv", "summary.json"] {
             assert_eq!(read(&held, f), read(&streamed, f), "{world} lag {lag}: {f}");
         }
         assert!(!sim::series_tmp_path(&streamed).exists());
         if lag > 0.0 {
-            assert_ne!(r.summary.outcome, sim::Outcome::Completed);
+            assert_ne!(r.summary.outcome().clone(), sim::Outcome::Completed);
         }
     }
     // A run directory under a file: the error names the directory's file.

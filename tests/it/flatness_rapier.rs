@@ -10,11 +10,12 @@
 //! deterministic profiles; the runs are byte-identical for a seed. The 3× on
 //! `V_y` and `r` everywhere and `f_a` within 10 % are not met: see docs/src/flatness-and-dfkf.md.
 
+use crate::common::SummaryOf as _;
 use std::path::PathBuf;
 
 use agvlab::sim::Outcome;
 use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
-use agvlab::sim::velocity;
+use agvlab::sim::{self, output};
 
 use crate::common;
 
@@ -32,12 +33,14 @@ fn scenario(profile: u32, compensate: bool) -> Scenario {
 #[test]
 fn compensation_cuts_the_speed_error_on_every_profile() {
     for profile in 1..=4 {
-        let on = velocity::run(&scenario(profile, true))
+        let on = sim::run(&scenario(profile, true))
             .expect("runs")
-            .summary;
-        let off = velocity::run(&scenario(profile, false))
+            .summary
+            .into_velocity();
+        let off = sim::run(&scenario(profile, false))
             .expect("runs")
-            .summary;
+            .summary
+            .into_velocity();
         let d_rms = on
             .disturbance_rms
             .expect("a long run has the true disturbance");
@@ -81,9 +84,9 @@ fn compensation_cuts_the_speed_error_on_every_profile() {
 #[test]
 fn velocity_runs_are_deterministic_and_refuse_path_worlds() {
     let s = scenario(4, true);
-    let a = velocity::run(&s).expect("runs");
-    let b = velocity::run(&s).expect("runs");
-    assert_eq!(velocity::series_csv(&a), velocity::series_csv(&b));
+    let a = sim::run(&s).expect("runs");
+    let b = sim::run(&s).expect("runs");
+    assert_eq!(output::series_csv(&a), output::series_csv(&b));
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("worlds/car_path_1.toml");
     let err = Scenario::load(
         &path,
@@ -108,7 +111,11 @@ fn hinf_on_the_same_profiles_tracks_the_path_built_from_the_setpoints() {
             PlantChoice::Rapier,
         );
         let r = sim::run(&s).expect("runs");
-        assert_eq!(r.summary.outcome, Outcome::Completed, "profile {profile}");
+        assert_eq!(
+            r.summary.outcome().clone(),
+            Outcome::Completed,
+            "profile {profile}"
+        );
         #[allow(clippy::cast_precision_loss)]
         let n = r.rows.len() as f64;
         let rms = |i: usize| {
@@ -127,7 +134,8 @@ fn hinf_on_the_same_profiles_tracks_the_path_built_from_the_setpoints() {
             vx < 0.05 && vy < 0.1 && yaw < 0.03,
             "profile {profile}: {vx} {vy} {yaw}"
         );
-        assert!(r.summary.rmse.x_m < 0.1 && r.summary.rmse.y_m < 0.1);
+        let p = r.summary.expect_path();
+        assert!(p.rmse.x_m < 0.1 && p.rmse.y_m < 0.1);
     }
 }
 
@@ -138,8 +146,8 @@ fn a_velocity_run_plots_states_inputs_and_the_disturbance_estimate() {
     let _ = std::fs::remove_dir_all(&dir);
     let mut s = scenario(1, true);
     s.world.world.duration_s = 5.0;
-    let r = velocity::run(&s).expect("runs");
-    velocity::write(&dir, &s, &r).expect("outputs");
+    let r = sim::run(&s).expect("runs");
+    output::write_run(&dir, &s, &r).expect("outputs");
     let files = plots::plot_run(&dir).expect("figures");
     assert_eq!(files.len(), 4);
     for f in plots::VELOCITY_FIGURES {

@@ -571,17 +571,10 @@ fn summary_problems<T: serde::Serialize>(summary: &T) -> Vec<String> {
 fn run_short(mut s: Scenario) -> Ending {
     s.run.plant = PlantChoice::Model;
     s.world.world.duration_s = s.world.world.duration_s.min(RUN_S);
-    let velocity = s.run.controller == ControllerChoice::Flatness;
-    let (kind, problems) = if velocity {
-        match agvlab::sim::velocity::run(&s) {
-            Ok(r) => (r.summary.outcome.kind(), summary_problems(&r.summary)),
-            Err(e) => return Ending::Bad(format!("loaded, but the run refused: {e}")),
-        }
-    } else {
-        match agvlab::sim::run(&s) {
-            Ok(r) => (r.summary.outcome.kind(), summary_problems(&r.summary)),
-            Err(e) => return Ending::Bad(format!("loaded, but the run refused: {e}")),
-        }
+    // Either loop (flatness runs the velocity loop).
+    let (kind, problems) = match agvlab::sim::run(&s) {
+        Ok(r) => (r.summary.outcome().kind(), summary_problems(&r.summary)),
+        Err(e) => return Ending::Bad(format!("loaded, but the run refused: {e}")),
     };
     if !problems.is_empty() {
         return Ending::Bad(format!("{kind}: non-finite {}", problems.join(", ")));

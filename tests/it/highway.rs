@@ -6,6 +6,7 @@
 //! (`[model] steering = "servo"`) runs the same loop with its filter estimating the
 //! servo angle the plant's servo really holds.
 
+use crate::common::SummaryOf as _;
 use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::sim::{self, Outcome};
 use agvlab::spec::vehicle::{SteeringName, TuningName};
@@ -23,7 +24,7 @@ fn at_speed(world: &str, v: f64) -> Scenario {
     s
 }
 
-fn position_rmse(s: &agvlab::sim::metrics::Summary) -> f64 {
+fn position_rmse(s: &agvlab::sim::metrics::PathSummary) -> f64 {
     s.rmse.x_m.hypot(s.rmse.y_m)
 }
 
@@ -41,7 +42,10 @@ fn the_shipped_schedule_holds_the_car_and_the_4ws_from_10_to_30_mps() {
             for &v in speeds {
                 let s = at_speed(world, v);
                 assert_eq!(s.vehicle.controller.tuning, TuningName::Scheduled);
-                let r = sim::run(&s).unwrap_or_else(|e| panic!("{e}")).summary;
+                let r = sim::run(&s)
+                    .unwrap_or_else(|e| panic!("{e}"))
+                    .summary
+                    .into_path();
                 let rmse = position_rmse(&r);
                 eprintln!(
                     "{world} at {v} m/s: {:?}, position RMSE {rmse:.4} m",
@@ -63,7 +67,10 @@ fn the_fixed_weights_lose_the_car_at_highway_speed() {
     for world in ["car_path_3", "car_path_4"] {
         let mut s = at_speed(world, 25.0);
         s.vehicle.controller.tuning = TuningName::Fixed;
-        let r = sim::run(&s).unwrap_or_else(|e| panic!("{e}")).summary;
+        let r = sim::run(&s)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .summary
+            .into_path();
         eprintln!("{world} at 25 m/s, fixed weights: {:?}", r.outcome);
         assert_ne!(r.outcome, Outcome::Completed, "{world}");
     }
@@ -79,7 +86,7 @@ fn the_actuator_aware_design_estimates_and_steers_through_the_servo() {
         let mut s = at_speed(world, v);
         s.vehicle.model.steering = SteeringName::Servo;
         let r = sim::run(&s).unwrap_or_else(|e| panic!("{e}"));
-        let m = &r.summary;
+        let m = r.summary.expect_path();
         assert!(
             r.state_names
                 .iter()

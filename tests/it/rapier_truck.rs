@@ -5,6 +5,7 @@
 //! controller with the H∞ KF (GNSS on the truck, hitch angle) tracks every truck setpoint
 //! with trailer-axle RMSE ≤ 0.15 m, byte-identically for a seed.
 
+use crate::common::SummaryOf as _;
 use agvlab::plant::validate;
 use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::sim::{self, Outcome, output};
@@ -37,7 +38,7 @@ fn steady_circle_matches_trailer_kinematics() {
 fn truck_setpoints_on_the_rapier_plant() {
     for world in ["truck_setpoint_1", "truck_setpoint_2", "truck_setpoint_3"] {
         let r = sim::run(&scenario(world)).unwrap_or_else(|e| panic!("{e}"));
-        let s = &r.summary;
+        let s = r.summary.expect_path();
         eprintln!(
             "{world} (rapier): trailer-axle RMSE X {:.4} Y {:.4}, heading {:.5}",
             s.rmse.x_m, s.rmse.y_m, s.rmse.heading_rad

@@ -5,6 +5,7 @@
 //! its run with a classified `rollover` outcome and its files written; an unknown GNSS
 //! bias is classified `estimator_inconsistent`.
 
+use crate::common::SummaryOf as _;
 use std::path::Path;
 
 use crate::common::root;
@@ -147,7 +148,7 @@ fn the_loop_still_tracks_on_rough_ground_with_actuator_lag() {
         None,
     )
     .expect("car_path_3");
-    let base = sim::run(&s).expect("runs").summary;
+    let base = sim::run(&s).expect("runs").summary.into_path();
     s.world.ground.roughness_amplitude_m = 0.03;
     s.world.ground.size_m = 600.0;
     // (With lag 50 ms and delay 20 ms together this loop diverges: its delay margin.)
@@ -155,7 +156,7 @@ fn the_loop_still_tracks_on_rough_ground_with_actuator_lag() {
         lag_s: 0.03,
         delay_s: 0.02,
     };
-    let r = sim::run(&s).expect("runs").summary;
+    let r = sim::run(&s).expect("runs").summary.into_path();
     eprintln!(
         "car_path_3: flat/ideal {:?}\n  rough + lag {:?}",
         base.rmse, r.rmse
@@ -370,7 +371,7 @@ fn an_unknown_gnss_bias_is_classified_as_an_inconsistent_estimator() {
         s
     };
     let clean = sim::run(&base()).expect("runs");
-    assert_eq!(clean.summary.outcome, Outcome::Completed);
+    assert_eq!(clean.summary.outcome().clone(), Outcome::Completed);
     let mut biased = base();
     let mut dropped = base();
     for s in biased
@@ -391,20 +392,20 @@ fn an_unknown_gnss_bias_is_classified_as_an_inconsistent_estimator() {
         s.dropout_s = 3.0;
     }
     let r = sim::run(&biased).expect("runs");
-    match r.summary.outcome {
+    match r.summary.outcome().clone() {
         Outcome::EstimatorInconsistent { t_s, mean_nees } => {
             eprintln!("GNSS bias 2 m: inconsistent at {t_s} s, mean NEES {mean_nees:.0}");
             assert!(mean_nees > sim::NEES_LIMIT * 4.0);
             // It ran to the end: the classification does not stop the run.
-            assert!((r.summary.sim_s - 20.0).abs() < 1e-9);
+            assert!((r.summary.sim_s() - 20.0).abs() < 1e-9);
         }
         other => panic!("{other:?}"),
     }
     let d = sim::run(&dropped).expect("runs");
     assert_eq!(
-        d.summary.outcome,
+        d.summary.outcome().clone(),
         Outcome::Completed,
         "{:?}",
-        d.summary.rmse
+        d.summary.expect_path().rmse
     );
 }

@@ -6,6 +6,7 @@
 //! (model–plant gap of V̇_x under 1 m/s² RMS).
 
 use crate::common;
+use crate::common::SummaryOf as _;
 
 use agvlab::plant::validate;
 use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice};
@@ -34,7 +35,10 @@ fn ws4_paths_on_the_rapier_plant() {
             EstimatorChoice::HinfKf,
             PlantChoice::Rapier,
         );
-        let r = sim::run(&s).unwrap_or_else(|e| panic!("{e}")).summary;
+        let r = sim::run(&s)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .summary
+            .into_path();
         eprintln!(
             "{world} (rapier): RMSE X {:.4} Y {:.4} heading {:.5}",
             r.rmse.x_m, r.rmse.y_m, r.rmse.heading_rad

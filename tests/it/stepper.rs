@@ -3,6 +3,7 @@
 //! bit for bit (truth, estimate and applied input at every step); a failure ends it
 //! with the classified outcome; stepping past the end does nothing.
 
+use crate::common::SummaryOf as _;
 use agvlab::control::hinf::HinfController;
 use agvlab::control::{ControlContext, Controller};
 use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Setup};
@@ -53,14 +54,17 @@ fn stepping_hinf_from_outside_is_sim_run() {
     assert_eq!(outcome, Outcome::Completed);
     assert_eq!(k, reference.rows.len());
     let ours = stepper.finish();
-    assert_eq!(ours.summary.controller, "external");
+    assert_eq!(ours.summary.expect_path().controller, "external");
     assert_eq!(ours.rows.len(), reference.rows.len());
     for (a, b) in ours.rows.iter().zip(&reference.rows) {
         assert_eq!(a.truth, b.truth, "t = {}", a.t_s);
         assert_eq!(a.estimate, b.estimate, "t = {}", a.t_s);
         assert_eq!(a.input, b.input, "t = {}", a.t_s);
     }
-    assert_eq!(ours.summary.rmse, reference.summary.rmse);
+    assert_eq!(
+        ours.summary.expect_path().rmse,
+        reference.summary.expect_path().rmse
+    );
 }
 
 #[test]
@@ -90,7 +94,7 @@ fn a_runaway_input_is_classified_and_the_end_is_final() {
     assert!(stepper.state().is_none());
     assert_eq!(stepper.step(&u), Some(&outcome));
     let r = stepper.finish();
-    assert_eq!(r.summary.outcome, outcome);
+    assert_eq!(r.summary.outcome().clone(), outcome);
     // A wrong-sized input is refused as the caller's failure.
     let mut stepper = Stepper::new(&s).expect("stepper");
     let o = stepper.step(&DVector::zeros(3)).cloned();

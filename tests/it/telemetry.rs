@@ -229,21 +229,17 @@ fn the_truck_recording_has_its_trailer_hitch_and_six_wheels() {
 /// same as without a sink.
 #[test]
 fn velocity_runs_record_velocities_and_the_disturbance_estimate() {
-    use agvlab::sim::velocity;
     let mut s = scenario("disturbance_profile_1", 4.0);
     s.run.controller = ControllerChoice::Flatness;
     s.run.estimator = EstimatorChoice::Dfkf;
-    let plain = velocity::run(&s).expect("runs");
+    let plain = sim::run(&s).expect("runs");
     let (rec, storage) = rerun::RecordingStreamBuilder::new("agvlab-test")
         .memory()
         .expect("memory sink");
     let mut recorder = RerunRecorder::new(rec, &s, 25.0).expect("recorder");
-    let observed = velocity::run_observed(&s, &mut recorder).expect("runs");
-    recorder.finish_velocity(&observed).expect("finish");
-    assert_eq!(
-        velocity::series_csv(&plain),
-        velocity::series_csv(&observed)
-    );
+    let observed = sim::run_observed(&s, &mut recorder).expect("runs");
+    recorder.finish(&observed).expect("finish");
+    assert_eq!(output::series_csv(&plain), output::series_csv(&observed));
 
     let rows = rows_per_entity(&storage.take());
     let steps = observed.rows.len();

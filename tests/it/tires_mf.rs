@@ -6,6 +6,7 @@
 //! `.tir` file, and a sweep that asks for MF tires on a linear vehicle is a located
 //! input error.
 
+use crate::common::SummaryOf as _;
 use std::path::PathBuf;
 
 use crate::common::root;
@@ -80,9 +81,12 @@ fn scenario(world: &str, vehicle: &str) -> Scenario {
 fn hinf_tracks_on_mf_tires_and_the_resolved_file_reruns_identically() {
     let s = scenario("car_path_3.toml", "car_mf.toml");
     let r = agvlab::sim::run(&s).expect("runs");
-    assert_eq!(r.summary.outcome, agvlab::sim::Outcome::Completed);
+    assert_eq!(r.summary.outcome().clone(), agvlab::sim::Outcome::Completed);
     let lin = agvlab::sim::run(&scenario("car_path_3.toml", "car.toml")).expect("runs");
-    let (mf_y, lin_y) = (r.summary.rmse.y_m, lin.summary.rmse.y_m);
+    let (mf_y, lin_y) = (
+        r.summary.expect_path().rmse.y_m,
+        lin.summary.expect_path().rmse.y_m,
+    );
     // The lane change stays in the linear range: the MF tires cost under 3 mm.
     assert!(
         mf_y < 0.025 && (mf_y - lin_y).abs() < 0.003,

@@ -5,13 +5,14 @@
 //! offered through `ControlContext::disturbance`), and tracks the setpoints to a bound;
 //! the shipped blocks through `velocity::run_blocks` give `velocity::run`'s bytes.
 
+use crate::common::SummaryOf as _;
 use std::cell::Cell;
 use std::rc::Rc;
 
 use agvlab::control::{Command, ControlContext, Controller};
 use agvlab::estimate::FullState;
 use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario, Setup};
-use agvlab::sim::{Blocks, NoObserver, Outcome, velocity};
+use agvlab::sim::{self, Blocks, NoObserver, Outcome, output};
 use nalgebra::DVector;
 
 use crate::common;
@@ -69,34 +70,40 @@ fn a_user_controller_runs_the_velocity_loop_on_rapier() {
         controller: Box::new(ours(&s, &offered)),
         estimator: Box::new(FullState::new(setup.x0_design())),
     };
-    let r = velocity::run_blocks(&s, blocks, &mut NoObserver).expect("runs");
-    let e = &r.summary.rmse;
+    let r = sim::run_blocks(&s, blocks, &mut NoObserver).expect("runs");
+    let e = &r.summary.expect_velocity().rmse;
     eprintln!(
         "truth feedback: RMSE V_x {:.4} m/s, V_y {:.4} m/s, r {:.4} rad/s",
         e.vx_mps, e.vy_mps, e.yaw_rate_radps
     );
-    assert_eq!(r.summary.outcome, Outcome::Completed);
-    assert_eq!(r.summary.controller, "speed-and-yaw");
-    assert_eq!(r.summary.estimator, "truth");
+    assert_eq!(r.summary.outcome().clone(), Outcome::Completed);
+    assert_eq!(r.summary.expect_velocity().controller, "speed-and-yaw");
+    assert_eq!(r.summary.expect_velocity().estimator, "truth");
     assert_eq!(offered.get(), 0);
-    assert!(r.rows.iter().all(|row| row.f_hat[0].is_nan()));
+    let f_hat = r.columns().column("f_a_est").expect("the f̂ column");
+    assert!(f_hat.iter().all(|v| v.is_nan()));
     assert!(e.vx_mps < 0.12 && e.yaw_rate_radps < 0.025, "{e:?}");
     // With the shipped DFKF as its estimator: offered f̂ at every step, recorded.
     let offered = Rc::new(Cell::new(0));
     let mut blocks = Blocks::of(&s, &setup).expect("shipped blocks");
     blocks.controller = Box::new(ours(&s, &offered));
-    let r = velocity::run_blocks(&s, blocks, &mut NoObserver).expect("runs");
-    let e = &r.summary.rmse;
+    let r = sim::run_blocks(&s, blocks, &mut NoObserver).expect("runs");
+    let e = &r.summary.expect_velocity().rmse;
     eprintln!(
         "dfkf: RMSE V_x {:.4} m/s, V_y {:.4} m/s, r {:.4} rad/s",
         e.vx_mps, e.vy_mps, e.yaw_rate_radps
     );
-    assert_eq!(r.summary.outcome, Outcome::Completed);
-    assert_eq!(r.summary.estimator, "dfkf");
+    assert_eq!(r.summary.outcome().clone(), Outcome::Completed);
+    assert_eq!(r.summary.expect_velocity().estimator, "dfkf");
     assert_eq!(offered.get(), r.rows.len());
-    assert!(r.rows.iter().all(|row| row.f_hat[0].is_finite()));
+    let f_hat = r.columns().column("f_a_est").expect("the f̂ column");
+    assert!(f_hat.iter().all(|v| v.is_finite()));
     assert!(e.vx_mps < 0.12 && e.yaw_rate_radps < 0.025, "{e:?}");
-    let d = r.summary.disturbance_rmse.expect("the truth is measured");
+    let d = r
+        .summary
+        .expect_velocity()
+        .disturbance_rmse
+        .expect("the truth is measured");
     assert!(d.f_a.is_finite() && d.f_b.is_finite());
 }
 
@@ -106,8 +113,8 @@ fn the_shipped_blocks_through_run_blocks_are_velocity_run() {
     s.world.world.duration_s = 4.0;
     let setup = Setup::velocity(&s).expect("velocity setup");
     let blocks = Blocks::of(&s, &setup).expect("shipped blocks");
-    let a = velocity::run_blocks(&s, blocks, &mut NoObserver).expect("runs");
-    let b = velocity::run(&s).expect("runs");
-    assert_eq!(velocity::series_csv(&a), velocity::series_csv(&b));
+    let a = sim::run_blocks(&s, blocks, &mut NoObserver).expect("runs");
+    let b = sim::run(&s).expect("runs");
+    assert_eq!(output::series_csv(&a), output::series_csv(&b));
     assert_eq!(a.summary, b.summary);
 }
