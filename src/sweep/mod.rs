@@ -21,6 +21,7 @@
 //!   panic inside a case is caught and classified `internal_error` (a bug, reported, never
 //!   hidden), and the sweep goes on.
 
+pub mod parameter;
 pub mod spec;
 pub mod summary;
 

@@ -17,30 +17,8 @@ use std::fmt::Write as _;
 
 use serde::Serialize;
 
-use super::spec::Parameter;
+use super::parameter::{Harder, Parameter};
 use super::{CaseRecord, Manifest};
-
-/// Which way a parameter makes the task harder.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Harder {
-    Up,
-    Down,
-    Both,
-}
-
-fn harder(p: Parameter) -> Harder {
-    match p {
-        Parameter::DesignIzScale
-        | Parameter::DesignMassScale
-        | Parameter::DesignCfScale
-        | Parameter::DesignCrScale
-        | Parameter::CorneringScale
-        | Parameter::WindGustN
-        | Parameter::GnssBiasM => Harder::Both,
-        Parameter::FrictionCoefficient => Harder::Down,
-        _ => Harder::Up,
-    }
-}
 
 fn parameter(name: &str) -> Option<Parameter> {
     Parameter::ALL.into_iter().find(|p| p.name() == name)
@@ -379,7 +357,7 @@ fn breaking_point(p: Parameter, manifest: &Manifest, rs: &[&CaseRecord]) -> Brea
     }
     let min = broken.iter().copied().reduce(f64::min);
     let max = broken.iter().copied().reduce(f64::max);
-    match (harder(p), p.neutral()) {
+    match (p.harder(), p.neutral()) {
         (Harder::Up, Some(n)) => BreakingPoint {
             at_neutral,
             below: None,
