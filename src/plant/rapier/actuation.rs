@@ -4,7 +4,73 @@
 
 use std::collections::VecDeque;
 
+use crate::model::GRAVITY_MPS2;
+use crate::spec::vehicle::{VehicleKind, VehicleSpec};
 use crate::spec::world::ActuatorSpec;
+
+/// Default total drive-torque limit of the truck adapter: this fraction of `m g R`.
+const TRUCK_TORQUE_FRACTION: f64 = 0.3;
+
+/// The plant's actuators, between the controller's command and the wheels: delay and
+/// lag on every channel, each axle's steering rate limit and servo, and the truck's
+/// `(v, ω)` adapter.
+#[derive(Debug, Clone)]
+pub struct Actuators {
+    /// Delay and lag, per command channel.
+    pub dynamics: ActuatorDynamics,
+    /// The front steering angle's rate and angle limits.
+    pub steer_front: RateLimited,
+    /// The rear steering angle's (4WS).
+    pub steer_rear: RateLimited,
+    /// The front axle's steering servo.
+    pub servo_front: SteeringServo,
+    /// The rear axle's (4WS).
+    pub servo_rear: SteeringServo,
+    /// The truck's low-level loops (`None` for car and 4WS).
+    pub adapter: Option<TruckAdapter>,
+}
+
+impl Actuators {
+    /// The actuators of the vehicle file with the world's delay and lag, at rest, for
+    /// physics step `dt_secs`.
+    #[must_use]
+    pub fn of(spec: &VehicleSpec, world: &ActuatorSpec, dt_secs: f64) -> Self {
+        let kind = spec.vehicle.kind;
+        let n_inputs = match kind {
+            VehicleKind::Ws4 => 3,
+            VehicleKind::Car | VehicleKind::TruckTrailer => 2,
+        };
+        let rate = spec.steering.max_rate_degps.to_radians();
+        let max_front = spec.steering.max_steer_deg.to_radians();
+        let max_rear = spec.steering.max_rear_steer_deg.unwrap_or(0.0).to_radians();
+        let adapter = (kind == VehicleKind::TruckTrailer).then(|| {
+            let mass = spec.chassis.mass_kg + spec.trailer.as_ref().map_or(0.0, |t| t.mass_kg);
+            let radius = spec.wheels.radius_m;
+            TruckAdapter::new(
+                spec.chassis.lf_m + spec.chassis.lr_m,
+                mass,
+                radius,
+                spec.drive
+                    .max_torque_nm
+                    .unwrap_or(TRUCK_TORQUE_FRACTION * mass * GRAVITY_MPS2 * radius),
+            )
+        });
+        // Each axle's servo turns its two wheels: twice one wheel's k, c and J.
+        let servo = SteeringServo::new(
+            2.0 * super::assembly::STEER_STIFFNESS,
+            2.0 * super::assembly::STEER_DAMPING,
+            2.0 * super::assembly::kingpin_inertia(spec.wheels.inertia_kgm2),
+        );
+        Self {
+            dynamics: ActuatorDynamics::new(world, dt_secs, &vec![0.0; n_inputs]),
+            steer_front: RateLimited::new(0.0, rate, max_front),
+            steer_rear: RateLimited::new(0.0, rate, max_rear),
+            servo_front: servo,
+            servo_rear: servo,
+            adapter,
+        }
+    }
+}
 
 /// Delay then first-order lag, per channel.
 #[derive(Debug, Clone, PartialEq)]

@@ -429,3 +429,69 @@ fn to_f64_len(n: usize) -> f64 {
 pub fn kingpin_inertia(wheel_inertia_kgm2: f64) -> f64 {
     CORNER_BODY_INERTIA_KGM2 + 0.5 * wheel_inertia_kgm2
 }
+
+/// How a vehicle starts: heading and forward speed of the first unit, and the hitch
+/// angle with the trailer's hitch-to-axle length (truck).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Start {
+    /// Heading of the first unit, rad.
+    pub heading_rad: f64,
+    /// Forward speed, m/s.
+    pub speed_mps: f64,
+    /// Hitch angle ψ − θ, rad (0 without a trailer).
+    pub hitch_angle_rad: f64,
+    /// The trailer's hitch-to-axle length, m (`None` without a trailer).
+    pub hitch_to_axle_m: Option<f64>,
+}
+
+/// Readies the built multibody to run: no default joint damping (exact dynamics), each
+/// strut's damper on its `LinZ` DoF, the hitch angle applied (when `hitched`), and the
+/// initial velocities (the hitch rate from the kinematic model (8.70) with the truck
+/// not yet turning).
+pub fn start(
+    joints: &mut MultibodyJointSet,
+    bodies: &mut RigidBodySet,
+    units: &[Unit],
+    corners: &[Corner],
+    hitched: bool,
+    start: Start,
+) {
+    if let Some(root) = units.first()
+        && let Some(link) = joints.rigid_body_link(root.chassis).copied()
+        && let Some(mb) = joints.get_multibody_mut(link.multibody)
+    {
+        mb.damping_mut().fill(0.0);
+        // Suspension dampers (LinZ, the strut joint's one DoF).
+        for c in corners {
+            let strut = mb
+                .links()
+                .find(|l| l.rigid_body_handle() == c.carrier)
+                .map(|l| l.assembly_id());
+            if let Some(dof) = strut {
+                mb.damping_mut()[dof] = r(c.damping_ns_per_m);
+            }
+        }
+        let hitch_dof = hitched.then(|| units.get(1)).flatten().and_then(|u| {
+            mb.links()
+                .find(|l| l.rigid_body_handle() == u.chassis)
+                .map(|l| l.assembly_id())
+        });
+        if let Some(dof) = hitch_dof {
+            let mut disp = vec![0.0; mb.ndofs()];
+            disp[dof] = r(start.hitch_angle_rad);
+            mb.apply_displacements(&disp);
+            mb.forward_kinematics(bodies, true);
+            mb.update_rigid_bodies(bodies, true);
+        }
+        let v_world = Rotation::from_rotation_z(r(start.heading_rad))
+            * Vector::new(r(start.speed_mps), 0.0, 0.0);
+        let mut gv = mb.generalized_velocity_mut();
+        gv[0] = v_world.x;
+        gv[1] = v_world.y;
+        gv[2] = v_world.z;
+        if let (Some(dof), Some(li)) = (hitch_dof, start.hitch_to_axle_m) {
+            // ψ̇ − θ̇ of (8.70) with θ̇ = 0.
+            gv[dof] = r(-(start.speed_mps / li) * start.hitch_angle_rad.sin());
+        }
+    }
+}

@@ -1,0 +1,172 @@
+//! What the plant reads off its bodies: the design state (car and 4WS: the CoG's
+//! `[X, Y, V_x, V_y, ψ, r]`; truck: the rear-axle and trailer-axle points), the
+//! headings made continuous, the tire states and loads, the poses for the viewer, and
+//! whether a chassis rolled over.
+
+use nalgebra::DVector;
+use rapier3d::prelude::*;
+
+use super::assembly::{Unit, d, r};
+use super::{ROLLOVER_UP_Z, RapierPlant};
+use crate::plant::BodyPose;
+
+/// Where the design states are read on the bodies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Readout {
+    /// Car and 4WS: `[X, Y, V_x, V_y, ψ, r]` of the CoG (unit-frame point).
+    Planar { cog: Vector },
+    /// Truck–trailer: `[x_t, y_t, θ, x_i, y_i, ψ]`, truck rear-axle centre and trailer
+    /// axle centre (unit-frame points of units 0 and 1).
+    Truck {
+        rear_axle: Vector,
+        trailer_axle: Vector,
+    },
+}
+
+impl RapierPlant {
+    pub(super) fn unit_body(&self, i: usize) -> Option<(&Unit, &RigidBody)> {
+        let u = self.units.get(i)?;
+        Some((u, self.bodies.get(u.chassis)?))
+    }
+
+    /// Indices of the headings in the plant's state (car, 4WS: ψ; truck: θ, ψ).
+    pub(super) fn heading_indices(&self) -> &'static [usize] {
+        match self.readout {
+            Readout::Planar { .. } => &[4],
+            Readout::Truck { .. } => &[2, 5],
+        }
+    }
+
+    /// Makes the headings of `next` (read as `atan2`, in `(−π, π]`) continuous with
+    /// those of `prev`: the plant's headings count whole turns, like the design model's.
+    pub(super) fn unwrap_headings(&self, prev: &DVector<f64>, next: &mut DVector<f64>) {
+        for &i in self.heading_indices() {
+            if prev[i].is_finite() {
+                next[i] = crate::math::angle::unwrap_near(prev[i], next[i]);
+            }
+        }
+    }
+
+    /// The design-coordinate truth, headings in `(−π, π]` ([`Self::unwrap_headings`]
+    /// makes them continuous).
+    pub(super) fn read_truth(&self) -> DVector<f64> {
+        let heading = |rb: &RigidBody| {
+            let fwd = *rb.rotation() * Vector::X;
+            d(fwd.y).atan2(d(fwd.x))
+        };
+        match self.readout {
+            Readout::Planar { cog } => {
+                let Some((u, rb)) = self.unit_body(0) else {
+                    return DVector::from_element(6, f64::NAN);
+                };
+                let p = u.point(rb, cog);
+                let v = rb.velocity_at_point(p);
+                let psi = heading(rb);
+                let (s, c) = psi.sin_cos();
+                let (vxw, vyw) = (d(v.x), d(v.y));
+                DVector::from_column_slice(&[
+                    d(p.x),
+                    d(p.y),
+                    c * vxw + s * vyw,
+                    -s * vxw + c * vyw,
+                    psi,
+                    d(rb.angvel().z),
+                ])
+            }
+            Readout::Truck {
+                rear_axle,
+                trailer_axle,
+            } => {
+                let (Some((ut, rt)), Some((ui, ri))) = (self.unit_body(0), self.unit_body(1))
+                else {
+                    return DVector::from_element(6, f64::NAN);
+                };
+                let pt = ut.point(rt, rear_axle);
+                let pi = ui.point(ri, trailer_axle);
+                DVector::from_column_slice(&[
+                    d(pt.x),
+                    d(pt.y),
+                    heading(rt),
+                    d(pi.x),
+                    d(pi.y),
+                    heading(ri),
+                ])
+            }
+        }
+    }
+
+    /// The truck's rear-axle speed along its heading (car, 4WS: `V_x`), m/s.
+    pub(super) fn forward_speed(&self) -> f64 {
+        match self.readout {
+            Readout::Planar { .. } => self.truth[2],
+            Readout::Truck { rear_axle, .. } => self.unit_body(0).map_or(0.0, |(u, rb)| {
+                let v = rb.velocity_at_point(u.point(rb, rear_axle));
+                d(v.dot(*rb.rotation() * Vector::X))
+            }),
+        }
+    }
+
+    /// The last step's tire forces and slips per corner, in the wheel frame (same
+    /// order as [`Self::normal_loads`]).
+    #[must_use]
+    pub fn tire_states(&self) -> Vec<crate::plant::tire::TireForces> {
+        self.corners.iter().map(|c| c.last_tire).collect()
+    }
+
+    /// Whether each wheel of the (first) unit on one side is off the ground: `[left,
+    /// right]` (two-wheel lift, the onset of tip-up).
+    #[must_use]
+    pub fn side_lifted(&self) -> [bool; 2] {
+        let side = |left: bool| {
+            let mut wheels = self
+                .corners
+                .iter()
+                .filter(|c| c.unit == 0 && c.left == left);
+            wheels.clone().next().is_some() && wheels.all(|c| c.normal_load_n <= 0.0)
+        };
+        [side(true), side(false)]
+    }
+
+    /// Normal loads of the last step, N (same order).
+    #[must_use]
+    pub fn normal_loads(&self) -> Vec<f64> {
+        self.corners.iter().map(|c| c.normal_load_n).collect()
+    }
+
+    /// World poses of the chassis bodies (truck first), then of every wheel (its
+    /// corner body turned by the steer and the spin angle).
+    #[must_use]
+    pub fn body_poses(&self) -> (Vec<BodyPose>, Vec<BodyPose>) {
+        let pose = |h: RigidBodyHandle, steer: f64, spin: f64| {
+            self.bodies.get(h).map(|rb| {
+                let t = rb.translation();
+                let q = *rb.rotation()
+                    * Rotation::from_rotation_z(r(steer))
+                    * Rotation::from_rotation_y(r(spin));
+                BodyPose {
+                    translation: [d(t.x), d(t.y), d(t.z)],
+                    rotation: [d(q.x), d(q.y), d(q.z), d(q.w)],
+                }
+            })
+        };
+        (
+            self.units
+                .iter()
+                .filter_map(|u| pose(u.chassis, 0.0, 0.0))
+                .collect(),
+            self.corners
+                .iter()
+                .filter_map(|c| pose(c.carrier, self.steer_of(c).0, c.spin.angle_rad))
+                .collect(),
+        )
+    }
+
+    /// Whether a chassis has tilted past 60°.
+    pub(super) fn rolled_over(&self) -> bool {
+        self.units.iter().any(|u| {
+            self.bodies
+                .get(u.chassis)
+                .is_some_and(|rb| d((*rb.rotation() * Vector::Z).z) < ROLLOVER_UP_Z)
+        })
+    }
+}
