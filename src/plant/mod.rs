@@ -2,7 +2,10 @@
 //!
 //! [`Plant`] is the interface both truth plants implement: the design model integrated
 //! with RK4 at the physics rate ([`ModelPlant`], `--plant model`, which reproduces the
-//! chapter's own simulations) and the Rapier multibody plant (its own issue).
+//! chapter's own simulations) and the Rapier multibody plant ([`rapier::RapierPlant`],
+//! the default). Beside them: [`tire`] (the tire models both use), [`actuated`] (the
+//! plant steered by rates), [`validate`] and [`handling`] (the Rapier plant checked
+//! against vehicle-dynamics theory).
 
 use nalgebra::DVector;
 

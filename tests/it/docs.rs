@@ -237,8 +237,11 @@ fn repository_files() -> Vec<PathBuf> {
 
 #[test]
 fn nothing_points_outside_the_repository_or_at_a_tracker() {
-    // The two spellings, put together here so this file does not hold them.
+    // The spellings, put together here so this file does not hold them: the path out of
+    // the repository, the design file beside it, and the tracker's word (a tracker
+    // users cannot see is named nowhere, with a number or without).
     let (outside, design) = (["..", "shared"].join("/"), ["DESIGN", "md"].join("."));
+    let ticket = ["iss", "ue"].concat();
     let mut found = Vec::new();
     for path in repository_files() {
         let Ok(text) = std::fs::read_to_string(&path) else {
@@ -246,9 +249,9 @@ fn nothing_points_outside_the_repository_or_at_a_tracker() {
         };
         for (n, line) in text.lines().enumerate() {
             let lower = line.to_lowercase();
-            let tracker = lower.match_indices("issue").any(|(i, _)| {
-                let after = lower[i + 5..].trim_start_matches([' ', '#']);
-                after.starts_with(|c: char| c.is_ascii_digit())
+            let tracker = lower.match_indices(&ticket).any(|(i, _)| {
+                let before = lower[..i].chars().next_back();
+                !before.is_some_and(char::is_alphanumeric)
             });
             if tracker || lower.contains(&outside) || line.contains(&design) {
                 found.push(format!("{}:{}: {}", path.display(), n + 1, line.trim()));

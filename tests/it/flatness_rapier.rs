@@ -7,8 +7,8 @@
 //! cancel them, and the `y₂` reference moves to hold `r`; `V_y` then cannot also be
 //! held: see `model::velocity3::Velocity3Model::unmatched_y2_shift`); the `f_a`
 //! estimate is within 25 % RMS of the truth measured from the plant on the
-//! deterministic profiles; the runs are byte-identical for a seed. The 3× on
-//! `V_y` and `r` everywhere and `f_a` within 10 % are not met: see docs/src/flatness-and-dfkf.md.
+//! deterministic profiles; the runs are byte-identical for a seed. A 3× cut on `V_y` and
+//! `r` everywhere and `f_a` within 10 % are not met: see docs/src/flatness-and-dfkf.md.
 
 use crate::common::SummaryOf as _;
 use std::path::PathBuf;
