@@ -17,8 +17,9 @@ use std::time::Duration;
 
 use serde::Serialize;
 
-/// Protocol version.
-pub const PROTOCOL: u32 = 1;
+/// Protocol version: 2 adds each measurement's `t_valid_s` (the instant it is valid
+/// for; a client written for 1 works unchanged, every other message is as it was).
+pub const PROTOCOL: u32 = 2;
 
 /// How long the parent polls for an answer before it blocks on the read.
 const SPIN: Duration = Duration::from_micros(200);

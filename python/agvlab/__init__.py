@@ -230,7 +230,8 @@ def run(scenario: Scenario | str | os.PathLike, controller: str | object = "hinf
     ``name``. ``estimator``: a name (``hinf-kf``, ``ekf``, ``truth``, ``dfkf``,
     ``exec:CMD``) or an object with ``correct(measurements)``, ``predict(u, dt)``,
     ``estimate() -> x_hat``, optionally ``reset(x0)``, ``covariance()`` and ``name``
-    (each measurement a dict: ``name``, ``kind``, ``y``, ``covariance``). An exception
+    (each measurement a dict: ``name``, ``kind``, ``y``, ``covariance``, ``t_valid_s``:
+    the instant it is valid for, earlier than now for a sensor with latency). An exception
     inside them ends the run as ``controller_failed`` / ``estimator_failed`` with the
     traceback in ``summary["outcome"]["message"]``. ``out``: write the run directory
     (the same files as ``agvlab run --out``); ``rerun_save``: write an ``.rrd``."""

@@ -311,6 +311,14 @@ impl Estimator for PyEstimator {
                 set("y", PyArray1::from_slice(py, m.y.as_slice()).into_any())
                     .map_err(|e| e.to_string())?;
                 set("covariance", cov.into_pyarray(py).into_any()).map_err(|e| e.to_string())?;
+                set(
+                    "t_valid_s",
+                    m.t_valid_s
+                        .into_pyobject(py)
+                        .map_err(|e| e.to_string())?
+                        .into_any(),
+                )
+                .map_err(|e| e.to_string())?;
                 list.append(d).map_err(|e| e.to_string())?;
             }
             self.obj

@@ -5,11 +5,14 @@
 //!    for `{"type": "ready"}` (optionally `"name"`).
 //! 2. Every control step agvlab sends `{"type": "step", "k", "t_s", "x0" (the first
 //!    step only: the true initial state to start from), "predict": {"u", "dt_s"} (null at
-//!    the first step), "measurements": [{"name", "kind", "y", "covariance"}]}`: first
-//!    predict over the last control period with the input that
-//!    was applied, then correct with the readings due now (the world's sensors; `kind`
-//!    is `velocity`, `heading`, `yaw_rate`, `gnss` or `hitch`; headings are continuous,
-//!    wrap your innovations). The child answers `{"x_hat": [...]}` (the design state),
+//!    the first step), "measurements": [{"name", "kind", "y", "covariance",
+//!    "t_valid_s"}]}`: first predict over the last control period with the input that
+//!    was applied, then correct with the readings that arrived now (the world's
+//!    sensors; `kind` is `velocity`, `heading`, `yaw_rate`, `gnss`, `hitch`, `imu` or
+//!    `wheel_speed`; headings are continuous, wrap your innovations). `t_valid_s`
+//!    (protocol 2) is the instant a reading is valid for: `t_s`, or earlier for a
+//!    sensor with latency; a client written for protocol 1 ignores it and treats every
+//!    reading as current. The child answers `{"x_hat": [...]}` (the design state),
 //!    optionally with `"covariance": [[...], ...]` (then NEES and the consistency check
 //!    apply).
 //! 3. At the end agvlab sends `{"type": "end", "outcome": KIND}`.
@@ -31,6 +34,7 @@ struct Reading<'a> {
     kind: &'a str,
     y: &'a [f64],
     covariance: Vec<Vec<f64>>,
+    t_valid_s: f64,
 }
 
 #[derive(Serialize)]
@@ -128,6 +132,7 @@ impl ExecEstimator {
                     },
                     y: m.y.as_slice(),
                     covariance: rows(m.covariance),
+                    t_valid_s: m.t_valid_s,
                 })
                 .collect(),
         };

@@ -203,6 +203,13 @@ impl<M: DynamicModel> HinfKalmanFilter<M> {
         &self.model
     }
 
+    /// Puts the filter back at `(x, P)` (a time-ordered block rewinding to an earlier
+    /// instant).
+    pub fn reset(&mut self, x: DVector<f64>, p: DMatrix<f64>) {
+        self.x = x;
+        self.p = p;
+    }
+
     /// Time update over `dt_secs` with the applied input `u` held.
     pub fn predict(&mut self, u: &DVector<f64>, dt_secs: f64) {
         let (x, p) = propagate(

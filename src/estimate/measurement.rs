@@ -16,6 +16,9 @@ pub trait MeasurementModel {
     fn h(&self, x: &DVector<f64>) -> DVector<f64>;
     /// `C = ∂h/∂x` at `x`.
     fn jacobian(&self, x: &DVector<f64>) -> DMatrix<f64>;
+    /// A copy of the model, owned (an estimator that keeps readings to re-apply them
+    /// later holds them so).
+    fn boxed(&self) -> Box<dyn MeasurementModel + Send>;
 }
 
 /// A linear sensor set `y = C x` (state selections, differences such as the hitch
@@ -104,6 +107,9 @@ impl MeasurementModel for LinearMeasurement {
     fn jacobian(&self, _x: &DVector<f64>) -> DMatrix<f64> {
         self.c.clone()
     }
+    fn boxed(&self) -> Box<dyn MeasurementModel + Send> {
+        Box::new(self.clone())
+    }
 }
 
 /// The chapter's truck sensors on the trailer-axle model `[x_i, y_i, θ, ψ]`: truck
@@ -168,5 +174,8 @@ impl MeasurementModel for TrailerAxleSensors {
             m[(2, 3)] = -1.0;
         }
         m
+    }
+    fn boxed(&self) -> Box<dyn MeasurementModel + Send> {
+        Box::new(self.clone())
     }
 }

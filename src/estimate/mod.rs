@@ -8,6 +8,9 @@
 //! - [`dfkf::DisturbanceObserver`]: the derivative-free Kalman filter on the flat form
 //!   of the velocity model (§8.5.4), estimating the lumped disturbances `f_a, f_b`;
 //!   [`dfkf::DfkfEstimator`] is its block on the velocity loop's sensors.
+//! - [`fusion::TimeOrdered`]: the H∞ KF as the loop's block, fusing the readings in
+//!   the order of their validity (late ones re-applied where they belong) with
+//!   innovation gates.
 //! - [`FullState`]: perfect state feedback, for diagnosis (`--estimator truth`).
 //! - [`measurement`]: sensor models `y = h(x)` with Jacobians `C = ∂h/∂x`.
 //! - [`observability`]: rank tests that show which sensor sets can estimate what.
@@ -17,6 +20,7 @@
 
 pub mod dfkf;
 pub mod exec;
+pub mod fusion;
 pub mod hinf_kf;
 pub mod measurement;
 pub mod observability;
@@ -52,6 +56,10 @@ pub struct Measurement<'a> {
     /// Its declared noise covariance `R` (a sensor's bias is not in it: the
     /// estimator does not know the bias).
     pub covariance: &'a DMatrix<f64>,
+    /// The instant the reading is valid for, s: the current control instant, or
+    /// earlier for a sensor with latency (an estimator that fuses in time order
+    /// applies it there).
+    pub t_valid_s: f64,
 }
 
 impl std::fmt::Debug for Measurement<'_> {
@@ -60,6 +68,7 @@ impl std::fmt::Debug for Measurement<'_> {
             .field("source", &self.source)
             .field("name", &self.name)
             .field("y", &self.y)
+            .field("t_valid_s", &self.t_valid_s)
             .finish_non_exhaustive()
     }
 }
@@ -117,6 +126,11 @@ pub trait Estimator {
     }
     /// Counters for `summary.json` (the H∞ filter: `theta_bound_violations`).
     fn counters(&self) -> Vec<(&'static str, u64)> {
+        Vec::new()
+    }
+    /// What each sensor's readings did (applied, gated out, late, the NIS), for an
+    /// estimator that keeps such figures ([`fusion::TimeOrdered`]).
+    fn fusion(&self) -> Vec<fusion::SensorFusion> {
         Vec::new()
     }
     /// The estimator cannot go on (an external estimator exited, answered garbage, …):

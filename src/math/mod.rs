@@ -4,6 +4,7 @@
 //! [`crate::estimate`] call these functions and are tested through them.
 
 pub mod angle;
+pub mod chi2;
 pub mod describing;
 pub mod discretize;
 pub mod integrate;

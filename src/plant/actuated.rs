@@ -143,6 +143,10 @@ impl Plant for RateSteered {
     fn diagnostics(&self) -> Vec<f64> {
         self.inner.diagnostics()
     }
+
+    fn motion(&self) -> Option<super::BodyMotion> {
+        self.inner.motion()
+    }
 }
 
 #[cfg(test)]

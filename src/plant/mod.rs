@@ -7,7 +7,7 @@
 //! plant steered by rates), [`validate`] and [`handling`] (the Rapier plant checked
 //! against vehicle-dynamics theory).
 
-use nalgebra::DVector;
+use nalgebra::{DVector, UnitQuaternion, Vector3};
 
 use crate::math::integrate::rk4_step;
 use crate::model::DynamicModel;
@@ -67,6 +67,63 @@ pub struct PlantVisual {
     pub disturbance: Option<([f64; 3], [f64; 3])>,
 }
 
+/// The (first) chassis as the sensors mounted on it see it, world frame, Z up: what a
+/// GNSS antenna, an IMU and the wheel encoders read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodyMotion {
+    /// Position of the reference point (car, 4WS: the CoG; truck: the tractor's
+    /// rear-axle centre), m.
+    pub position: Vector3<f64>,
+    /// Orientation, body → world (roll and pitch included).
+    pub rotation: UnitQuaternion<f64>,
+    /// Velocity of the reference point, m/s.
+    pub velocity: Vector3<f64>,
+    /// Angular velocity, rad/s.
+    pub angular_velocity: Vector3<f64>,
+    /// Acceleration of the reference point over the last physics step, m/s².
+    pub acceleration: Vector3<f64>,
+    /// Angular acceleration over the last physics step, rad/s².
+    pub angular_acceleration: Vector3<f64>,
+    /// Each wheel's spin angle, rad (continuous), in corner order (front left, front
+    /// right, rear left, rear right), when the plant spins its wheels; `None`: the
+    /// encoders see the rolling speed of the body's motion, without slip.
+    pub wheel_angles_rad: Option<Vec<f64>>,
+}
+
+impl BodyMotion {
+    /// The motion of a body on the ground plane: position `(x, y)`, heading `yaw`,
+    /// body-frame velocity `(v_x, v_y)` and yaw rate `r`, and their rates of change
+    /// (`dv_x, dv_y` the body-frame derivatives, `dr`): a planar plant's, without roll,
+    /// pitch or wheel spin.
+    #[must_use]
+    #[allow(clippy::too_many_arguments, clippy::similar_names)]
+    pub fn planar(
+        x: f64,
+        y: f64,
+        yaw: f64,
+        v_x: f64,
+        v_y: f64,
+        r: f64,
+        dv_x: f64,
+        dv_y: f64,
+        dr: f64,
+    ) -> Self {
+        let rotation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
+        // Acceleration in the body frame: the derivative of the body-frame velocity
+        // plus the rotation of the frame.
+        let a_body = Vector3::new(dv_x - r * v_y, dv_y + r * v_x, 0.0);
+        Self {
+            position: Vector3::new(x, y, 0.0),
+            rotation,
+            velocity: rotation * Vector3::new(v_x, v_y, 0.0),
+            angular_velocity: Vector3::new(0.0, 0.0, r),
+            acceleration: rotation * a_body,
+            angular_acceleration: Vector3::new(0.0, 0.0, dr),
+            wheel_angles_rad: None,
+        }
+    }
+}
+
 /// A truth plant.
 pub trait Plant {
     /// The truth state in the plant's own coordinates.
@@ -97,6 +154,12 @@ pub trait Plant {
     /// Values of [`Self::diagnostic_names`] now.
     fn diagnostics(&self) -> Vec<f64> {
         Vec::new()
+    }
+    /// The chassis as body-mounted sensors see it, when the plant has one (the Rapier
+    /// plant); `None` (the default): the sensors take the planar motion of the truth
+    /// state and its derivative.
+    fn motion(&self) -> Option<BodyMotion> {
+        None
     }
 }
 

@@ -14,6 +14,7 @@ use crate::control::geometric::{GeometricController, LateralLaw, Platform};
 use crate::control::hinf::HinfController;
 use crate::estimate::dfkf::DfkfEstimator;
 use crate::estimate::exec::ExecEstimator;
+use crate::estimate::fusion::TimeOrdered;
 use crate::estimate::hinf_kf::HinfKalmanFilter;
 use crate::estimate::{Estimator, FullState};
 use crate::model::DynamicModel;
@@ -162,14 +163,17 @@ impl Blocks {
                         velocity::observer_config(scenario, &model),
                     ))
                 }
-                (None, EstimatorChoice::HinfKf | EstimatorChoice::Ekf) => Box::new(
-                    HinfKalmanFilter::new(
-                        setup.design,
-                        setup.x0_design(),
-                        scenario.filter_config(),
-                    )
-                    .with_label(scenario.run.estimator.as_str()),
-                ),
+                (None, EstimatorChoice::HinfKf | EstimatorChoice::Ekf) => {
+                    Box::new(TimeOrdered::new(
+                        HinfKalmanFilter::new(
+                            setup.design,
+                            setup.x0_design(),
+                            scenario.filter_config(),
+                        )
+                        .with_label(scenario.run.estimator.as_str()),
+                        scenario.fusion_config(),
+                    ))
+                }
             };
         Ok(estimator)
     }

@@ -195,8 +195,9 @@ impl Loop {
                 self.setup.design_state(&self.plant.derivative(u)) - self.setup.design.f(&truth, u);
             self.metrics.record_gap(&gap);
         }
+        let u = self.actuators.applied();
         self.measurements
-            .correct(estimator, self.k, self.plant.truth(), &truth);
+            .correct(estimator, self.k, t, self.plant.as_ref(), u, &truth);
         if let Some(message) = estimator.failure() {
             return Err(Outcome::EstimatorFailed { t_s: t, message });
         }

@@ -53,6 +53,38 @@ pub struct HinfBound {
     pub holds: bool,
 }
 
+/// What one sensor's readings did in a time-ordered filter.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SensorConsistency {
+    /// Readings applied.
+    pub used: u64,
+    /// Readings the innovation gate rejected.
+    pub rejected: u64,
+    /// Readings that arrived after their instant of validity.
+    pub delayed: u64,
+    /// Readings older than the filter's history (dropped).
+    pub late: u64,
+    /// Mean NIS `νᵀS⁻¹ν` of the readings gated (its expectation is the sensor's
+    /// output count; null without readings).
+    pub nis_mean: Option<f64>,
+    /// 95 % band of the mean of that many independent χ² values.
+    pub nis_band: Option<[f64; 2]>,
+}
+
+/// How consistent the estimate was with its own covariance.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Consistency {
+    /// Mean NEES `eᵀP⁻¹e` over the control steps (its expectation is the state count;
+    /// null without a step).
+    pub nees_mean: Option<f64>,
+    /// 95 % band of the mean of that many independent χ²(n) values (the steps are
+    /// correlated: a filter inside it is consistent, one far outside it is not).
+    pub nees_band: Option<[f64; 2]>,
+    /// Per sensor (`sensors[i]:kind`), for a filter that reports them.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub sensors: BTreeMap<String, SensorConsistency>,
+}
+
 /// `summary.json` of a path run (deterministic: no wall-clock figures).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PathSummary {
@@ -95,6 +127,9 @@ pub struct PathSummary {
     /// *path*, whatever the timing (m): what a path follower is judged by, beside the
     /// RMSEs against the timed reference.
     pub cross_track_rmse_m: f64,
+    /// The estimate against its covariance (null for an estimator without one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub consistency: Option<Consistency>,
     /// Values that are legal but make the run less than it seems (also on stderr).
     pub warnings: Vec<String>,
 }
@@ -206,6 +241,9 @@ pub struct Metrics {
     // linearization point, and `int_d2` accumulates `ρ(t)²‖d̃‖²`.
     schedule: Option<crate::control::hinf::HinfTuning>,
     rho_now: f64,
+    // NEES of the steps with a covariance: sum and count.
+    nees_sum: f64,
+    nees_n: usize,
 }
 
 impl Metrics {
@@ -239,6 +277,8 @@ impl Metrics {
             hinf_model: None,
             schedule: None,
             rho_now: rho,
+            nees_sum: 0.0,
+            nees_n: 0,
         }
     }
 
@@ -287,6 +327,15 @@ impl Metrics {
         }
         for (acc, v) in self.effort.iter_mut().zip(u.iter()) {
             acc.add(*v);
+        }
+        if let Some(p) = step.estimator.covariance()
+            && let Some(c) = p.clone().cholesky()
+        {
+            let nees = est_err.dot(&c.solve(est_err));
+            if nees.is_finite() {
+                self.nees_sum += nees;
+                self.nees_n += 1;
+            }
         }
         if let Some(model) = self.hinf_model {
             let (x_hat, u_prev) = (&step.sensed.x_hat, step.linearized_input);
@@ -413,6 +462,7 @@ impl Metrics {
             rhs,
             holds: lhs <= rhs,
         });
+        let consistency = self.consistency(estimator);
         PathSummary {
             vehicle: s.vehicle.vehicle.name.clone(),
             vehicle_kind: s.vehicle.vehicle.kind.as_str().to_owned(),
@@ -438,9 +488,52 @@ impl Metrics {
             estimation_rmse: named_rms(state_names, &self.est),
             theta_bound_violations: theta_violations,
             cross_track_rmse_m: f64::NAN,
+            consistency,
             warnings: s.warnings(),
             model_plant_gap_rms: named_rms(state_names, &self.gap),
         }
+    }
+}
+
+impl Metrics {
+    /// The NEES average of the run and the estimator's per-sensor figures (`None`:
+    /// the estimator has no covariance).
+    fn consistency(&self, estimator: &dyn crate::estimate::Estimator) -> Option<Consistency> {
+        use crate::math::chi2::average_band;
+        estimator.covariance()?;
+        #[allow(clippy::cast_precision_loss)]
+        let mean = |sum: f64, n: usize| (n > 0).then(|| sum / n as f64).filter(|v| v.is_finite());
+        let band = |dof: f64, n: usize| {
+            Some(average_band(0.95, dof, n)).filter(|b| b.iter().all(|v| v.is_finite()))
+        };
+        #[allow(clippy::cast_precision_loss)]
+        let nx = self.n as f64;
+        let sensors = estimator
+            .fusion()
+            .into_iter()
+            .map(|f| {
+                #[allow(clippy::cast_possible_truncation)]
+                let n = f.nis_count as usize;
+                #[allow(clippy::cast_precision_loss)]
+                let ny = f.ny as f64;
+                (
+                    f.name,
+                    SensorConsistency {
+                        used: f.used,
+                        rejected: f.rejected,
+                        delayed: f.delayed,
+                        late: f.late,
+                        nis_mean: mean(f.nis_sum, n),
+                        nis_band: band(ny, n),
+                    },
+                )
+            })
+            .collect();
+        Some(Consistency {
+            nees_mean: mean(self.nees_sum, self.nees_n),
+            nees_band: band(nx, self.nees_n),
+            sensors,
+        })
     }
 }
 

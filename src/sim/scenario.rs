@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::InputLimits;
 use crate::control::hinf::{ControlLaw, HinfTuning};
+use crate::estimate::fusion::FusionConfig;
 use crate::estimate::hinf_kf::FilterConfig;
 use crate::model::ModelForm;
 use crate::model::any::AnyModel;
@@ -302,6 +303,40 @@ impl Scenario {
             c.theta = 0.0;
         }
         c
+    }
+
+    /// How the H∞ KF block fuses the world's sensors: the vehicle's latency
+    /// compensation, a history as long as the largest delay (plus two control
+    /// periods; none without latency), and each sensor's gate (its own, else the
+    /// vehicle's).
+    #[must_use]
+    pub fn fusion_config(&self) -> FusionConfig {
+        let w = &self.world;
+        let e = &self.vehicle.estimator;
+        let delay = w
+            .sensors
+            .iter()
+            .map(|s| s.latency_s + s.latency_jitter_s)
+            .fold(0.0, f64::max);
+        FusionConfig {
+            latency_compensation: e.latency_compensation,
+            history_s: if delay > 0.0 {
+                delay + 2.0 / w.rates.control_hz
+            } else {
+                0.0
+            },
+            gates: w
+                .sensors
+                .iter()
+                .enumerate()
+                .map(|(i, s)| {
+                    (
+                        format!("sensors[{i}]:{}", s.kind.as_str()),
+                        s.gate_probability.unwrap_or(e.gate_probability),
+                    )
+                })
+                .collect(),
+        }
     }
 
     /// The car's design parameters: the vehicle file's times the world's mismatch.

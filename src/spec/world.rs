@@ -6,8 +6,13 @@
 //! [reference]       path = straight | circle | lane_change | slalom | figure_eight | parallel_shift | turn,
 //!                   speed_mps, and the path's own keys (radius_m, lateral_offset_m, ...)
 //! [initial_offset]  x_m, y_m, heading_rad, speed_mps (truth minus reference at t = 0)
-//! [[sensors]]       kind = velocity | heading | yaw_rate | gnss | hitch, rate_hz, noise_std, bias,
-//!                   dropout_start_s, dropout_s
+//! [[sensors]]       kind = velocity | heading | yaw_rate | gnss | hitch | imu | wheel_speed,
+//!                   rate_hz, noise_std, bias, dropout_start_s, dropout_s; and as real
+//!                   sensors have them: latency_s, latency_jitter_s, lever_arm_m,
+//!                   bias_std, bias_time_s (a wandering bias), outages, outage_rate_per_min,
+//!                   outage_mean_s, outlier_probability, outlier_m; the IMU's
+//!                   accel_noise_std, accel_bias_std, accel_bias_time_s; the encoders'
+//!                   ticks_per_rev
 //! [mismatch]        iz_scale, mass_scale, cf_scale, cr_scale (design model = file × scale)
 //! [ground]          the Rapier plant's terrain: roughness_amplitude_m (> 0: a heightfield),
 //!                   roughness_wavelength_m, size_m, cell_m, center_x_m, center_y_m
@@ -183,9 +188,26 @@ pub enum SensorKind {
     Gnss,
     /// Hitch angle θ − ψ (truck).
     Hitch,
+    /// An IMU on the chassis: yaw rate and the longitudinal and lateral specific force
+    /// in its own frame (car, ws4).
+    Imu,
+    /// Wheel-speed encoders: each wheel's spin rate from ticks counted over the sample
+    /// period (car, ws4).
+    WheelSpeed,
 }
 
 impl SensorKind {
+    /// Every kind, in the file format's order.
+    pub const ALL: [Self; 7] = [
+        Self::Velocity,
+        Self::Heading,
+        Self::YawRate,
+        Self::Gnss,
+        Self::Hitch,
+        Self::Imu,
+        Self::WheelSpeed,
+    ];
+
     /// The file-format name.
     #[must_use]
     pub fn as_str(self) -> &'static str {
@@ -195,8 +217,38 @@ impl SensorKind {
             Self::YawRate => "yaw_rate",
             Self::Gnss => "gnss",
             Self::Hitch => "hitch",
+            Self::Imu => "imu",
+            Self::WheelSpeed => "wheel_speed",
         }
     }
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref, clippy::float_cmp)]
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+#[allow(clippy::float_cmp)]
+fn is_zero3(v: &[f64; 3]) -> bool {
+    v.iter().all(|x| *x == 0.0)
+}
+
+fn default_bias_time() -> f64 {
+    300.0
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref, clippy::float_cmp)]
+fn is_default_bias_time(v: &f64) -> bool {
+    *v == default_bias_time()
+}
+
+fn default_outage_mean() -> f64 {
+    5.0
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref, clippy::float_cmp)]
+fn is_default_outage_mean(v: &f64) -> bool {
+    *v == default_outage_mean()
 }
 
 /// One `[[sensors]]` entry.
@@ -219,6 +271,104 @@ pub struct SensorSpec {
     /// Length of the dropout, s (0: none).
     #[serde(default)]
     pub dropout_s: f64,
+    /// Time from a reading's instant of validity to its delivery, s (GNSS: 0.05–0.2).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub latency_s: f64,
+    /// Extra delivery delay, uniform in `[0, latency_jitter_s]`, s.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub latency_jitter_s: f64,
+    /// Where the sensor sits on the chassis, m, forward/left/up from the reference
+    /// point (car, 4WS: the CoG; truck: the tractor's rear-axle centre): a GNSS antenna
+    /// or an IMU off the reference point sees the rotation too.
+    #[serde(default, skip_serializing_if = "is_zero3")]
+    pub lever_arm_m: [f64; 3],
+    /// Stationary standard deviation of a wandering bias per channel (first-order
+    /// Gauss–Markov; the IMU: the gyro's), same unit as the reading (0: none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub bias_std: f64,
+    /// Its correlation time, s (long against the run: close to a random walk).
+    #[serde(
+        default = "default_bias_time",
+        skip_serializing_if = "is_default_bias_time"
+    )]
+    pub bias_time_s: f64,
+    /// Windows `[start_s, end_s]` without readings (a tunnel, a bridge).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub outages: Vec<[f64; 2]>,
+    /// Seeded random outages: how many start per minute on average (0: none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub outage_rate_per_min: f64,
+    /// Their mean length (exponentially distributed), s.
+    #[serde(
+        default = "default_outage_mean",
+        skip_serializing_if = "is_default_outage_mean"
+    )]
+    pub outage_mean_s: f64,
+    /// Probability that a reading is a multipath outlier (0: none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub outlier_probability: f64,
+    /// The outlier's size: its offset has this length, in a uniformly random
+    /// direction (m for GNSS).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub outlier_m: f64,
+    /// IMU: white noise of each specific-force channel per sample, m/s² (`noise_std` is
+    /// the gyro's, rad/s).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub accel_noise_std: f64,
+    /// IMU: the accelerometers' wandering bias (stationary std), m/s².
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub accel_bias_std: f64,
+    /// IMU: its correlation time, s.
+    #[serde(
+        default = "default_bias_time",
+        skip_serializing_if = "is_default_bias_time"
+    )]
+    pub accel_bias_time_s: f64,
+    /// Wheel speed: encoder ticks per revolution (0: an ideal, continuous reading).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub ticks_per_rev: f64,
+    /// This sensor's innovation gate probability (absent: the vehicle's
+    /// `[estimator] gate_probability`; 0: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gate_probability: Option<f64>,
+    /// The standard deviation the estimator assumes per channel (one value: every
+    /// channel; absent: the white noise). Raise it for what the design model leaves
+    /// out of the reading: an accelerometer reads the plant's acceleration, the model
+    /// predicts its own.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub filter_std: Vec<f64>,
+}
+
+impl SensorSpec {
+    /// A `kind` sensor at `rate_hz` with white noise `noise_std` and nothing else: no
+    /// bias, latency, outage or outlier, at the reference point.
+    #[must_use]
+    pub fn new(kind: SensorKind, rate_hz: f64, noise_std: f64) -> Self {
+        Self {
+            kind,
+            rate_hz,
+            noise_std,
+            bias: 0.0,
+            dropout_start_s: 0.0,
+            dropout_s: 0.0,
+            latency_s: 0.0,
+            latency_jitter_s: 0.0,
+            lever_arm_m: [0.0; 3],
+            bias_std: 0.0,
+            bias_time_s: default_bias_time(),
+            outages: Vec::new(),
+            outage_rate_per_min: 0.0,
+            outage_mean_s: default_outage_mean(),
+            outlier_probability: 0.0,
+            outlier_m: 0.0,
+            accel_noise_std: 0.0,
+            accel_bias_std: 0.0,
+            accel_bias_time_s: default_bias_time(),
+            ticks_per_rev: 0.0,
+            gate_probability: None,
+            filter_std: Vec::new(),
+        }
+    }
 }
 
 /// `[mismatch]`: the design model's parameters are the vehicle file's times these.
@@ -562,11 +712,24 @@ impl WorldSpec {
                 ),
             };
             if !ok {
+                let why = match s.kind {
+                    // The trailer-axle model's state has no speed or yaw rate: they
+                    // are its inputs, so these readings say nothing about its state.
+                    SensorKind::Imu
+                    | SensorKind::WheelSpeed
+                    | SensorKind::Velocity
+                    | SensorKind::YawRate => format!(
+                        "no such sensor on a {}: its design state [x_i, y_i, θ, ψ] has no \
+                         speed or yaw rate to measure (GNSS, heading and hitch map onto it)",
+                        kind.as_str()
+                    ),
+                    _ => format!("no such sensor on a {}", kind.as_str()),
+                };
                 c.fail(
                     &format!("sensors[{i}]"),
                     "kind",
                     format!("{:?}", s.kind.as_str()),
-                    format!("no such sensor on a {}", kind.as_str()),
+                    why,
                 );
             }
         }
@@ -740,6 +903,69 @@ impl WorldSpec {
             c.range(&t, "bias", s.bias);
             c.range(&t, "dropout_start_s", s.dropout_start_s);
             c.range(&t, "dropout_s", s.dropout_s);
+            for (k, v) in [
+                ("latency_s", s.latency_s),
+                ("latency_jitter_s", s.latency_jitter_s),
+                ("bias_std", s.bias_std),
+                ("bias_time_s", s.bias_time_s),
+                ("outage_rate_per_min", s.outage_rate_per_min),
+                ("outage_mean_s", s.outage_mean_s),
+                ("outlier_probability", s.outlier_probability),
+                ("outlier_m", s.outlier_m),
+                ("accel_noise_std", s.accel_noise_std),
+                ("accel_bias_std", s.accel_bias_std),
+                ("accel_bias_time_s", s.accel_bias_time_s),
+                ("ticks_per_rev", s.ticks_per_rev),
+            ] {
+                c.range(&t, k, v);
+            }
+            for v in s.lever_arm_m {
+                c.range(&t, "lever_arm_m", v);
+            }
+            if let Some(g) = s.gate_probability {
+                c.range(&t, "gate_probability", g);
+            }
+            for v in &s.filter_std {
+                c.range(&t, "filter_std", *v);
+            }
+            for (j, w) in s.outages.iter().enumerate() {
+                let key = format!("outages[{j}]");
+                c.range(&t, "outages", w[0]);
+                c.range(&t, "outages", w[1]);
+                if w[1] < w[0] {
+                    c.fail(
+                        &t,
+                        &key,
+                        format!("{w:?}"),
+                        "a window is [start_s, end_s] with end_s >= start_s",
+                    );
+                }
+            }
+            if s.ticks_per_rev != s.ticks_per_rev.round() {
+                c.fail(
+                    &t,
+                    "ticks_per_rev",
+                    s.ticks_per_rev,
+                    "a whole number of ticks",
+                );
+            }
+            let accel_keys = s.accel_noise_std != 0.0 || s.accel_bias_std != 0.0;
+            if accel_keys && s.kind != SensorKind::Imu {
+                c.fail(
+                    &t,
+                    "accel_noise_std",
+                    s.accel_noise_std,
+                    "accel_* keys belong to an imu",
+                );
+            }
+            if s.ticks_per_rev != 0.0 && s.kind != SensorKind::WheelSpeed {
+                c.fail(
+                    &t,
+                    "ticks_per_rev",
+                    s.ticks_per_rev,
+                    "ticks_per_rev belongs to a wheel_speed sensor",
+                );
+            }
         }
         let m = &self.mismatch;
         for (k, v) in [

@@ -39,6 +39,13 @@ pub enum Parameter {
     TireModel,
     Tuning,
     SteeringModel,
+    GnssLatencyS,
+    GnssOutlierProbability,
+    GnssOutlierM,
+    ImuGyroBiasStd,
+    WheelTicksPerRev,
+    LatencyCompensation,
+    GateProbability,
 }
 
 /// Which way a parameter makes the task harder (for the breaking point: the first
@@ -112,6 +119,14 @@ fn event_at_start(s: &mut Scenario, payload_kg: Option<f64>, cornering_scale: Op
     });
 }
 
+/// Every sensor of `kind` in the world.
+fn sensors_of(
+    s: &mut Scenario,
+    kind: SensorKind,
+) -> impl Iterator<Item = &mut crate::spec::world::SensorSpec> {
+    s.world.sensors.iter_mut().filter(move |s| s.kind == kind)
+}
+
 /// Every GNSS sensor of the world.
 fn gnss(s: &mut Scenario) -> impl Iterator<Item = &mut crate::spec::world::SensorSpec> {
     s.world
@@ -123,7 +138,7 @@ fn gnss(s: &mut Scenario) -> impl Iterator<Item = &mut crate::spec::world::Senso
 const DESIGN_SCALE: (f64, f64) = (0.1, 10.0);
 
 /// The table, in [`Parameter::ALL`]'s order.
-pub const TABLE: [Row; 19] = [
+pub const TABLE: [Row; 26] = [
     Row {
         parameter: Parameter::DesignIzScale,
         name: "design_iz_scale",
@@ -383,6 +398,110 @@ pub const TABLE: [Row; 19] = [
             };
         },
     },
+    Row {
+        parameter: Parameter::GnssLatencyS,
+        name: "gnss_latency_s",
+        what: "every GNSS receiver's latency, from a reading's instant of validity to its delivery, s",
+        range: (0.0, 2.0),
+        neutral: None,
+        choices: None,
+        harder: Harder::Up,
+        sets: Sets::Key("sensors", "latency_s"),
+        apply: |s, v| {
+            for sensor in gnss(s) {
+                sensor.latency_s = v;
+            }
+        },
+    },
+    Row {
+        parameter: Parameter::GnssOutlierProbability,
+        name: "gnss_outlier_probability",
+        what: "every GNSS receiver's chance of a multipath outlier per reading (of `gnss_outlier_m`, else the world's size, else 5 m)",
+        range: (0.0, 1.0),
+        neutral: Some(0.0),
+        choices: None,
+        harder: Harder::Up,
+        sets: Sets::Key("sensors", "outlier_probability"),
+        apply: |s, v| {
+            for sensor in gnss(s) {
+                sensor.outlier_probability = v;
+                if v > 0.0 && sensor.outlier_m == 0.0 {
+                    sensor.outlier_m = 5.0;
+                }
+            }
+        },
+    },
+    Row {
+        parameter: Parameter::GnssOutlierM,
+        name: "gnss_outlier_m",
+        what: "the size of every GNSS receiver's multipath outliers, m",
+        range: (0.0, 1000.0),
+        neutral: None,
+        choices: None,
+        harder: Harder::Up,
+        sets: Sets::Key("sensors", "outlier_m"),
+        apply: |s, v| {
+            for sensor in gnss(s) {
+                sensor.outlier_m = v;
+            }
+        },
+    },
+    Row {
+        parameter: Parameter::ImuGyroBiasStd,
+        name: "imu_gyro_bias_std",
+        what: "every IMU's wandering gyro bias (stationary std of its Gauss–Markov process), rad/s",
+        range: (0.0, 100.0),
+        neutral: None,
+        choices: None,
+        harder: Harder::Up,
+        sets: Sets::Key("sensors", "bias_std"),
+        apply: |s, v| {
+            for sensor in sensors_of(s, SensorKind::Imu) {
+                sensor.bias_std = v;
+            }
+        },
+    },
+    Row {
+        parameter: Parameter::WheelTicksPerRev,
+        name: "wheel_ticks_per_rev",
+        what: "every wheel encoder's ticks per revolution (fewer: coarser; 0: continuous)",
+        range: (0.0, 1e6),
+        neutral: None,
+        choices: None,
+        harder: Harder::Down,
+        sets: Sets::Key("sensors", "ticks_per_rev"),
+        apply: |s, v| {
+            for sensor in sensors_of(s, SensorKind::WheelSpeed) {
+                sensor.ticks_per_rev = v.round();
+            }
+        },
+    },
+    Row {
+        parameter: Parameter::LatencyCompensation,
+        name: "latency_compensation",
+        what: "the filter's latency compensation: 0 off (a late reading applied when it arrives), 1 on",
+        range: (0.0, 1.0),
+        neutral: None,
+        choices: Some(&[0.0, 1.0]),
+        harder: Harder::Down,
+        sets: Sets::Key("estimator", "latency_compensation"),
+        apply: |s, v| s.vehicle.estimator.latency_compensation = v > 0.5,
+    },
+    Row {
+        parameter: Parameter::GateProbability,
+        name: "gate_probability",
+        what: "every sensor's innovation gate probability (0: no gate)",
+        range: (0.0, 1.0),
+        neutral: None,
+        choices: None,
+        harder: Harder::Up,
+        sets: Sets::Key("sensors", "gate_probability"),
+        apply: |s, v| {
+            for sensor in &mut s.world.sensors {
+                sensor.gate_probability = Some(v);
+            }
+        },
+    },
 ];
 
 // The table's rows are in the enum's order: `Parameter::row` indexes it.
@@ -396,8 +515,8 @@ const _: () = {
 
 impl Parameter {
     /// Every parameter, in column order.
-    pub const ALL: [Self; 19] = {
-        let mut all = [Self::DesignIzScale; 19];
+    pub const ALL: [Self; 26] = {
+        let mut all = [Self::DesignIzScale; 26];
         let mut i = 0;
         while i < TABLE.len() {
             all[i] = TABLE[i].parameter;
@@ -511,16 +630,29 @@ mod tests {
     #[test]
     fn every_parameter_edits_the_scenario_it_names() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-        let base = Scenario::load(
-            &root.join("worlds/truck_setpoint_1.toml"),
-            None,
-            ControllerChoice::Hinf,
-            crate::sim::scenario::EstimatorChoice::HinfKf,
-            PlantChoice::Rapier,
-            None,
-        )
-        .expect("loads");
+        let load = |world: &str| {
+            Scenario::load(
+                &root.join("worlds").join(world),
+                None,
+                ControllerChoice::Hinf,
+                crate::sim::scenario::EstimatorChoice::HinfKf,
+                PlantChoice::Rapier,
+                None,
+            )
+            .expect("loads")
+        };
+        // The truck (fixed tuning) for the chapter's parameters; a world with an IMU and
+        // encoders for the sensors'.
+        let (truck, agv) = (
+            load("truck_setpoint_1.toml"),
+            load("car_agv_lane_change.toml"),
+        );
         for p in Parameter::ALL {
+            let base = if matches!(p, Parameter::ImuGyroBiasStd | Parameter::WheelTicksPerRev) {
+                agv.clone()
+            } else {
+                truck.clone()
+            };
             let (lo, hi) = p.range();
             // A value off neutral inside the range.
             let v = p.neutral().map_or(0.5 * (lo + hi), |n| {

@@ -45,6 +45,16 @@ fn richardson<G: Fn(&DVector<f64>) -> DVector<f64>>(
     (d(0.5 * h) * 4.0 - d(h)) / 3.0
 }
 
+/// The finite-difference Jacobian of `g` at `x` (see [`richardson`]).
+pub fn jacobian_fd<G: Fn(&DVector<f64>) -> DVector<f64>>(g: G, x: &DVector<f64>) -> DMatrix<f64> {
+    let ny = g(x).len();
+    let mut c = DMatrix::zeros(ny, x.len());
+    for j in 0..x.len() {
+        c.set_column(j, &richardson(&g, x, j));
+    }
+    c
+}
+
 /// Finite-difference Jacobians of `f` (see [`richardson`]).
 pub fn fd_jacobians<M: DynamicModel>(
     model: &M,

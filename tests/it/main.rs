@@ -38,6 +38,7 @@ mod rapier_ws4;
 mod reference;
 mod riccati;
 mod rollover;
+mod sensors;
 mod spec_errors;
 mod stepper;
 mod sweep;

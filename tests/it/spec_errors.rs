@@ -232,8 +232,14 @@ fn every_shipped_file_loads_and_meets_the_sensor_noise_floor() {
             let floor = match s.kind {
                 SensorKind::Velocity => 0.02,
                 SensorKind::Heading | SensorKind::Hitch => 0.002,
-                SensorKind::Gnss => 0.05,
+                // RTK-class receivers reach a centimetre or two.
+                SensorKind::Gnss => 0.01,
                 SensorKind::YawRate => 0.002,
+                // A MEMS gyro: ~0.3 °/√h at 100 Hz is 1 mrad/s per sample.
+                SensorKind::Imu => 0.000_5,
+                // An encoder's noise is its quantization, when it has ticks.
+                SensorKind::WheelSpeed if s.ticks_per_rev > 0.0 => 0.0,
+                SensorKind::WheelSpeed => 0.01,
             };
             assert!(
                 s.noise_std >= floor,

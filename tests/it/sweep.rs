@@ -214,7 +214,7 @@ fn the_cli_runs_a_sweep_and_rejects_a_bad_shard() {
         (
             "no_world.toml",
             "worlds = [\"no_such_world\"]\ncontrollers = [\"hinf\"]\n",
-            "sweep.worlds = [\"no_such_world\"]: no world file worlds/no_such_world.toml (available in worlds/: car_path_1,",
+            "sweep.worlds = [\"no_such_world\"]: no world file worlds/no_such_world.toml (available in worlds/: car_agv_circle,",
         ),
         (
             "nothing.toml",

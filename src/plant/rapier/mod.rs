@@ -120,6 +120,10 @@ pub struct RapierPlant {
     truth: DVector<f64>,
     prev_truth: DVector<f64>,
     last_dt: f64,
+    /// The reference point's velocity and the first chassis' angular velocity (world)
+    /// after the last physics step and the one before: the sensors' accelerations.
+    rates_now: [[f64; 3]; 2],
+    rates_before: [[f64; 3]; 2],
 }
 
 impl std::fmt::Debug for RapierPlant {
@@ -258,6 +262,8 @@ impl RapierPlant {
             truth: x0.clone(),
             prev_truth: x0.clone(),
             last_dt: dt_secs,
+            rates_now: [[0.0; 3]; 2],
+            rates_before: [[0.0; 3]; 2],
         };
         // A zero-length step makes the rigid bodies follow the multibody.
         let saved = plant.params.dt;
@@ -275,6 +281,10 @@ impl RapierPlant {
         }
         plant.truth = truth.clone();
         plant.prev_truth = truth;
+        // Likewise the rates the sensors read: the requested motion, straight ahead.
+        let (sh, ch) = heading.sin_cos();
+        plant.rates_now = [[speed * ch, speed * sh, 0.0], [0.0; 3]];
+        plant.rates_before = plant.rates_now;
         plant
     }
 
@@ -351,6 +361,8 @@ impl Plant for RapierPlant {
         self.unwrap_headings(&self.truth, &mut next);
         self.prev_truth = std::mem::replace(&mut self.truth, next);
         self.last_dt = dt_secs;
+        let rates = self.reference_rates();
+        self.rates_before = std::mem::replace(&mut self.rates_now, rates);
         if self.rolled_over() {
             return Err(PlantFault::Rollover);
         }
@@ -389,6 +401,10 @@ impl Plant for RapierPlant {
             .filter(|c| c.normal_load_n <= 0.0)
             .count() as f64;
         vec![roll, pitch, lifted]
+    }
+
+    fn motion(&self) -> Option<super::BodyMotion> {
+        self.body_motion()
     }
 
     fn steer_servos(&self) -> Option<([f64; 2], [f64; 2])> {

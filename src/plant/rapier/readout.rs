@@ -169,4 +169,53 @@ impl RapierPlant {
                 .is_some_and(|rb| d((*rb.rotation() * Vector::Z).z) < ROLLOVER_UP_Z)
         })
     }
+
+    /// The reference point (car, 4WS: the CoG; truck: the tractor's rear-axle centre)
+    /// in the unit frame of the first chassis.
+    fn reference_point(&self) -> Vector {
+        match self.readout {
+            Readout::Planar { cog } => cog,
+            Readout::Truck { rear_axle, .. } => rear_axle,
+        }
+    }
+
+    /// The reference point's velocity and the first chassis' angular velocity, world
+    /// frame.
+    pub(super) fn reference_rates(&self) -> [[f64; 3]; 2] {
+        self.unit_body(0).map_or([[f64::NAN; 3]; 2], |(u, rb)| {
+            let v = rb.velocity_at_point(u.point(rb, self.reference_point()));
+            let w = rb.angvel();
+            [[d(v.x), d(v.y), d(v.z)], [d(w.x), d(w.y), d(w.z)]]
+        })
+    }
+
+    /// The first chassis as the sensors on it see it; the accelerations are the
+    /// changes of the rates over the last physics step.
+    pub(super) fn body_motion(&self) -> Option<crate::plant::BodyMotion> {
+        use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+        let (u, rb) = self.unit_body(0)?;
+        let p = u.point(rb, self.reference_point());
+        let q = *rb.rotation();
+        let rotation =
+            UnitQuaternion::from_quaternion(Quaternion::new(d(q.w), d(q.x), d(q.y), d(q.z)));
+        let v3 = |a: [f64; 3]| Vector3::new(a[0], a[1], a[2]);
+        let dt = self.last_dt.max(f64::MIN_POSITIVE);
+        let [v, w] = self.rates_now;
+        let [v0, w0] = self.rates_before;
+        let wheels = self
+            .corners
+            .iter()
+            .filter(|c| c.unit == 0)
+            .map(|c| c.spin.travelled_rad)
+            .collect();
+        Some(crate::plant::BodyMotion {
+            position: Vector3::new(d(p.x), d(p.y), d(p.z)),
+            rotation,
+            velocity: v3(v),
+            angular_velocity: v3(w),
+            acceleration: (v3(v) - v3(v0)) / dt,
+            angular_acceleration: (v3(w) - v3(w0)) / dt,
+            wheel_angles_rad: Some(wheels),
+        })
+    }
 }

@@ -103,6 +103,9 @@ pub struct WheelSpin {
     pub rate_rad_per_s: f64,
     /// Spin angle relative to the carrier in `[0, 2π)`, rad (for drawing the wheel).
     pub angle_rad: f64,
+    /// The same angle, continuous (whole turns counted), rad: what an encoder on the
+    /// knuckle counts.
+    pub travelled_rad: f64,
     /// Spin inertia, kg·m².
     pub inertia_kgm2: f64,
     /// Rolling radius, m.
@@ -116,6 +119,7 @@ impl WheelSpin {
         Self {
             rate_rad_per_s: speed_mps / radius_m,
             angle_rad: 0.0,
+            travelled_rad: 0.0,
             inertia_kgm2,
             radius_m,
         }
@@ -146,8 +150,9 @@ impl WheelSpin {
     /// force was solved for.
     pub fn advance(&mut self, torque_nm: f64, carrier_rate: f64, dt: f64) {
         self.rate_rad_per_s += dt * torque_nm / self.inertia_kgm2;
-        self.angle_rad = (self.angle_rad + dt * (self.rate_rad_per_s - carrier_rate))
-            .rem_euclid(std::f64::consts::TAU);
+        let turned = dt * (self.rate_rad_per_s - carrier_rate);
+        self.angle_rad = (self.angle_rad + turned).rem_euclid(std::f64::consts::TAU);
+        self.travelled_rad += turned;
     }
 }
 

@@ -16,7 +16,8 @@
 //! [controller]  q_diag, r, r_weights, rho (inf or omitted for LQR is not allowed: use
 //!               --controller lqr), tuning = "fixed" | "scheduled" | "chapter"
 //! [[controller.schedule]] speed_mps, q_diag, r_weights, rho (optional)
-//! [estimator]   process_noise_density, initial_variance, theta, servo_noise_density
+//! [estimator]   process_noise_density, initial_variance, theta, servo_noise_density,
+//!               latency_compensation, gate_probability
 //! ```
 //!
 //! This file holds the tables and the loading (with the `.tir` files a Magic Formula
@@ -495,6 +496,29 @@ pub struct EstimatorTable {
         skip_serializing_if = "is_default_servo_noise"
     )]
     pub servo_noise_density: f64,
+    /// Apply a late reading at its instant of validity (the filter rewinds to it and
+    /// predicts forward again); `false`: when it arrives, as if it were current.
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub latency_compensation: bool,
+    /// The innovation gate of every sensor: a reading whose NIS exceeds the χ²
+    /// quantile of this probability is rejected (0: no gate; a world's sensor may set
+    /// its own).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub gate_probability: f64,
+}
+
+fn yes() -> bool {
+    true
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)]
+fn is_true(v: &bool) -> bool {
+    *v
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref, clippy::float_cmp)]
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 fn default_servo_noise() -> f64 {

@@ -420,6 +420,7 @@ impl VehicleSpec {
         );
         c.range("estimator", "theta", est.theta);
         c.range("estimator", "servo_noise_density", est.servo_noise_density);
+        c.range("estimator", "gate_probability", est.gate_probability);
         let fl = &self.flatness;
         c.range_list("flatness", "poles", &fl.poles, None);
         c.range_list(
