@@ -129,19 +129,19 @@ fn acceptance(
 }
 
 #[test]
-#[ignore = "not met yet: the H∞ KF is not tuned for the realistic sensor set (NEES ~10× its band on the car); see docs/src/sensors-and-fusion.md"]
+#[ignore = "not met yet on every vehicle: see the table in docs/src/sensors-and-fusion.md"]
 fn the_car_holds_its_lane_change_with_latency_an_outage_and_outliers() {
     acceptance("car_agv_lane_change", 1.25, 0.3, 1.5, [4.0, 9.0]);
 }
 
 #[test]
-#[ignore = "not met yet: the H∞ KF is not tuned for the realistic sensor set (NEES ~10× its band on the car); see docs/src/sensors-and-fusion.md"]
+#[ignore = "not met yet on every vehicle: see the table in docs/src/sensors-and-fusion.md"]
 fn the_ws4_vehicle_holds_its_lane_change_with_latency_an_outage_and_outliers() {
     acceptance("ws4_agv_lane_change", 1.25, 0.3, 1.5, [4.0, 9.0]);
 }
 
 #[test]
-#[ignore = "not met yet: the H∞ KF is not tuned for the realistic sensor set (NEES ~10× its band on the car); see docs/src/sensors-and-fusion.md"]
+#[ignore = "not met yet on every vehicle: see the table in docs/src/sensors-and-fusion.md"]
 fn the_truck_holds_its_turn_with_latency_an_outage_and_outliers() {
     acceptance("truck_agv_turn", 1.25, 0.5, 1.5, [6.0, 11.0]);
 }
