@@ -74,13 +74,15 @@ fn acceptance(
         position_rmse(&with),
         position_rmse(&off),
     );
+    // Without compensation the run is reported as it ends (it may not complete).
     eprintln!(
-        "{base}: position RMSE {:.1} mm at zero latency, {:.1} mm with 100 ms compensated, {:.1} mm uncompensated",
+        "{base}: position RMSE {:.1} mm at zero latency, {:.1} mm with 100 ms compensated, {:.1} mm uncompensated ({})",
         1e3 * a,
         1e3 * b,
-        1e3 * c
+        1e3 * c,
+        off.summary.outcome()
     );
-    for r in [&with, &on_time, &off] {
+    for r in [&with, &on_time] {
         assert_eq!(*r.summary.outcome(), sim::Outcome::Completed, "{base}");
     }
     assert!(
@@ -129,21 +131,20 @@ fn acceptance(
 }
 
 #[test]
-#[ignore = "not met yet on every vehicle: see the table in docs/src/sensors-and-fusion.md"]
+#[ignore = "not met yet on this vehicle: see the table in docs/src/sensors-and-fusion.md"]
 fn the_car_holds_its_lane_change_with_latency_an_outage_and_outliers() {
     acceptance("car_agv_lane_change", 1.25, 0.3, 1.5, [4.0, 9.0]);
 }
 
 #[test]
-#[ignore = "not met yet on every vehicle: see the table in docs/src/sensors-and-fusion.md"]
+#[ignore = "not met yet on this vehicle: see the table in docs/src/sensors-and-fusion.md"]
 fn the_ws4_vehicle_holds_its_lane_change_with_latency_an_outage_and_outliers() {
     acceptance("ws4_agv_lane_change", 1.25, 0.3, 1.5, [4.0, 9.0]);
 }
 
 #[test]
-#[ignore = "not met yet on every vehicle: see the table in docs/src/sensors-and-fusion.md"]
 fn the_truck_holds_its_turn_with_latency_an_outage_and_outliers() {
-    acceptance("truck_agv_turn", 1.25, 0.5, 1.5, [6.0, 11.0]);
+    acceptance("truck_agv_turn", 1.25, 0.3, 1.5, [6.0, 11.0]);
 }
 
 #[test]
