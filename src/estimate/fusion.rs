@@ -176,6 +176,23 @@ impl<M: DynamicModel> TimeOrdered<M> {
         v.is_finite().then_some(v)
     }
 
+    /// Counts a reading's NIS for `sensor` and decides whether its gate lets it
+    /// through.
+    fn gate(&mut self, sensor: usize, nis: Option<f64>) -> bool {
+        let s = &mut self.sensors[sensor];
+        if let Some(v) = nis {
+            s.nis_sum += v;
+            s.nis_count += 1;
+        }
+        let accepted = !nis.is_some_and(|v| v > self.thresholds[sensor]);
+        if accepted {
+            s.used += 1;
+        } else {
+            s.rejected += 1;
+        }
+        accepted
+    }
+
     /// Gates and applies a new reading at the filter's current state; returns whether
     /// it was accepted.
     fn apply_new(
@@ -186,18 +203,11 @@ impl<M: DynamicModel> TimeOrdered<M> {
         r: &DMatrix<f64>,
     ) -> bool {
         let nis = self.nis(m, y, r);
-        let s = &mut self.sensors[sensor];
-        if let Some(v) = nis {
-            s.nis_sum += v;
-            s.nis_count += 1;
+        let accepted = self.gate(sensor, nis);
+        if accepted {
+            let _ = self.filter.correct(m, y, r);
         }
-        if nis.is_some_and(|v| v > self.thresholds[sensor]) {
-            s.rejected += 1;
-            return false;
-        }
-        s.used += 1;
-        let _ = self.filter.correct(m, y, r);
-        true
+        accepted
     }
 
     /// Redoes the history from instant `from` to now: each instant's accepted
@@ -296,17 +306,7 @@ impl<M: DynamicModel> Estimator for TimeOrdered<M> {
                 let _ = self.filter.correct(k.model.as_ref(), &k.y, &k.r);
             }
             let nis = self.nis(m.model, m.y, m.covariance);
-            let s = &mut self.sensors[sensor];
-            if let Some(v) = nis {
-                s.nis_sum += v;
-                s.nis_count += 1;
-            }
-            let accepted = !nis.is_some_and(|v| v > self.thresholds[sensor]);
-            if accepted {
-                s.used += 1;
-            } else {
-                s.rejected += 1;
-            }
+            let accepted = self.gate(sensor, nis);
             self.history[j].readings.push(Kept {
                 model: m.model.boxed(),
                 y: m.y.clone(),

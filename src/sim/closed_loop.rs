@@ -42,6 +42,9 @@ pub(crate) struct Sensed {
     pub(crate) est_err: DVector<f64>,
     /// `x − x_d`.
     pub(crate) e: DVector<f64>,
+    /// The NEES `eᵀP⁻¹e` of the estimation error (`None`: no covariance; infinite:
+    /// `P` not positive definite).
+    pub(crate) nees: Option<f64>,
 }
 
 /// The loop's blocks, recorders and state between two control instants.
@@ -203,7 +206,12 @@ impl Loop {
         }
         let x_hat = estimator.estimate().clone();
         let est_err = state_difference(&x_hat, &truth, angles);
-        self.judge.estimate(t, &est_err, estimator.covariance());
+        let nees = estimator.covariance().map(|p| {
+            p.clone()
+                .cholesky()
+                .map_or(f64::INFINITY, |c| est_err.dot(&c.solve(&est_err)))
+        });
+        self.judge.estimate(t, nees);
         if !x_hat.iter().chain(truth.iter()).all(|v| v.is_finite()) {
             return Err(Outcome::NonFiniteState { t_s: t });
         }
@@ -213,6 +221,7 @@ impl Loop {
             x_hat,
             est_err,
             e,
+            nees,
         });
         Ok(())
     }

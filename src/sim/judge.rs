@@ -4,7 +4,7 @@
 
 use std::collections::VecDeque;
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 
 use super::outcome::Outcome;
 use super::record::StepRecord;
@@ -125,20 +125,12 @@ impl Judge {
             .map(|moved_m| Outcome::Stuck { t_s: t, moved_m })
     }
 
-    /// The estimation error against the estimator's covariance (mean NEES over 1 s).
-    pub(crate) fn estimate(
-        &mut self,
-        t: f64,
-        est_err: &DVector<f64>,
-        covariance: Option<&DMatrix<f64>>,
-    ) {
-        let Some(p) = covariance else {
+    /// The estimation error's NEES `eᵀP⁻¹e` at this step (`None`: the estimator has no
+    /// covariance; infinite when `P` is not positive definite): the mean over 1 s.
+    pub(crate) fn estimate(&mut self, t: f64, nees: Option<f64>) {
+        let Some(nees) = nees else {
             return;
         };
-        let nees = p
-            .clone()
-            .cholesky()
-            .map_or(f64::INFINITY, |c| est_err.dot(&c.solve(est_err)));
         if let Some(mean) = self.nees.push(nees) {
             #[allow(clippy::cast_precision_loss)]
             if mean > NEES_LIMIT * self.nx as f64 && self.inconsistent.is_none() {

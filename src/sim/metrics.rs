@@ -328,14 +328,9 @@ impl Metrics {
         for (acc, v) in self.effort.iter_mut().zip(u.iter()) {
             acc.add(*v);
         }
-        if let Some(p) = step.estimator.covariance()
-            && let Some(c) = p.clone().cholesky()
-        {
-            let nees = est_err.dot(&c.solve(est_err));
-            if nees.is_finite() {
-                self.nees_sum += nees;
-                self.nees_n += 1;
-            }
+        if let Some(nees) = step.sensed.nees.filter(|v| v.is_finite()) {
+            self.nees_sum += nees;
+            self.nees_n += 1;
         }
         if let Some(model) = self.hinf_model {
             let (x_hat, u_prev) = (&step.sensed.x_hat, step.linearized_input);
