@@ -151,6 +151,25 @@ impl DisturbanceObserver {
         self.p = (&self.p + self.p.transpose()) * 0.5;
     }
 
+    /// Measurement update of `f_a` alone with a reading `y` of variance `var` (an
+    /// accelerometer's, through the flat model: see [`DfkfEstimator::with_imu`]);
+    /// `false` (no change) when either is not finite or `var` is not positive.
+    pub fn correct_fa(&mut self, y: f64, var: f64) -> bool {
+        const FA: usize = 3;
+        if !(y.is_finite() && var.is_finite() && var > 0.0) {
+            return false;
+        }
+        let s = self.p[(FA, FA)] + var;
+        let k = self.p.column(FA) / s;
+        let innov = y - self.z[FA];
+        self.z += &k * innov;
+        let mut h = DMatrix::zeros(1, NZ);
+        h[(0, FA)] = 1.0;
+        let ikh = DMatrix::identity(NZ, NZ) - &k * &h;
+        self.p = &ikh * &self.p * ikh.transpose() + &k * k.transpose() * var;
+        true
+    }
+
     /// Measurement update with `[y₁, y₂]`; `false` (no change) when the innovation
     /// covariance is singular or the measurement is not finite.
     pub fn correct(&mut self, y: [f64; 2]) -> bool {
@@ -200,6 +219,23 @@ pub struct DfkfEstimator {
     observer: DisturbanceObserver,
     measured: DVector<f64>,
     disturbance: [f64; 2],
+    /// The IMU's mounting, when its longitudinal specific force corrects `f_a`.
+    imu: Option<ImuMount>,
+    /// The virtual input `v₁` of the last prediction.
+    last_v1: f64,
+}
+
+/// Where the IMU sits and how its reading tilts: its lever arm's forward component and
+/// the gain `1 + g G_θ` of the chassis' pitch on the longitudinal specific force.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuMount {
+    /// Forward lever arm from the CoG, m.
+    pub lever_x_m: f64,
+    /// `1 + g G_θ` ([`crate::sensors::Tilt`]).
+    pub pitch_gain: f64,
+    /// Variance of its longitudinal specific force, (m/s²)² (the observer's own
+    /// setting, as its other measurement variances are).
+    pub accel_variance: f64,
 }
 
 impl DfkfEstimator {
@@ -214,7 +250,21 @@ impl DfkfEstimator {
             observer,
             measured: DVector::zeros(3),
             disturbance: [0.0; 2],
+            imu: None,
+            last_v1: 0.0,
         }
+    }
+
+    /// The observer also corrects `f_a` with an IMU's longitudinal specific force: over
+    /// the period before a reading `V̇_x = v₁ + f_a` and the IMU reads
+    /// `f_x = (1 + g G_θ)(V̇_x − r V_y − r² l_x)` (on its axis `l_y = 0`), so
+    /// `f_x / (1 + g G_θ) + r V_y + r² l_x − v₁` measures `f_a` itself, with the
+    /// accelerometer's variance over `(1 + g G_θ)²` — no derivative of a noisy
+    /// velocity.
+    #[must_use]
+    pub fn with_imu(mut self, mount: ImuMount) -> Self {
+        self.imu = Some(mount);
+        self
     }
 
     /// The observer.
@@ -243,8 +293,10 @@ impl super::Estimator for DfkfEstimator {
 
     fn correct(&mut self, measurements: &[super::Measurement<'_>]) {
         let mut fresh = false;
+        let mut fx = None;
         for m in measurements {
             match m.source {
+                super::Source::Sensor(SensorKind::Imu) if m.y.len() >= 2 => fx = Some(m.y[1]),
                 super::Source::Sensor(SensorKind::Velocity) if m.y.len() >= 2 => {
                     self.measured[0] = m.y[0];
                     self.measured[1] = m.y[1];
@@ -263,6 +315,12 @@ impl super::Estimator for DfkfEstimator {
             let x = &self.measured;
             self.observer.correct([x[0], lfm * x[1] - p.iz_kgm2 * x[2]]);
         }
+        if let (Some(f), Some(mount)) = (fx, self.imu) {
+            let (vy, r) = (self.measured[1], self.measured[2]);
+            let g = mount.pitch_gain;
+            let y = f / g + r * vy + r * r * mount.lever_x_m - self.last_v1;
+            self.observer.correct_fa(y, mount.accel_variance / (g * g));
+        }
         self.disturbance = self.observer.disturbance();
     }
 
@@ -274,6 +332,7 @@ impl super::Estimator for DfkfEstimator {
                 let a = delta * Vector2::new(u[0], u[1]) + phi;
                 [a[0], a[1]]
             });
+        self.last_v1 = v[0];
         self.observer.predict(v, dt_s);
         self.disturbance = self.observer.disturbance();
     }
@@ -349,5 +408,26 @@ mod tests {
         let [ea, eb] = obs.disturbance();
         assert!((ea - fa).abs() < 1e-3 * fa.abs().max(1.0), "{ea}");
         assert!((eb - fb).abs() < 1e-2 * fb.abs(), "{eb}");
+    }
+
+    /// A direct reading of `f_a` is one scalar Kalman update: the estimate moves by
+    /// the gain `P₄₄/(P₄₄ + R)` of the innovation, the states correlated with `f_a`
+    /// follow, and the covariance stays symmetric and shrinks on `f_a`.
+    #[test]
+    fn a_direct_reading_of_f_a_is_a_scalar_kalman_update() {
+        let mut obs = DisturbanceObserver::new([10.0, 0.0, 0.0], config());
+        for _ in 0..10 {
+            obs.predict([0.0, 0.0], 0.01);
+        }
+        let (p, z) = (obs.covariance().clone(), obs.state().clone());
+        let (y, var) = (0.4, 0.01);
+        assert!(obs.correct_fa(y, var));
+        let gain = p.column(3) / (p[(3, 3)] + var);
+        let expected = &z + &gain * (y - z[3]);
+        assert!((obs.state() - expected).amax() < 1e-12);
+        let pn = obs.covariance();
+        assert!((pn - pn.transpose()).amax() < 1e-9);
+        assert!(pn[(3, 3)] < p[(3, 3)] && pn[(3, 3)] < var);
+        assert!(!obs.correct_fa(f64::NAN, var) && !obs.correct_fa(y, 0.0));
     }
 }

@@ -72,6 +72,17 @@ pub struct SensorFusion {
     pub nis_count: u64,
 }
 
+/// What the block did with one reading.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// Applied (at its instant of validity, or when it arrived).
+    Applied,
+    /// Its innovation failed the gate.
+    Rejected,
+    /// Older than the history: dropped.
+    Dropped,
+}
+
 /// A reading kept to be re-applied.
 struct Kept {
     model: Box<dyn MeasurementModel + Send>,
@@ -101,6 +112,8 @@ pub struct TimeOrdered<M: DynamicModel> {
     thresholds: Vec<f64>,
     /// The current control instant.
     t_s: f64,
+    /// What became of each reading of the last `correct`, in order.
+    verdicts: Vec<Verdict>,
 }
 
 /// Instants closer than this are the same, s.
@@ -117,6 +130,7 @@ impl<M: DynamicModel> TimeOrdered<M> {
             sensors: Vec::new(),
             thresholds: Vec::new(),
             t_s: 0.0,
+            verdicts: Vec::new(),
         }
     }
 
@@ -240,7 +254,30 @@ impl<M: DynamicModel> TimeOrdered<M> {
     }
 }
 
+impl Verdict {
+    fn of(accepted: bool) -> Self {
+        if accepted {
+            Self::Applied
+        } else {
+            Self::Rejected
+        }
+    }
+
+    /// Its name in the outputs.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Applied => "applied",
+            Self::Rejected => "rejected",
+            Self::Dropped => "dropped",
+        }
+    }
+}
+
 impl<M: DynamicModel> Estimator for TimeOrdered<M> {
+    fn verdicts(&self) -> &[Verdict] {
+        &self.verdicts
+    }
     fn name(&self) -> &str {
         Estimator::name(&self.filter)
     }
@@ -252,6 +289,7 @@ impl<M: DynamicModel> Estimator for TimeOrdered<M> {
             h.next.as_ref().map_or(h.t_s, |(_, dt)| h.t_s + dt)
         });
         self.t_s = t;
+        self.verdicts.clear();
         let keep = self.config.history_s > 0.0;
         if keep {
             self.history.push_back(Slot {
@@ -275,6 +313,7 @@ impl<M: DynamicModel> Estimator for TimeOrdered<M> {
             if !late || !self.config.latency_compensation {
                 // Current (or compensation off): applied now, in arrival order.
                 let accepted = self.apply_new(sensor, m.model, m.y, m.covariance);
+                self.verdicts.push(Verdict::of(accepted));
                 if late {
                     self.sensors[sensor].delayed += 1;
                 }
@@ -295,6 +334,7 @@ impl<M: DynamicModel> Estimator for TimeOrdered<M> {
                 .position(|h| (h.t_s - m.t_valid_s).abs() <= SAME_INSTANT_S)
             else {
                 self.sensors[sensor].late += 1;
+                self.verdicts.push(Verdict::Dropped);
                 continue;
             };
             self.sensors[sensor].delayed += 1;
@@ -307,6 +347,7 @@ impl<M: DynamicModel> Estimator for TimeOrdered<M> {
             }
             let nis = self.nis(m.model, m.y, m.covariance);
             let accepted = self.gate(sensor, nis);
+            self.verdicts.push(Verdict::of(accepted));
             self.history[j].readings.push(Kept {
                 model: m.model.boxed(),
                 y: m.y.clone(),

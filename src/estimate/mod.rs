@@ -133,6 +133,11 @@ pub trait Estimator {
     fn fusion(&self) -> Vec<fusion::SensorFusion> {
         Vec::new()
     }
+    /// What became of each measurement handed to the last [`Self::correct`], in its
+    /// order (empty: the estimator does not say).
+    fn verdicts(&self) -> &[fusion::Verdict] {
+        &[]
+    }
     /// The estimator cannot go on (an external estimator exited, answered garbage, …):
     /// the loop ends the run as `estimator_failed` with this message.
     fn failure(&self) -> Option<String> {

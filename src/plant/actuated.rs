@@ -147,6 +147,10 @@ impl Plant for RateSteered {
     fn motion(&self) -> Option<super::BodyMotion> {
         self.inner.motion()
     }
+
+    fn rigid_velocity(&self) -> Option<[f64; 3]> {
+        self.inner.rigid_velocity()
+    }
 }
 
 #[cfg(test)]

@@ -161,6 +161,18 @@ pub trait Plant {
     fn motion(&self) -> Option<BodyMotion> {
         None
     }
+
+    /// The vehicle as one rigid body, from its momentum (a plant of several bodies;
+    /// `None`, the default: the truth state is already that): `[V_x, V_y, r]`, the
+    /// velocity of the whole vehicle's centre of mass in the frame of the first
+    /// chassis' heading and its yaw angular momentum about that centre over its yaw
+    /// inertia. Internal forces — suspension, the chassis' pitch and roll on it,
+    /// wheel spin — cancel in the momentum, so its changes are the external forces
+    /// alone (tires, disturbances, gravity): what a rigid-body model such as §8.5's
+    /// accounts for or misses.
+    fn rigid_velocity(&self) -> Option<[f64; 3]> {
+        None
+    }
 }
 
 /// The design model (full form, the vehicle file's true parameters) integrated by RK4.
@@ -168,13 +180,33 @@ pub trait Plant {
 pub struct ModelPlant {
     model: AnyModel,
     x: DVector<f64>,
+    /// White process noise: density per state, (state unit)²/s, and its stream.
+    noise: Option<(Vec<f64>, rand_chacha::ChaCha8Rng)>,
 }
 
 impl ModelPlant {
     /// A plant with truth model `model` starting at `x0`.
     #[must_use]
     pub fn new(model: AnyModel, x0: DVector<f64>) -> Self {
-        Self { model, x: x0 }
+        Self {
+            model,
+            x: x0,
+            noise: None,
+        }
+    }
+
+    /// The plant driven by white process noise of `density` per state, (state
+    /// unit)²/s, seeded with `seed`: after each step of `Δt` the state gains
+    /// `√(q Δt) w`, `w ~ N(0, 1)` per state (the filter's continuous model
+    /// `ẋ = f(x, u) + w`, `E[w wᵀ] = Q δ(t − τ)`, discretized at the physics step).
+    #[must_use]
+    pub fn with_process_noise(mut self, density: Vec<f64>, seed: u64) -> Self {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        // A stream no sensor uses.
+        rng.set_stream(u64::MAX);
+        self.noise = Some((density, rng));
+        self
     }
 }
 
@@ -184,7 +216,14 @@ impl Plant for ModelPlant {
     }
 
     fn step(&mut self, u: &DVector<f64>, dt_secs: f64) -> Result<(), PlantFault> {
-        let next = rk4_step(&self.model, &self.x, u, dt_secs);
+        let mut next = rk4_step(&self.model, &self.x, u, dt_secs);
+        if let Some((q, rng)) = self.noise.as_mut() {
+            use rand::Rng;
+            for (x, q) in next.iter_mut().zip(q.iter()) {
+                let w: f64 = rng.sample(rand_distr::StandardNormal);
+                *x += (q * dt_secs).sqrt() * w;
+            }
+        }
         if next.iter().all(|v| v.is_finite()) {
             self.x = next;
             Ok(())

@@ -65,6 +65,13 @@ pub struct Tilt {
 }
 
 impl Tilt {
+    /// The IMU's gain on each acceleration, `1 + g G`: (longitudinal, lateral).
+    #[must_use]
+    pub fn gains(&self) -> (f64, f64) {
+        use crate::model::GRAVITY_MPS2 as G;
+        (1.0 + G * self.pitch_per_ax, 1.0 + G * self.roll_per_ay)
+    }
+
     /// The steady-state tilt of a chassis on four corners of natural frequency
     /// `natural_frequency_hz` (each corner's sprung mass on its spring), track `track_m`,
     /// CoG `lf_m` behind the front and `lr_m` ahead of the rear axle, at `cog_height_m`.
@@ -166,11 +173,7 @@ impl SensorModel {
 
     /// The IMU's gain on each acceleration: `1 + g G` (longitudinal, lateral).
     fn tilt_gains(&self) -> (f64, f64) {
-        use crate::model::GRAVITY_MPS2 as G;
-        (
-            1.0 + G * self.tilt.pitch_per_ax,
-            1.0 + G * self.tilt.roll_per_ay,
-        )
+        self.tilt.gains()
     }
 
     /// This model at the input `u` applied when a reading was valid.

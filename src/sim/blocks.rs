@@ -158,10 +158,12 @@ impl Blocks {
                                 .to_owned(),
                         ));
                     };
-                    Box::new(DfkfEstimator::new(
-                        model,
-                        velocity::observer_config(scenario, &model),
-                    ))
+                    let observer =
+                        DfkfEstimator::new(model, velocity::observer_config(scenario, &model));
+                    Box::new(match velocity::imu_mount(scenario) {
+                        Some(mount) => observer.with_imu(mount),
+                        None => observer,
+                    })
                 }
                 (None, EstimatorChoice::HinfKf | EstimatorChoice::Ekf) => {
                     Box::new(TimeOrdered::new(
@@ -220,7 +222,16 @@ pub(crate) fn build_plant(
 ) -> Box<dyn Plant> {
     let w = &scenario.world;
     match scenario.run.plant {
-        PlantChoice::Model => Box::new(ModelPlant::new(truth_model, x0_truth.clone())),
+        PlantChoice::Model => {
+            let plant = ModelPlant::new(truth_model, x0_truth.clone());
+            let scale = w.plant.process_noise_scale;
+            Box::new(if scale > 0.0 {
+                let q = &scenario.vehicle.estimator.process_noise_density;
+                plant.with_process_noise(q.iter().map(|q| scale * q).collect(), scenario.run.seed)
+            } else {
+                plant
+            })
+        }
         PlantChoice::Rapier => Box::new(RapierPlant::with_world(
             &scenario.vehicle,
             &PlantWorld {

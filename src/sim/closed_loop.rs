@@ -74,6 +74,9 @@ pub(crate) struct Loop {
     cross_track: CrossTrack,
     stats: ControlStats,
     pub(crate) rows: Rows,
+    /// The vehicle as one rigid body at each row (the velocity loop, on a plant of
+    /// several bodies).
+    rigid: Vec<[f64; 3]>,
     /// Names of `Row::diagnostics`: the controller's, the estimator's, the plant's.
     diagnostic_names: Vec<String>,
 }
@@ -120,7 +123,7 @@ impl Loop {
             metrics: Metrics::for_scenario(scenario, &setup.design, blocks.controller.as_ref()),
             judge: Judge::new(dt, setup.design.nx(), setup.tracks_position()),
             cross_track: CrossTrack::new(&setup, dt),
-            measurements: Measurements::new(scenario, &setup),
+            measurements: Measurements::new(scenario, &setup, plant.motion().is_some()),
             setup,
             dt,
             h,
@@ -136,6 +139,7 @@ impl Loop {
             inject: None,
             stats: ControlStats::with_capacity(steps),
             rows: Rows::Held(Vec::with_capacity(steps + 1)),
+            rigid: Vec::new(),
             diagnostic_names,
         }
     }
@@ -302,7 +306,13 @@ impl Loop {
         let row = self
             .rows
             .record(&step, hinf, &self.setup.design, &self.diagnostic_names);
+        if !self.setup.tracks_position()
+            && let Some(v) = self.plant.rigid_velocity()
+        {
+            self.rigid.push(v);
+        }
         observer.row(row);
+        observer.readings(&self.measurements.arrived(self.blocks.estimator.as_ref()));
         observer.step(self.t, self.plant.as_ref());
     }
 
@@ -349,6 +359,7 @@ impl Loop {
             plant: self.plant.name().to_owned(),
             blocks: self.blocks,
             diagnostic_names: self.diagnostic_names,
+            rigid: self.rigid,
             wall,
             setup: self.setup,
         }

@@ -25,7 +25,23 @@ pub(crate) struct Measurements {
 }
 
 impl Measurements {
-    pub(crate) fn new(scenario: &Scenario, setup: &Setup) -> Self {
+    /// The readings handed over at the last step, with what `estimator` did with them.
+    pub(crate) fn arrived<'a>(&'a self, estimator: &'a dyn Estimator) -> super::Arrived<'a> {
+        let verdicts = estimator.verdicts();
+        super::Arrived {
+            names: &self.names,
+            readings: &self.last,
+            verdicts: if verdicts.len() == self.last.len() {
+                verdicts
+            } else {
+                &[]
+            },
+        }
+    }
+
+    /// The measurements of `scenario`; `body`: the plant has a body that rolls and
+    /// pitches (the IMU's model then includes the tilt of its suspension).
+    pub(crate) fn new(scenario: &Scenario, setup: &Setup, body: bool) -> Self {
         let w = &scenario.world;
         let design = &setup.design;
         let nx = design.nx();
@@ -47,13 +63,17 @@ impl Measurements {
                 geometry,
                 setup.design,
             )
-            .with_tilt(Tilt::of_suspension(
-                v.suspension.natural_frequency_hz,
-                v.chassis.track_m,
-                v.chassis.lf_m,
-                v.chassis.lr_m,
-                v.chassis.cog_height_m,
-            )),
+            .with_tilt(if body {
+                Tilt::of_suspension(
+                    v.suspension.natural_frequency_hz,
+                    v.chassis.track_m,
+                    v.chassis.lf_m,
+                    v.chassis.lr_m,
+                    v.chassis.cog_height_m,
+                )
+            } else {
+                Tilt::default()
+            }),
             coords: setup.coords,
             last: Vec::new(),
             names: w

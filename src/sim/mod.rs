@@ -54,7 +54,7 @@ pub mod velocity;
 
 pub use blocks::Blocks;
 pub use judge::NEES_LIMIT;
-pub use observer::{NoObserver, Observer};
+pub use observer::{Arrived, NoObserver, Observer};
 pub use outcome::Outcome;
 pub use result::{Columns, Row, RunResult, Summary};
 pub use series::{StreamedSeries, tmp_path as series_tmp_path};

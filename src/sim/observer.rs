@@ -1,10 +1,24 @@
-//! The telemetry tap: an [`Observer`] sees each control step's row and the plant,
-//! and cannot change either (the rerun recorder is one).
+//! The telemetry tap: an [`Observer`] sees each control step's row, the readings the
+//! estimator was handed and the plant, and cannot change any (the rerun recorder is
+//! one).
 
 use nalgebra::DVector;
 
 use super::result::Row;
+use crate::estimate::fusion::Verdict;
 use crate::plant::Plant;
+use crate::sensors::Reading;
+
+/// The readings that arrived at one control instant, as the recorders see them.
+#[derive(Debug, Clone, Copy)]
+pub struct Arrived<'a> {
+    /// The sensors' names by index (`sensors[0]:gnss`).
+    pub names: &'a [String],
+    /// The readings, each with its instants of validity and arrival.
+    pub readings: &'a [Reading],
+    /// What the estimator did with each, in the same order (empty: it does not say).
+    pub verdicts: &'a [Verdict],
+}
 
 /// A read-only observer of the loop (telemetry): it sees each control step's row and
 /// the plant, and cannot change either.
@@ -16,6 +30,10 @@ pub trait Observer {
 
     /// Called once per control step with the step's row, just before [`Self::step`].
     fn row(&mut self, _row: &Row) {}
+
+    /// Called once per control step with the readings that arrived at its instant
+    /// (after [`Self::row`]).
+    fn readings(&mut self, _arrived: &Arrived<'_>) {}
 
     /// Called once per control step at time `t_s`, after the step's row is recorded
     /// and before the plant advances.

@@ -193,6 +193,9 @@ pub(crate) struct Trace {
     pub(crate) blocks: Blocks,
     /// Names of `Row::diagnostics`: the controller's, the estimator's, the plant's.
     pub(crate) diagnostic_names: Vec<String>,
+    /// The vehicle as one rigid body at each row, `[V_x, V_y, r]` from its momentum
+    /// (the velocity loop on a plant of several bodies; empty else).
+    pub(crate) rigid: Vec<[f64; 3]>,
     /// When the run started.
     pub(crate) wall: Instant,
     /// The models and reference the loop ran on.

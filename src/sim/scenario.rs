@@ -242,9 +242,38 @@ impl Scenario {
                 p
             }
         };
-        let vehicle_spec =
+        let mut vehicle_spec =
             VehicleSpec::from_text(&vehicle_path, &edited(&vehicle_path, &overrides.vehicle)?)?;
+        world.estimator.apply_to(
+            world_path,
+            vehicle_spec.design_dims().0,
+            &mut vehicle_spec.estimator,
+        )?;
         world.check_vehicle(world_path, vehicle_spec.vehicle.kind)?;
+        if world.plant.process_noise_scale > 0.0 {
+            let why = if plant == PlantChoice::Rapier {
+                Some(
+                    "drives the design-model plant (--plant model); the Rapier plant's errors are its physics",
+                )
+            } else if vehicle_spec.vehicle.kind == crate::spec::vehicle::VehicleKind::TruckTrailer {
+                Some(
+                    "is for the car and the 4WS vehicle, whose plant and design states are the same",
+                )
+            } else {
+                None
+            };
+            if let Some(why) = why {
+                let text = crate::spec::read(world_path)?;
+                let mut c = crate::spec::Check::new(world_path, &text);
+                c.fail(
+                    "plant",
+                    "process_noise_scale",
+                    world.plant.process_noise_scale,
+                    why,
+                );
+                c.finish()?;
+            }
+        }
         let seed = seed.unwrap_or(world.world.seed);
         let velocity = world.reference.path == crate::spec::world::PathKind::Velocity;
         let flatness = controller == ControllerChoice::Flatness;

@@ -11,9 +11,12 @@
 //! `z = [V_x, L_f m V_y − I_z r]`; the flatness law gives `u` (compensating with the
 //! observer's flat states and `f̂` when `compensate`); the actuators limit it; the plant
 //! advances; the observer predicts with `Δu + Φ`. After the run, the true lumped
-//! disturbances are measured from the plant: `f_a = ẏ₁ − v₁` and `f_b = ÿ₂ − v₂` with
-//! the flat outputs' derivatives from the truth by finite differences over the control
-//! period and `v` the applied `Δu + Φ` of the nominal model.
+//! disturbances are measured from the plant's force balance: `f_a = ẏ₁ − v₁` and
+//! `f_b = ÿ₂ − v₂` with the flat outputs of the vehicle as one rigid body — its
+//! momentum ([`crate::plant::Plant::rigid_velocity`]), whose change over a control
+//! period is the impulse of the external forces alone (tires, disturbances, gravity),
+//! the chassis' pitch and the wheels' spin cancelling inside it — differenced over the
+//! control period, and `v` the applied `Δu + Φ` of the nominal model.
 
 use nalgebra::Vector2;
 use serde::Serialize;
@@ -116,6 +119,37 @@ pub(crate) fn observer_config(scenario: &Scenario, model: &Velocity3Model) -> Df
     }
 }
 
+/// The world's IMU as the observer uses it, if it has one: its forward lever arm, the
+/// pitch gain of the vehicle's suspension on the Rapier plant (1 on the design-model
+/// plant, which does not pitch), and the variance of its accelerometer's white noise
+/// (`accel_noise_std`; its `filter_std` is the path filter's).
+pub(crate) fn imu_mount(scenario: &Scenario) -> Option<crate::estimate::dfkf::ImuMount> {
+    let imu = scenario
+        .world
+        .sensors
+        .iter()
+        .find(|s| s.kind == SensorKind::Imu)?;
+    let v = &scenario.vehicle;
+    let pitch_gain = if scenario.run.plant == super::scenario::PlantChoice::Rapier {
+        crate::sensors::Tilt::of_suspension(
+            v.suspension.natural_frequency_hz,
+            v.chassis.track_m,
+            v.chassis.lf_m,
+            v.chassis.lr_m,
+            v.chassis.cog_height_m,
+        )
+        .gains()
+        .0
+    } else {
+        1.0
+    };
+    Some(crate::estimate::dfkf::ImuMount {
+        lever_x_m: imu.lever_arm_m[0],
+        pitch_gain,
+        accel_variance: imu.accel_noise_std.max(1e-3).powi(2),
+    })
+}
+
 /// RMS of the finite samples (NaN with none): [`super::metrics::Rms`].
 fn rms(v: impl Iterator<Item = f64>) -> f64 {
     let mut acc = super::metrics::Rms::default();
@@ -126,7 +160,8 @@ fn rms(v: impl Iterator<Item = f64>) -> f64 {
 }
 
 /// The §8.5 metrics of a velocity run from the loop's trace: the velocity RMSE, and
-/// the true lumped disturbances measured from the plant — `f_a(k) = (y₁(k+1) −
+/// the true lumped disturbances measured from the plant (its rigid-body momentum, or
+/// its truth state when it is one body) — `f_a(k) = (y₁(k+1) −
 /// y₁(k))/dt − v₁(k)`, `f_b(k) = (y₂(k+1) − 2y₂(k) + y₂(k−1))/dt² − (v₂(k−1) +
 /// v₂(k))/2`, with `v` the virtual input `Δ u + Φ` of the applied input on the nominal
 /// model at the estimate — against the observer's estimates.
@@ -164,9 +199,20 @@ pub(crate) fn finish(scenario: &Scenario, trace: Trace) -> RunResult {
                 })
         })
         .collect();
+    // The vehicle as one rigid body (its momentum: the external forces alone), else
+    // the truth state.
+    let rigid = trace.rigid.len() == rows.len();
     let y: Vec<(f64, f64)> = rows
         .iter()
-        .map(|r| (r.truth[0], lfm * r.truth[1] - p.iz_kgm2 * r.truth[2]))
+        .enumerate()
+        .map(|(k, r)| {
+            let x = if rigid {
+                trace.rigid[k]
+            } else {
+                [r.truth[0], r.truth[1], r.truth[2]]
+            };
+            (x[0], lfm * x[1] - p.iz_kgm2 * x[2])
+        })
         .collect();
     for k in 1..rows.len().saturating_sub(1) {
         let fa = (y[k + 1].0 - y[k].0) / dt - v_applied[k][0];

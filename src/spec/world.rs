@@ -371,6 +371,93 @@ impl SensorSpec {
     }
 }
 
+/// `[plant]`: how the truth plant is driven beyond the world's disturbances.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSpec {
+    /// The design-model plant (`--plant model`) only: white process noise of this
+    /// multiple of the filter's process-noise density is added to its state at every
+    /// physics step (1: the noise the filter assumes, the setting of a consistency
+    /// check; 0: none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub process_noise_scale: f64,
+}
+
+impl PlantSpec {
+    /// Whether the world says nothing of the plant.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
+/// `[estimator]`: the world retunes the vehicle's filter for its sensor set. The
+/// vehicle file's `[estimator]` is tuned for the chapter's sensors (every design state
+/// measured directly, so the process noise can be generous); a world whose sensors
+/// leave states to the model (heading and position between GNSS fixes from the
+/// gyro's yaw rate) says how little the kinematics err. Each key given replaces the
+/// vehicle's; `scenario.resolved.toml` holds the result.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimatorRetune {
+    /// Diagonal of the continuous process-noise density, (state unit)²/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub process_noise_density: Option<Vec<f64>>,
+    /// Diagonal of the initial covariance, (state unit)².
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_variance: Option<Vec<f64>>,
+    /// H∞ parameter θ.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub theta: Option<f64>,
+    /// Apply late readings at their instant of validity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub latency_compensation: Option<bool>,
+    /// The innovation gate of every sensor without its own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gate_probability: Option<f64>,
+}
+
+impl EstimatorRetune {
+    /// Whether the world retunes nothing.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Writes the keys given into the vehicle's `[estimator]`, checking the lists'
+    /// lengths against its design state (`n` states).
+    ///
+    /// # Errors
+    /// [`SpecError`] naming the world file, the key and its line.
+    pub fn apply_to(
+        &self,
+        path: &Path,
+        n: usize,
+        est: &mut super::vehicle::EstimatorTable,
+    ) -> Result<(), SpecError> {
+        let text = read(path).unwrap_or_default();
+        let mut c = Check::new(path, &text);
+        if let Some(v) = &self.process_noise_density {
+            c.range_list("estimator", "process_noise_density", v, Some(n));
+            est.process_noise_density.clone_from(v);
+        }
+        if let Some(v) = &self.initial_variance {
+            c.range_list("estimator", "initial_variance", v, Some(n));
+            est.initial_variance.clone_from(v);
+        }
+        if let Some(v) = self.theta {
+            est.theta = v;
+        }
+        if let Some(v) = self.latency_compensation {
+            est.latency_compensation = v;
+        }
+        if let Some(v) = self.gate_probability {
+            est.gate_probability = v;
+        }
+        c.finish()
+    }
+}
+
 /// `[mismatch]`: the design model's parameters are the vehicle file's times these.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -621,6 +708,12 @@ pub struct WorldSpec {
     pub initial_offset: InitialOffset,
     /// `[[sensors]]`.
     pub sensors: Vec<SensorSpec>,
+    /// `[plant]`.
+    #[serde(default, skip_serializing_if = "PlantSpec::is_empty")]
+    pub plant: PlantSpec,
+    /// `[estimator]`: the vehicle's filter retuned for this world's sensors.
+    #[serde(default, skip_serializing_if = "EstimatorRetune::is_empty")]
+    pub estimator: EstimatorRetune,
     /// `[mismatch]`.
     #[serde(default)]
     pub mismatch: Mismatch,
@@ -965,6 +1058,17 @@ impl WorldSpec {
                     s.ticks_per_rev,
                     "ticks_per_rev belongs to a wheel_speed sensor",
                 );
+            }
+        }
+        c.range(
+            "plant",
+            "process_noise_scale",
+            self.plant.process_noise_scale,
+        );
+        let e = &self.estimator;
+        for (k, v) in [("theta", e.theta), ("gate_probability", e.gate_probability)] {
+            if let Some(v) = v {
+                c.range("estimator", k, v);
             }
         }
         let m = &self.mismatch;

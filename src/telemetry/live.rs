@@ -83,7 +83,7 @@ impl RerunRecorder {
         let panels = if live.reference_xy.is_empty() && live.states.len() == 3 {
             velocity_panels()
         } else {
-            path_panels(&live.states, attitude)
+            path_panels(&live.states, attitude, &self.readings.sensors())
         };
         let xy = live.reference_xy.clone();
         if !xy.is_empty() {

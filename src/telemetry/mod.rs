@@ -3,6 +3,7 @@
 //! | file | what |
 //! |---|---|
 //! | `recorder.rs` | [`RerunRecorder`]: the observer of the loop, the series and frames it sends |
+//! | `readings.rs` | the sensors' readings: at validity and arrival, the gate's rejections, GNSS fixes |
 //! | `sink.rs` | where a recording goes ([`Sink`]), opening it, the prefixed stream of a comparison's run |
 //! | `scene.rs` | the static scene: ground, patches, reference, the vehicle's shapes |
 //! | `live.rs` | live streaming to a viewer and pacing (`--realtime`) |
@@ -34,17 +35,20 @@
 //! world/vehicle/wheel_{fl,fr,rl,rr,tl,tr}  cylinders that spin and steer (Rapier plant)
 //! world/forces/tires                  tire force arrows at the contact points
 //! world/forces/disturbance            the world's disturbance force on the chassis
+//! world/sensors/<sensor>/{fixes,rejected}   GNSS fixes used and refused (static)
 //! plots/state/<state>/{truth,reference,estimate}
 //! plots/input/<input>
 //! plots/estimation_error/<state>
 //! plots/lyapunov_v                    V = ½ eᵀPe
 //! plots/hinf/{lhs,rhs}                the two sides of the H∞ inequality so far
 //! plots/riccati/{solve_time_us,residual,failure}
+//! plots/sensors/<sensor>/<output>/{valid,arrived,rejected,dropped}   readings (points)
 //! ```
 
 pub mod layout;
 mod live;
 pub mod plots;
+mod readings;
 mod recorder;
 mod scene;
 mod sink;

@@ -6,6 +6,7 @@ use rerun::{RecordingStream, TimeColumn};
 
 use super::layout;
 use super::live::Live;
+use super::readings::ReadingTraces;
 use super::scene::wheel_names;
 use super::sink::{Out, TelemetryError, rr};
 use super::views::velocity_panels;
@@ -15,7 +16,7 @@ use nalgebra::DVector;
 use crate::math::angle::wrap_pi;
 use crate::plant::{BodyPose, Plant};
 use crate::sim::scenario::Scenario;
-use crate::sim::{Observer, Row, RunResult, Summary};
+use crate::sim::{Arrived, Observer, Row, RunResult, Summary};
 
 /// The velocity loop's state names (entity paths under `plots/state`).
 pub(super) const VELOCITY_STATES: [&str; 3] = ["vx_mps", "vy_mps", "r_radps"];
@@ -58,6 +59,8 @@ pub struct RerunRecorder {
     pub(super) label: Option<(String, [u8; 3])>,
     /// The series already named (comparison).
     pub(super) named: std::cell::RefCell<std::collections::BTreeSet<String>>,
+    /// The sensors' readings.
+    pub(super) readings: ReadingTraces,
 }
 
 impl std::fmt::Debug for RerunRecorder {
@@ -126,6 +129,7 @@ impl RerunRecorder {
             live: None,
             label: None,
             named: std::cell::RefCell::default(),
+            readings: ReadingTraces::default(),
         };
         me.log_scene(scenario)?;
         if with_shapes {
@@ -249,6 +253,7 @@ impl RerunRecorder {
             .map_err(rr)?;
         }
 
+        self.readings.send(rec)?;
         self.send_frames()?;
         if self.sends_layout && !self.live.as_ref().is_some_and(|l| l.layout_sent) {
             self.blueprint(result)?;
@@ -498,6 +503,10 @@ impl Observer for RerunRecorder {
         if let Some(live) = self.live.as_mut() {
             live.rows.push(row.clone());
         }
+    }
+
+    fn readings(&mut self, arrived: &Arrived<'_>) {
+        self.readings.record(arrived);
     }
 
     fn step(&mut self, t_s: f64, plant: &dyn Plant) {

@@ -89,9 +89,14 @@ pub fn send_comparison_layout(
     layout::send(rec, &root)
 }
 
-/// The panels of a path run: states, inputs, estimator, controller, and the plant's
-/// attitude when it reports one (`attitude`: the Rapier plant).
-pub(super) fn path_panels(states: &[String], attitude: bool) -> Node {
+/// The panels of a path run: states, inputs, estimator, controller, the plant's
+/// attitude when it reports one (`attitude`: the Rapier plant), and one plot per output
+/// of each sensor (`sensors`: entity names and outputs) with its readings.
+pub(super) fn path_panels(
+    states: &[String],
+    attitude: bool,
+    sensors: &[(String, Vec<String>)],
+) -> Node {
     let mut tabs = vec![
         Node::Grid(
             "states".to_owned(),
@@ -118,6 +123,19 @@ pub(super) fn path_panels(states: &[String], attitude: bool) -> Node {
             ],
         ),
     ];
+    if !sensors.is_empty() {
+        tabs.push(Node::Grid(
+            "sensors".to_owned(),
+            sensors
+                .iter()
+                .flat_map(|(name, outputs)| {
+                    outputs.iter().map(move |o| {
+                        Node::series(format!("{name} {o}"), &format!("plots/sensors/{name}/{o}"))
+                    })
+                })
+                .collect(),
+        ));
+    }
     if attitude {
         tabs.push(Node::Grid(
             "plant".to_owned(),
@@ -209,7 +227,7 @@ impl RerunRecorder {
             .flat_map(|r| [[r.truth[0], r.truth[1]], [r.reference[0], r.reference[1]]])
             .collect();
         let attitude = result.diagnostic_names.iter().any(|n| n == "roll_rad");
-        let panels = path_panels(&result.state_names, attitude);
+        let panels = path_panels(&result.state_names, attitude, &self.readings.sensors());
         layout::send(&self.rec.rec, &self.layout(&xy, panels))
     }
 

@@ -7,8 +7,11 @@
 //! cancel them, and the `y₂` reference moves to hold `r`; `V_y` then cannot also be
 //! held: see `model::velocity3::Velocity3Model::unmatched_y2_shift`); the `f_a`
 //! estimate is within 25 % RMS of the truth measured from the plant on the
-//! deterministic profiles; the runs are byte-identical for a seed. A 3× cut on `V_y` and
-//! `r` everywhere and `f_a` within 10 % are not met: see docs/src/flatness-and-dfkf.md.
+//! deterministic profiles; with an IMU whose longitudinal specific force the observer
+//! also uses, the `f_a` error falls by at least a quarter on every profile; the true
+//! `f_a`, from the plant's momentum, steps by the injected force over the vehicle's
+//! mass; the runs are byte-identical for a seed. A 3× cut on `V_y` and `r` everywhere
+//! and `f_a` within 10 % everywhere are not met: see docs/src/flatness-and-dfkf.md.
 
 use crate::common::SummaryOf as _;
 use std::path::PathBuf;
@@ -20,8 +23,12 @@ use agvlab::sim::{self, output};
 use crate::common;
 
 fn scenario(profile: u32, compensate: bool) -> Scenario {
+    world(&format!("disturbance_profile_{profile}"), compensate)
+}
+
+fn world(name: &str, compensate: bool) -> Scenario {
     let mut s = common::scenario(
-        &format!("disturbance_profile_{profile}"),
+        name,
         ControllerChoice::Flatness,
         EstimatorChoice::Dfkf,
         PlantChoice::Rapier,
@@ -79,6 +86,70 @@ fn compensation_cuts_the_speed_error_on_every_profile() {
             );
         }
     }
+}
+
+/// The IMU's longitudinal specific force measures `f_a` itself (no derivative of a
+/// noisy speed): on each profile, the observer with it errs at most three quarters as
+/// much.
+#[test]
+fn the_imu_s_specific_force_sharpens_the_f_a_estimate() {
+    for profile in 1..=4 {
+        let f_a = |name: String| {
+            let s = sim::run(&world(&name, true))
+                .expect("runs")
+                .summary
+                .into_velocity();
+            assert_eq!(s.outcome, Outcome::Completed, "{name}");
+            let (e, m) = (
+                s.disturbance_rmse.expect("error"),
+                s.disturbance_rms.expect("truth"),
+            );
+            (e.f_a, m.f_a)
+        };
+        let (without, rms) = f_a(format!("disturbance_profile_{profile}"));
+        let (with, _) = f_a(format!("disturbance_profile_{profile}_imu"));
+        eprintln!(
+            "profile {profile}: f_a RMS {rms:.3}; estimation RMSE {without:.4} ({:.1} %), with the IMU {with:.4} ({:.1} %)",
+            100.0 * without / rms,
+            100.0 * with / rms
+        );
+        assert!(
+            with < 0.75 * without,
+            "profile {profile}: {with} vs {without}"
+        );
+    }
+}
+
+/// The truth of `f_a` is the plant's force balance: profile 1's −900 N head wind from
+/// 3 s (alone until the yaw torque at 5 s) moves the true `f_a` by −900 N over the
+/// vehicle's mass against the same run without it (the controller's extra torque is in
+/// `v₁`, so only the unmodelled force shows).
+#[test]
+fn the_true_f_a_moves_by_the_injected_force_over_the_mass() {
+    let with = scenario(1, true);
+    let mut without = with.clone();
+    without.world.disturbances.clear();
+    let mass = with.vehicle.chassis.mass_kg;
+    let mean_f_a = |s: &Scenario| {
+        let c = sim::run(s).expect("runs").columns();
+        let (t, f) = (
+            c.column("t_s").expect("t"),
+            c.column("f_a_true").expect("f_a"),
+        );
+        let v: Vec<f64> = t
+            .iter()
+            .zip(&f)
+            .filter(|(t, _)| **t >= 3.5 && **t < 4.95)
+            .map(|(_, f)| *f)
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let moved = mean_f_a(&with) - mean_f_a(&without);
+    eprintln!("f_a moves by {moved:.4} m/s² against {:.4}", -900.0 / mass);
+    assert!(
+        (moved + 900.0 / mass).abs() < 0.02 * 900.0 / mass,
+        "{moved}"
+    );
 }
 
 #[test]

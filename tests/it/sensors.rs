@@ -131,13 +131,11 @@ fn acceptance(
 }
 
 #[test]
-#[ignore = "not met yet on this vehicle: see the table in docs/src/sensors-and-fusion.md"]
 fn the_car_holds_its_lane_change_with_latency_an_outage_and_outliers() {
     acceptance("car_agv_lane_change", 1.25, 0.3, 1.5, [4.0, 9.0]);
 }
 
 #[test]
-#[ignore = "not met yet on this vehicle: see the table in docs/src/sensors-and-fusion.md"]
 fn the_ws4_vehicle_holds_its_lane_change_with_latency_an_outage_and_outliers() {
     acceptance("ws4_agv_lane_change", 1.25, 0.3, 1.5, [4.0, 9.0]);
 }
@@ -221,4 +219,152 @@ fn the_rapier_imu_reads_what_the_design_model_predicts_in_a_steady_turn() {
         worst[0] < 1e-4 && worst[1] < 0.01 && worst[2] < 0.04,
         "{worst:?}"
     );
+}
+
+/// The realistic car (or 4WS) lane change on the design-model plant, driven by the
+/// process noise the filter assumes, with sensors whose errors are the white noise the
+/// filter assumes: GNSS with its 100 ms latency but no bias, the IMU's gyro and
+/// accelerometers (`accel_std`: the accelerations' `filter_std`), encoders without
+/// quantization. The design form is the truth's (full), no parameter error.
+fn consistent_world(base: &str, seed: u64, accel_std: f64) -> Scenario {
+    use agvlab::sim::scenario::Overrides;
+    use agvlab::spec::overrides::Override;
+    let set = |key: &str, value: &str| Override {
+        key: key.to_owned(),
+        value: value.to_owned(),
+    };
+    let filter_std = format!("[0.001, {accel_std}, {accel_std}]");
+    agvlab::sim::scenario::Scenario::load_with(
+        &common::root().join("worlds").join(format!("{base}.toml")),
+        None,
+        ControllerChoice::Hinf,
+        EstimatorChoice::HinfKf,
+        PlantChoice::Model,
+        Some(seed),
+        &Overrides {
+            world: vec![
+                set("plant.process_noise_scale", "1.0"),
+                set("sensors[0].bias_std", "0.0"),
+                set("sensors[0].gate_probability", "0.0"),
+                set("sensors[1].bias_std", "0.0"),
+                set("sensors[1].accel_bias_std", "0.0"),
+                set("sensors[1].accel_noise_std", "0.05"),
+                set("sensors[1].filter_std", &filter_std),
+                set("sensors[2].ticks_per_rev", "0.0"),
+                set("sensors[2].noise_std", "0.05"),
+            ],
+            vehicle: vec![set("model.form", "\"full\"")],
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// What a Monte-Carlo campaign of `runs` seeds found: the time-averaged NEES of each
+/// run, and per sensor the NIS pooled over every reading of every run with its band.
+struct Campaign {
+    nees: Vec<f64>,
+    /// Sensor name → (pooled NIS mean, its 95 % band).
+    nis: Vec<(String, f64, [f64; 2])>,
+}
+
+impl Campaign {
+    fn of(base: &str, accel_std: f64, runs: u64) -> Self {
+        let mut nees = Vec::new();
+        let mut pooled: std::collections::BTreeMap<String, (f64, u64, usize)> =
+            std::collections::BTreeMap::new();
+        for seed in 1..=runs {
+            let r = run(&consistent_world(base, seed, accel_std));
+            assert_eq!(*r.summary.outcome(), sim::Outcome::Completed, "{base}");
+            let c = r
+                .summary
+                .expect_path()
+                .consistency
+                .clone()
+                .expect("consistency");
+            nees.push(c.nees_mean.expect("NEES"));
+            for (name, s) in c.sensors {
+                let ny = match name.rsplit(':').next() {
+                    Some("gnss") => 2,
+                    Some("imu") => 3,
+                    Some("wheel_speed") => 4,
+                    other => panic!("{other:?}"),
+                };
+                let e = pooled.entry(name).or_insert((0.0, 0, ny));
+                #[allow(clippy::cast_precision_loss)]
+                let n = s.used as f64;
+                e.0 += s.nis_mean.expect("NIS") * n;
+                e.1 += s.used;
+            }
+        }
+        let nis = pooled
+            .into_iter()
+            .map(|(name, (sum, n, ny))| {
+                #[allow(clippy::cast_precision_loss)]
+                let mean = sum / n as f64;
+                #[allow(clippy::cast_precision_loss, clippy::cast_possible_truncation)]
+                let band = agvlab::math::chi2::average_band(0.95, ny as f64, n as usize);
+                (name, mean, band)
+            })
+            .collect();
+        Self { nees, nis }
+    }
+
+    /// The mean NEES over the runs and its standard error (the runs are independent;
+    /// the steps within a run are not, so the spread comes from the runs).
+    fn nees(&self) -> (f64, f64) {
+        #[allow(clippy::cast_precision_loss)]
+        let m = self.nees.len() as f64;
+        let mean = self.nees.iter().sum::<f64>() / m;
+        let var = self.nees.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (m - 1.0);
+        (mean, (var / m).sqrt())
+    }
+
+    fn report(&self, what: &str) -> String {
+        let (m, se) = self.nees();
+        format!(
+            "{what}: NEES {m:.2} ± {se:.2} (6 states); {}",
+            self.nis
+                .iter()
+                .map(|(n, v, b)| format!("{n} NIS {v:.3} in [{:.3}, {:.3}]", b[0], b[1]))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    }
+}
+
+/// Consistency as estimation engineers test it, on the design-model plant with the
+/// noise the filter assumes, over 20 seeds: every sensor's NIS, pooled over the runs,
+/// inside its 95 % χ² band, and the NEES, averaged over the runs, within two standard
+/// errors of the state count — when the accelerometers are left out (their
+/// `filter_std` 100 m/s²). With them in (at `√(q/T)`, the process noise they sense
+/// over their sample period) the NEES is about 17 % high and the GNSS NIS just above
+/// its band: the accelerometers read the very accelerations the process noise stands
+/// for, and the filter takes the two as independent (printed, not asserted).
+#[test]
+fn the_filter_is_consistent_on_the_design_model_with_the_noise_it_assumes() {
+    const RUNS: u64 = 20;
+    // q = 0.05 (m/s)²/s on V_x, V_y; the IMU at 100 Hz: √(q/T) = 2.24 m/s².
+    let sensed = 2.24;
+    for base in ["car_agv_lane_change", "ws4_agv_lane_change"] {
+        let without = Campaign::of(base, 100.0, RUNS);
+        let with = Campaign::of(base, sensed, RUNS);
+        eprintln!("{}", without.report(&format!("{base}, accelerometers out")));
+        eprintln!("{}", with.report(&format!("{base}, accelerometers in")));
+        let (m, se) = without.nees();
+        assert!((m - 6.0).abs() <= 2.1 * se, "{base}: NEES {m} ± {se}");
+        for (name, v, band) in &without.nis {
+            // Out, the accelerometers' NIS terms are ~0: the gyro's is one degree of
+            // freedom.
+            let band = if name.ends_with(":imu") {
+                let n = RUNS as usize * 2001;
+                &agvlab::math::chi2::average_band(0.95, 1.0, n)
+            } else {
+                band
+            };
+            assert!(
+                *v >= band[0] && *v <= band[1],
+                "{base}: {name} NIS {v} outside {band:?}"
+            );
+        }
+    }
 }

@@ -7,6 +7,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use crate::common::SummaryOf as _;
 use crate::common::root;
 use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::sim::{self, output};
@@ -423,4 +424,48 @@ fn compare_records_every_run_in_its_subtree_and_changes_no_number() {
         std::fs::read(dir.join("plain/summary.json")).ok()
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The sensors' readings: each GNSS output at its instant of validity and at its
+/// arrival (100 ms later), the fixes the gate rejected marked as their own series and
+/// points in the world, one row per reading; the IMU at its own rate.
+#[test]
+fn readings_are_recorded_at_validity_and_arrival_with_the_rejected_marked() {
+    let s = scenario("car_agv_lane_change_multipath", 20.0);
+    let (rec, storage) = rerun::RecordingStreamBuilder::new("agvlab-test")
+        .memory()
+        .expect("memory sink");
+    let mut recorder = RerunRecorder::new(rec, &s, 10.0).expect("recorder");
+    let r = sim::run_observed(&s, &mut recorder).expect("runs");
+    recorder.finish(&r).expect("finish");
+    let rows = rows_per_entity(&storage.take());
+    let c = r
+        .summary
+        .expect_path()
+        .consistency
+        .clone()
+        .expect("consistency");
+    let g = &c.sensors["sensors[0]:gnss"];
+    let readings = usize::try_from(g.used + g.rejected).expect("count");
+    assert!(g.rejected > 0 && g.delayed > 0, "{g:?}");
+    for output in ["x_m", "y_m"] {
+        let at = |leaf: &str| {
+            rows.get(&format!("/plots/sensors/gnss_0/{output}/{leaf}"))
+                .copied()
+        };
+        assert_eq!(at("valid"), Some((1, readings)), "{rows:?}");
+        assert_eq!(at("arrived"), Some((1, readings)));
+        assert_eq!(
+            at("rejected"),
+            Some((1, usize::try_from(g.rejected).expect("count")))
+        );
+    }
+    assert!(rows.contains_key("/world/sensors/gnss_0/fixes"), "{rows:?}");
+    assert!(rows.contains_key("/world/sensors/gnss_0/rejected"));
+    // The IMU is not delayed: no arrival series; 100 Hz over 20 s.
+    assert_eq!(
+        rows.get("/plots/sensors/imu_1/r_radps/valid"),
+        Some(&(1, 2001))
+    );
+    assert!(!rows.contains_key("/plots/sensors/imu_1/r_radps/arrived"));
 }

@@ -407,6 +407,10 @@ impl Plant for RapierPlant {
         self.body_motion()
     }
 
+    fn rigid_velocity(&self) -> Option<[f64; 3]> {
+        self.momentum_velocity()
+    }
+
     fn steer_servos(&self) -> Option<([f64; 2], [f64; 2])> {
         Some((
             [

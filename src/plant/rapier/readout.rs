@@ -189,6 +189,51 @@ impl RapierPlant {
         })
     }
 
+    /// The vehicle as one rigid body from the momentum of all its bodies (see
+    /// [`crate::plant::Plant::rigid_velocity`]).
+    pub(super) fn momentum_velocity(&self) -> Option<[f64; 3]> {
+        let (_, chassis) = self.unit_body(0)?;
+        let moving = || {
+            self.bodies
+                .iter()
+                .map(|(_, b)| b)
+                .filter(|b| b.is_dynamic())
+        };
+        let (mut m, mut first, mut p) = (0.0, [0.0; 2], [0.0; 2]);
+        for b in moving() {
+            let (mb, c, v) = (d(b.mass()), b.center_of_mass(), b.linvel());
+            m += mb;
+            first[0] += mb * d(c.x);
+            first[1] += mb * d(c.y);
+            p[0] += mb * d(v.x);
+            p[1] += mb * d(v.y);
+        }
+        if m <= 0.0 {
+            return None;
+        }
+        let g = [first[0] / m, first[1] / m];
+        let v = [p[0] / m, p[1] / m];
+        // Yaw angular momentum and inertia about the centre of mass's vertical.
+        let (mut h, mut iz) = (0.0, 0.0);
+        for b in moving() {
+            let (mb, c, vb, w) = (d(b.mass()), b.center_of_mass(), b.linvel(), b.angvel());
+            let inertia = b.mass_properties().effective_angular_inertia();
+            let own = inertia * w;
+            let (rx, ry) = (d(c.x) - g[0], d(c.y) - g[1]);
+            h += d(own.z) + mb * (rx * (d(vb.y) - v[1]) - ry * (d(vb.x) - v[0]));
+            let izz = inertia * rapier3d::math::Vector::new(0.0, 0.0, 1.0);
+            iz += d(izz.z) + mb * (rx * rx + ry * ry);
+        }
+        let q = chassis.rotation();
+        let heading = (2.0 * d(q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * d(q.y * q.y + q.z * q.z));
+        let (sh, ch) = heading.sin_cos();
+        Some([
+            v[0] * ch + v[1] * sh,
+            -v[0] * sh + v[1] * ch,
+            if iz > 0.0 { h / iz } else { f64::NAN },
+        ])
+    }
+
     /// The first chassis as the sensors on it see it; the accelerations are the
     /// changes of the rates over the last physics step.
     pub(super) fn body_motion(&self) -> Option<crate::plant::BodyMotion> {
