@@ -1087,6 +1087,20 @@ pub const PARAMS: &[Param] = &[
     p(
         S,
         "sweep",
+        "estimators",
+        Text("`hinf-kf`, `ekf`, `truth`"),
+        "optional (the H∞ KF): each path controller runs with each; flatness keeps the DFKF",
+    ),
+    p(
+        S,
+        "sweep",
+        "estimator_theta",
+        Range(0.0, 1e3),
+        "optional (the vehicle's): the H∞ KF's θ in every case (the EKF keeps 0)",
+    ),
+    p(
+        S,
+        "sweep",
         "vehicle",
         Text("a stem in `vehicles/` or a path"),
         "optional: every world runs on this vehicle (`car_mf`)",

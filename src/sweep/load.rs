@@ -61,14 +61,6 @@ fn applies(controller: &spec::SweepController, world: &Scenario) -> bool {
     }
 }
 
-fn estimator_for(controller: ControllerChoice) -> EstimatorChoice {
-    if controller == ControllerChoice::Flatness {
-        EstimatorChoice::Dfkf
-    } else {
-        EstimatorChoice::HinfKf
-    }
-}
-
 impl Sweep {
     /// Loads a sweep file and everything it names, and enumerates its cases.
     ///
@@ -234,16 +226,24 @@ impl Sweep {
                 if !applies(controller, world) {
                     continue;
                 }
-                for (pi, params) in points.iter().enumerate() {
-                    let stream = ((wi as u64) << 32) | pi as u64;
-                    cases.push(Case {
-                        index: cases.len(),
-                        world: wi,
-                        controller: controller.clone(),
-                        point: pi,
-                        params: params.clone(),
-                        seed: derive_seed(self.spec.sweep.seed, stream),
-                    });
+                let estimators = match (controller.choice(), &self.spec.sweep.estimators) {
+                    (ControllerChoice::Flatness, _) => vec![EstimatorChoice::Dfkf],
+                    (_, list) if list.is_empty() => vec![EstimatorChoice::HinfKf],
+                    (_, list) => list.clone(),
+                };
+                for estimator in estimators {
+                    for (pi, params) in points.iter().enumerate() {
+                        let stream = ((wi as u64) << 32) | pi as u64;
+                        cases.push(Case {
+                            index: cases.len(),
+                            world: wi,
+                            controller: controller.clone(),
+                            estimator,
+                            point: pi,
+                            params: params.clone(),
+                            seed: derive_seed(self.spec.sweep.seed, stream),
+                        });
+                    }
                 }
             }
         }
@@ -279,7 +279,10 @@ impl Sweep {
     pub fn scenario(&self, case: &Case) -> Scenario {
         let mut s = self.worlds[case.world].clone();
         s.run.controller = case.controller.choice();
-        s.run.estimator = estimator_for(case.controller.choice());
+        s.run.estimator = case.estimator;
+        if let Some(theta) = self.spec.sweep.estimator_theta {
+            s.vehicle.estimator.theta = theta;
+        }
         s.run.controller_exec = case.controller.exec().map(str::to_owned);
         s.run.controller_lib = case.controller.library().map(str::to_owned);
         s.run.seed = case.seed;

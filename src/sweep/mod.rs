@@ -128,6 +128,8 @@ pub struct Case {
     pub world: usize,
     /// The controller.
     pub controller: spec::SweepController,
+    /// The estimator it runs with.
+    pub estimator: crate::sim::scenario::EstimatorChoice,
     /// Index of the parameter point within the world (axis points, then samples).
     pub point: usize,
     /// The parameters set (empty: the world as is).

@@ -6,6 +6,9 @@
 //! seed = 7                     # case seeds derive from it and the case index
 //! worlds = ["car_path_3"]      # names in worlds/ (or paths relative to this file)
 //! controllers = ["hinf", "lqr", "pure-pursuit", "stanley"]
+//! estimators = ["hinf-kf", "ekf"]  # optional: each path controller with each (default
+//!                              # the H∞ KF; flatness always with the DFKF)
+//! estimator_theta = 10.0       # optional: the H∞ KF's θ in every case (default: the vehicle's)
 //! duration_s = 6.0             # optional: cut every world to this length
 //! plant = "rapier"             # or "model"
 //! mode = "one-at-a-time"       # the axes: each alone ("one-at-a-time") or "grid"
@@ -30,7 +33,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::sim::scenario::{ControllerChoice, PlantChoice};
+use crate::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice};
 use crate::spec::{Check, SpecError};
 
 pub use super::parameter::{Parameter, parameters_markdown};
@@ -130,6 +133,13 @@ pub struct SweepHeader {
     /// Controllers (`flatness` runs on velocity worlds only, with `dfkf`; the others
     /// with the H∞ Kalman filter): built-in names, or `exec:CMD` (a path controller).
     pub controllers: Vec<SweepController>,
+    /// The estimators each path controller runs with, one case each (`hinf-kf`, `ekf`,
+    /// `truth`; empty: the H∞ KF). Flatness runs with the DFKF whatever this says.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub estimators: Vec<EstimatorChoice>,
+    /// The H∞ KF's θ in every case (`None`: the vehicle's, or the world's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator_theta: Option<f64>,
     /// Run every world on this vehicle instead of its own: a name in `vehicles/` (beside
     /// the sweep's `worlds/` tree) or a path relative to the sweep file (`car_mf`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -274,6 +284,19 @@ impl SweepSpec {
         }
         if let Some(d) = h.duration_s {
             c.range("sweep", "duration_s", d);
+        }
+        for e in &h.estimators {
+            if *e == EstimatorChoice::Dfkf {
+                c.fail(
+                    "sweep",
+                    "estimators",
+                    "\"dfkf\"",
+                    "the DFKF is flatness control's observer (it runs with flatness, always)",
+                );
+            }
+        }
+        if let Some(t) = h.estimator_theta {
+            c.range("sweep", "estimator_theta", t);
         }
         c.range("sweep", "rmse_threshold_m", h.rmse_threshold_m);
         c.range("sweep", "rmse_threshold_radps", h.rmse_threshold_radps);

@@ -104,6 +104,8 @@ pub fn write_cases_csv(
 pub struct Group {
     /// Controller.
     pub controller: String,
+    /// Estimator.
+    pub estimator: String,
     /// Vehicle kind.
     pub vehicle_kind: String,
     /// The RMSE summarized: `pos_m` (path runs) or `r_radps` (velocity runs).
@@ -132,6 +134,24 @@ pub struct Group {
     /// RMSE over completed cases (which parameter drives the error), with at least 8
     /// cases.
     pub sensitivity: BTreeMap<String, f64>,
+}
+
+impl Group {
+    /// The controller, and its estimator where it is not the controller's own (the
+    /// H∞ KF for a path controller, the DFKF for flatness): `hinf`, `hinf + ekf`.
+    #[must_use]
+    pub fn label(&self) -> String {
+        let own = if self.controller == "flatness" {
+            "dfkf"
+        } else {
+            "hinf-kf"
+        };
+        if self.estimator == own || self.estimator.is_empty() {
+            self.controller.clone()
+        } else {
+            format!("{} + {}", self.controller, self.estimator)
+        }
+    }
 }
 
 /// Where a parameter first breaks a controller.
@@ -188,18 +208,26 @@ fn median(sorted: &[f64]) -> Option<f64> {
 /// Summarizes `records`.
 #[must_use]
 pub fn summarize(manifest: &Manifest, records: &[CaseRecord]) -> Summary {
-    let mut keys: Vec<(String, String)> = records
+    let mut keys: Vec<(String, String, String)> = records
         .iter()
-        .map(|r| (r.controller.clone(), r.vehicle_kind.clone()))
+        .map(|r| {
+            (
+                r.controller.clone(),
+                r.estimator.clone(),
+                r.vehicle_kind.clone(),
+            )
+        })
         .collect();
     keys.sort();
     keys.dedup();
     let groups = keys
         .into_iter()
-        .map(|(controller, kind)| {
+        .map(|(controller, estimator, kind)| {
             let rs: Vec<&CaseRecord> = records
                 .iter()
-                .filter(|r| r.controller == controller && r.vehicle_kind == kind)
+                .filter(|r| {
+                    r.controller == controller && r.estimator == estimator && r.vehicle_kind == kind
+                })
                 .collect();
             let velocity = rs.iter().any(|r| r.rmse_r_radps.is_some());
             let metric = |r: &CaseRecord| {
@@ -253,6 +281,7 @@ pub fn summarize(manifest: &Manifest, records: &[CaseRecord]) -> Summary {
                 .collect();
             Group {
                 controller,
+                estimator,
                 vehicle_kind: kind,
                 metric: if velocity { "r_radps" } else { "pos_m" }.to_owned(),
                 cases: rs.len(),
@@ -435,7 +464,7 @@ pub fn markdown(manifest: &Manifest, s: &Summary) -> String {
         let _ = writeln!(
             out,
             "| {} | {} | {} | {:.1} % | {} {unit} | {} {unit} | {} | {} |",
-            g.controller,
+            g.label(),
             g.vehicle_kind,
             g.cases,
             100.0 * g.success_rate,
@@ -457,7 +486,7 @@ pub fn markdown(manifest: &Manifest, s: &Summary) -> String {
         }
         out.push('\n');
         for g in &s.groups {
-            let _ = write!(out, "| {} | {} |", g.controller, g.vehicle_kind);
+            let _ = write!(out, "| {} | {} |", g.label(), g.vehicle_kind);
             for p in &manifest.axes {
                 let b = g.breaking_points.get(p).copied().unwrap_or_default();
                 let _ = write!(out, " {} |", fmt_break(&b));
@@ -483,7 +512,7 @@ pub fn markdown(manifest: &Manifest, s: &Summary) -> String {
         }
         out.push('\n');
         for g in &s.groups {
-            let _ = write!(out, "| {} | {} |", g.controller, g.vehicle_kind);
+            let _ = write!(out, "| {} | {} |", g.label(), g.vehicle_kind);
             for p in &drawn {
                 let v = g.sensitivity.get(*p).copied();
                 let _ = write!(out, " {} |", fmt_opt(v, 2));

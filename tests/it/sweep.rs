@@ -341,3 +341,53 @@ fn rerun_save_keeps_the_recordings_of_the_broken_cases_named_by_case() {
     assert!(size > 10_000, "{size} bytes");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `estimators` runs each path controller with each estimator (flatness keeps its
+/// observer), one group per controller and estimator; `estimator_theta` sets the H∞
+/// KF's θ (the EKF keeps θ = 0), so the two differ; `dfkf` in the list is refused.
+#[test]
+fn estimators_make_their_own_groups_and_theta_reaches_the_h_inf_filter() {
+    let dir = temp_dir("estimators");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let world = root().join("worlds/car_agv_lane_change.toml");
+    let file = dir.join("est.toml");
+    let text = |extra: &str| {
+        format!(
+            "[sweep]\nname = \"est\"\nworlds = [{:?}]\ncontrollers = [\"hinf\", \"lqr\"]\n{extra}\nduration_s = 4.0\nseed = 5\n\n\
+             [[axis]]\nparameter = \"gnss_latency_s\"\nvalues = [0.1, 0.3]\n",
+            world.to_string_lossy()
+        )
+    };
+    std::fs::write(
+        &file,
+        text("estimators = [\"hinf-kf\", \"ekf\"]\nestimator_theta = 10.0"),
+    )
+    .expect("write");
+    let sweep = Sweep::load(&file).expect("loads");
+    // Two controllers × two estimators × (the world as is and the two values).
+    assert_eq!(sweep.cases.len(), 2 * 2 * 3);
+    let out = dir.join("out");
+    let done = sweep::run(&sweep, &options(&out, 2, None)).expect("runs");
+    let summary = read(&out.join("summary.md"));
+    for label in [
+        "| hinf | car |",
+        "| hinf + ekf | car |",
+        "| lqr + ekf | car |",
+    ] {
+        assert!(summary.contains(label), "{label}: {summary}");
+    }
+    let rmse = |estimator: &str| -> Vec<Option<f64>> {
+        done.records
+            .iter()
+            .filter(|r| r.estimator == estimator)
+            .map(|r| r.rmse_pos_m)
+            .collect()
+    };
+    assert_ne!(rmse("hinf-kf"), rmse("ekf"), "θ = 10 changes the filter");
+    std::fs::write(&file, text("estimators = [\"dfkf\"]")).expect("write");
+    let err = Sweep::load(&file).expect_err("refused").to_string();
+    assert!(
+        err.contains("estimators") && err.contains("flatness"),
+        "{err}"
+    );
+}
