@@ -28,6 +28,7 @@
 //! | [`sensors`] | the world's sensors: rates, noise, bias, seeded streams |
 //! | [`actuators`] | rate and box limits, held over the control period |
 //! | [`reference`](mod@reference) | reference paths and feed-forwards; the flat-output references of the velocity loop |
+//! | [`road`] | real roads: OpenDRIVE's plan-view geometry (the reader and road worlds are being built on it) |
 //! | [`exec`] | the JSON-lines wire of controllers and estimators in other processes |
 //! | [`spec`] | vehicle, world and sweep files: strict parsing, documented ranges, located errors |
 //! | [`sweep`] | sweeps: grids and Monte-Carlo over stress parameters, in parallel, resumable |
@@ -52,6 +53,7 @@ pub mod model;
 pub mod plant;
 pub mod presets;
 pub mod reference;
+pub mod road;
 pub mod sensors;
 pub mod sim;
 pub mod spec;

@@ -11,5 +11,6 @@ pub mod integrate;
 pub mod linalg;
 pub mod lyapunov;
 pub mod margins;
+pub mod quadrature;
 pub mod riccati;
 pub mod small;
