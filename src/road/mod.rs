@@ -3,9 +3,11 @@
 //! | file | what |
 //! |---|---|
 //! | `geometry.rs` | the plan view: line, arc, spiral, poly3 and paramPoly3 segments, each evaluated from its own equations (position, heading, curvature) |
+//! | `lanes.rs` | a lane's centre line: its offset from the lane offset and widths, its pose with the offset curve's exact heading and curvature |
 //! | `opendrive.rs` | the `.xodr` reader: roads (plan view, elevation, superelevation, lane offset, lane sections, friction, links) and junctions, with located errors and warnings for what it does not read |
 
 pub mod geometry;
+pub mod lanes;
 pub mod opendrive;
 
 pub use geometry::{PlanView, Pose, Segment, Shape};

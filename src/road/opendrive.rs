@@ -837,6 +837,21 @@ mod tests {
                     r.id
                 );
                 assert!((r.plan_view.length() - r.length).abs() < 1e-3 * r.length.max(1.0));
+                // Every driving lane's centre, sampled each metre, is finite with a
+                // positive speed.
+                for sec in &r.lane_sections {
+                    for l in sec.lanes.iter().filter(|l| l.kind == "driving") {
+                        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+                        let n = r.length as usize;
+                        for i in 0..=n {
+                            #[allow(clippy::cast_precision_loss)]
+                            let s = (i as f64).max(sec.s);
+                            if let Some((p, speed)) = r.lane_center(l.id, s) {
+                                assert!(p.x.is_finite() && p.curvature.is_finite() && speed > 0.0);
+                            }
+                        }
+                    }
+                }
             }
         }
         assert!(seen > 0, "no .xodr in {dir}");
