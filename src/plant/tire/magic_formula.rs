@@ -13,13 +13,13 @@
 //!                    C_x = p_Cx1 λ_Cx,  D_x = (p_Dx1 + p_Dx2 df_z) λ_μx F_z
 //!                    E_x = (p_Ex1 + p_Ex2 df_z + p_Ex3 df_z²)(1 − p_Ex4 sgn κ_x) λ_Ex  ≤ 1
 //!                    K_x = F_z (p_Kx1 + p_Kx2 df_z) exp(p_Kx3 df_z) λ_Kx,  B_x = K_x/(C_x D_x)
-//!                    S_Vx = F_z (p_Vx1 + p_Vx2 df_z) λ_Vx λ_μx
+//!                    S_Vx = F_z (p_Vx1 + p_Vx2 df_z) λ_Vx λ_μx    (λ_μx with the road's μ, as in D_x)
 //!                    F_x0 = D_x sin[C_x atan{B_x κ_x − E_x (B_x κ_x − atan B_x κ_x)}] + S_Vx
 //! pure lateral       α_y = α* + S_Hy,  S_Hy = (p_Hy1 + p_Hy2 df_z) λ_Hy
 //!                    C_y = p_Cy1 λ_Cy,  D_y = (p_Dy1 + p_Dy2 df_z) λ_μy F_z
 //!                    E_y = (p_Ey1 + p_Ey2 df_z)(1 − p_Ey3 sgn α_y) λ_Ey  ≤ 1
 //!                    K_y = p_Ky1 F'_z0 sin[p_Ky4 atan{F_z/(p_Ky2 F'_z0)}] λ_Ky,  B_y = K_y/(C_y D_y)
-//!                    S_Vy = F_z (p_Vy1 + p_Vy2 df_z) λ_Vy λ_μy
+//!                    S_Vy = F_z (p_Vy1 + p_Vy2 df_z) λ_Vy λ_μy    (likewise)
 //!                    F_y0 = D_y sin[C_y atan{B_y α_y − E_y (B_y α_y − atan B_y α_y)}] + S_Vy
 //! combined           G_xα = cos[C_xα atan{B_xα α_S − E_xα(…)}] / (the same at α_S = S_Hxα)
 //!                      B_xα = r_Bx1 cos[atan(r_Bx2 κ)] λ_xα, C_xα = r_Cx1,
@@ -265,7 +265,11 @@ impl Coefficients {
             .min(1.0);
         let k = self.longitudinal_stiffness(l.fz, road);
         let b = k / (c * d + EPS);
-        let sv = l.fz * (self.p_vx1 + self.p_vx2 * l.dfz) * self.lambda_vx * self.lambda_mux;
+        let sv = l.fz
+            * (self.p_vx1 + self.p_vx2 * l.dfz)
+            * self.lambda_vx
+            * self.lambda_mux
+            * road.friction;
         d * kernel(b, c, e, kx).sin() + sv
     }
 
@@ -280,7 +284,11 @@ impl Coefficients {
                 .min(1.0);
         let k = self.cornering_stiffness(l.fz, road);
         let b = k / (c * d + EPS.copysign(c * d));
-        let sv = l.fz * (self.p_vy1 + self.p_vy2 * l.dfz) * self.lambda_vy * self.lambda_muy;
+        let sv = l.fz
+            * (self.p_vy1 + self.p_vy2 * l.dfz)
+            * self.lambda_vy
+            * self.lambda_muy
+            * road.friction;
         d * kernel(b, c, e, ay).sin() + sv
     }
 
@@ -427,7 +435,11 @@ impl Coefficients {
             .cos()
             .abs()
         };
-        let sv = l.fz * (self.p_vx1 + self.p_vx2 * l.dfz) * self.lambda_vx * self.lambda_mux;
+        let sv = l.fz
+            * (self.p_vx1 + self.p_vx2 * l.dfz)
+            * self.lambda_vx
+            * self.lambda_mux
+            * road.friction;
         let bound = ((l.mux * l.fz).abs() + sv.abs()) / g0.max(1e-3) + 1.0;
         let h = |f: f64| f - self.fx(&l, road, alpha_star, k0 - k1 * f);
         let (mut lo, mut hi) = (-bound, bound);
@@ -574,6 +586,30 @@ mod tests {
             c.cornering_stiffness(4000.0, &wet),
             c.cornering_stiffness(4000.0, &Road::NOMINAL)
         );
+    }
+
+    /// PAC2002 scales the vertical shifts with `λ_μx`, `λ_μy` — the road's μ included,
+    /// as in the peaks. By hand at μ = 0.5, `F_z` = 5000 N (`df_z` = 0.25),
+    /// `p_Vx1` = 0.02, `p_Vx2` = 0.01, `p_Vy1` = −0.03, `p_Vy2` = 0.02, `λ_Vx` = `λ_Vy` = 1:
+    /// `S_Vx` = 5000 (0.02 + 0.0025) 0.5 = 56.25 N and `S_Vy` = 5000 (−0.03 + 0.005)
+    /// 0.5 = −62.5 N, the forces at zero slip (no horizontal shifts); at μ = 1 twice
+    /// that.
+    #[test]
+    fn the_vertical_shifts_scale_with_the_road_s_friction() {
+        let mut c = simple();
+        c.p_vx1 = 0.02;
+        c.p_vx2 = 0.01;
+        c.p_vy1 = -0.03;
+        c.p_vy2 = 0.02;
+        let wet = Road {
+            stiffness_scale: 1.0,
+            friction: 0.5,
+        };
+        let (fx, fy) = c.pure_forces(5000.0, &wet, 0.0, 0.0);
+        assert!((fx - 56.25).abs() < 1e-9, "{fx}");
+        assert!((fy + 62.5).abs() < 1e-9, "{fy}");
+        let (fx, fy) = c.pure_forces(5000.0, &Road::NOMINAL, 0.0, 0.0);
+        assert!((fx - 112.5).abs() < 1e-9 && (fy + 125.0).abs() < 1e-9);
     }
 
     #[test]
