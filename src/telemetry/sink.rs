@@ -51,14 +51,21 @@ pub fn on_path(name: &str) -> bool {
         .is_some_and(|paths| std::env::split_paths(&paths).any(|dir| dir.join(name).is_file()))
 }
 
-/// Opens a recording named `name` on `sink`.
+/// Opens a recording named `name` on `sink` (a file's folder is created if need be).
 ///
 /// # Errors
 /// [`TelemetryError`] when the sink cannot be opened.
 pub fn open(sink: &Sink, name: &str) -> Result<RecordingStream, TelemetryError> {
     let builder = rerun::RecordingStreamBuilder::new("agvlab").recording_name(name);
     match sink {
-        Sink::Save(path) => builder.save(path).map_err(rr),
+        Sink::Save(path) => {
+            // The file's folder is made, as the run's output folder is.
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir)
+                    .map_err(|e| rr(format!("cannot create {}: {e}", dir.display())))?;
+            }
+            builder.save(path).map_err(rr)
+        }
         Sink::Spawn => {
             if !on_path("rerun") {
                 return Err(TelemetryError::NoViewer);

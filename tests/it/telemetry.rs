@@ -132,7 +132,8 @@ fn telemetry_is_a_read_only_observer_and_logs_the_documented_tree() {
 #[test]
 fn a_saved_recording_is_non_empty_and_verifies() {
     let dir = temp_dir("rrd");
-    let file = dir.join("run.rrd");
+    // Into a folder that does not exist yet: the sink makes it.
+    let file = dir.join("new/sub/run.rrd");
     let s = scenario("truck_setpoint_2", 2.0);
     let rec = telemetry::open(&telemetry::Sink::Save(file.clone()), "truck").expect("save sink");
     let mut recorder = RerunRecorder::new(rec, &s, 30.0).expect("recorder");
