@@ -72,6 +72,20 @@ impl Tilt {
         (1.0 + G * self.pitch_per_ax, 1.0 + G * self.roll_per_ay)
     }
 
+    /// The steady-state tilt of the vehicle file's suspension
+    /// ([`Self::of_suspension`] of its corners' frequency, track, axle distances and CoG
+    /// height).
+    #[must_use]
+    pub fn of_vehicle(v: &crate::spec::vehicle::VehicleSpec) -> Self {
+        Self::of_suspension(
+            v.suspension.natural_frequency_hz,
+            v.chassis.track_m,
+            v.chassis.lf_m,
+            v.chassis.lr_m,
+            v.chassis.cog_height_m,
+        )
+    }
+
     /// The steady-state tilt of a chassis on four corners of natural frequency
     /// `natural_frequency_hz` (each corner's sprung mass on its spring), track `track_m`,
     /// CoG `lf_m` behind the front and `lr_m` ahead of the rear axle, at `cog_height_m`.

@@ -64,13 +64,7 @@ impl Measurements {
                 setup.design,
             )
             .with_tilt(if body {
-                Tilt::of_suspension(
-                    v.suspension.natural_frequency_hz,
-                    v.chassis.track_m,
-                    v.chassis.lf_m,
-                    v.chassis.lr_m,
-                    v.chassis.cog_height_m,
-                )
+                Tilt::of_vehicle(v)
             } else {
                 Tilt::default()
             }),

@@ -129,17 +129,10 @@ pub(crate) fn imu_mount(scenario: &Scenario) -> Option<crate::estimate::dfkf::Im
         .sensors
         .iter()
         .find(|s| s.kind == SensorKind::Imu)?;
-    let v = &scenario.vehicle;
     let pitch_gain = if scenario.run.plant == super::scenario::PlantChoice::Rapier {
-        crate::sensors::Tilt::of_suspension(
-            v.suspension.natural_frequency_hz,
-            v.chassis.track_m,
-            v.chassis.lf_m,
-            v.chassis.lr_m,
-            v.chassis.cog_height_m,
-        )
-        .gains()
-        .0
+        crate::sensors::Tilt::of_vehicle(&scenario.vehicle)
+            .gains()
+            .0
     } else {
         1.0
     };

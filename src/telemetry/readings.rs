@@ -142,16 +142,10 @@ impl SensorTrace {
                     .map(|&j| f32s([self.y[j][0], self.y[j][1], 0.1]))
                     .collect()
             };
-            let used: Vec<usize> = all
+            // Fixes without a verdict count as used (the estimator does not say).
+            let (used, refused): (Vec<usize>, Vec<usize>) = all
                 .iter()
-                .copied()
-                .filter(|&j| self.verdict[j].is_none_or(|v| v == Verdict::Applied))
-                .collect();
-            let refused: Vec<usize> = all
-                .iter()
-                .copied()
-                .filter(|&j| self.verdict[j].is_some_and(|v| v != Verdict::Applied))
-                .collect();
+                .partition(|&&j| self.verdict[j].is_none_or(|v| v == Verdict::Applied));
             for (leaf, which, style, radius) in [
                 ("fixes", &used, VALID, 0.05),
                 ("rejected", &refused, REJECTED, 0.25),
