@@ -41,6 +41,7 @@ def short(world: str = "car_path_3", seconds: float = 4.0, **overrides) -> agvla
         ("ws4_path_4", "stanley", "ekf", "model"),
         ("truck_setpoint_2", "lqr", "truth", "rapier"),
         ("disturbance_profile_1", "flatness", "dfkf", "rapier"),
+        ("road_car_urban", "hinf", "hinf-kf", "rapier"),
     ],
 )
 def test_run_directory_is_byte_identical_to_the_cli(tmp_path, world, controller, estimator, plant):
@@ -57,7 +58,10 @@ def test_run_directory_is_byte_identical_to_the_cli(tmp_path, world, controller,
     )
     subprocess.run([binary, "run", "--resolved", str(resolved), "--out", str(tmp_path / "cli")],
                    check=True, cwd=ROOT, capture_output=True)
-    for name in ("summary.json", "series.csv", "scenario.resolved.toml"):
+    names = ["summary.json", "series.csv", "scenario.resolved.toml"]
+    if world.startswith("road_"):
+        names.append("lanes.csv")
+    for name in names:
         a = (tmp_path / "py" / name).read_bytes()
         b = (tmp_path / "cli" / name).read_bytes()
         assert a == b, f"{world}: {name} differs"

@@ -383,6 +383,7 @@ pub(super) fn load_resolved(path: &Path, seed: Option<u64>) -> Result<Scenario, 
     VehicleSpec::from_text(path, &vtext).map_err(ScenarioError::from)?;
     let wtext = toml::to_string(&scenario.world).unwrap_or_default();
     WorldSpec::from_text(path, &wtext).map_err(ScenarioError::from)?;
+    scenario.attach_road()?;
     if let Some(seed) = seed {
         scenario.run.seed = seed;
     }

@@ -588,6 +588,68 @@ pub fn validate_tires(spec: &VehicleSpec) -> Vec<CheckResult> {
     out
 }
 
+/// Coasting speed loss over 4 s after 1 s of settling, from 15 m/s with no torque and
+/// no steer, on a straight OpenDRIVE road of grade `grade` (the plant's road surface).
+fn coast_on_grade(spec: &VehicleSpec, dt: f64, grade: f64) -> f64 {
+    use crate::road::{Leg, Network, RoadTrack};
+    let text = format!(
+        r#"<OpenDRIVE><header revMajor="1" revMinor="6"/>
+  <road id="1" length="600" junction="-1">
+    <planView><geometry s="0" x="0" y="0" hdg="0" length="600"><line/></geometry></planView>
+    <elevationProfile><elevation s="0" a="0" b="{grade}" c="0" d="0"/></elevationProfile>
+    <lanes><laneSection s="0"><center><lane id="0" type="none"/></center>
+      <right><lane id="-1" type="driving"><width sOffset="0" a="3.5" b="0" c="0" d="0"/></lane></right>
+    </laneSection></lanes>
+  </road>
+</OpenDRIVE>"#
+    );
+    let Ok(network) = Network::parse(std::path::Path::new("grade.xodr"), &text) else {
+        return f64::NAN;
+    };
+    let legs = vec![Leg {
+        road: "1".to_owned(),
+        lane: -1,
+    }];
+    let Ok(track) = RoadTrack::from_network("grade.xodr".into(), network, legs, Vec::new()) else {
+        return f64::NAN;
+    };
+    let world = super::rapier::PlantWorld {
+        road: Some(std::sync::Arc::new(track.surface_mesh(2.0))),
+        ..super::rapier::PlantWorld::default()
+    };
+    let x0 = DVector::from_column_slice(&[20.0, -1.75, 15.0, 0.0, 0.0, 0.0]);
+    let mut p = RapierPlant::with_world(spec, &world, &x0, 0.0, dt);
+    let zero = DVector::zeros(2);
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let (settle, end) = ((1.0 / dt).round() as usize, (5.0 / dt).round() as usize);
+    let mut v = [0.0; 2];
+    for k in 1..=end {
+        if p.step(&zero, dt).is_err() {
+            return f64::NAN;
+        }
+        if k == settle {
+            v[0] = p.truth()[2];
+        }
+    }
+    v[1] = p.truth()[2];
+    v[0] - v[1]
+}
+
+/// Coasting up a 4 % road grade: the deceleration over the level road's (the plant's
+/// own losses) against `g sin(atan 0.04)` (bound 5 %).
+#[must_use]
+pub fn road_grade_at(spec: &VehicleSpec, dt: f64) -> CheckResult {
+    let level = coast_on_grade(spec, dt, 0.0) / 4.0;
+    let up = coast_on_grade(spec, dt, 0.04) / 4.0;
+    relative(
+        "coasting up a 4 % road grade: deceleration beyond the level road's (m/s²) vs g sin(grade)"
+            .to_owned(),
+        up - level,
+        GRAVITY_MPS2 * 0.04f64.atan().sin(),
+        0.05,
+    )
+}
+
 /// All checks for a car.
 #[must_use]
 pub fn validate_car(spec: &VehicleSpec) -> Vec<CheckResult> {
@@ -601,6 +663,7 @@ pub fn validate_car_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
     out.push(step_steer_at(spec, dt));
     out.push(friction_limit_at(spec, dt));
     out.extend(straight_line_at(spec, dt));
+    out.push(road_grade_at(spec, dt));
     if spec.tires.model == crate::spec::vehicle::TireModelName::MagicFormula {
         out.extend(validate_tires(spec));
     }

@@ -10,6 +10,7 @@
 //! consistent by construction, not just a geometric curve.
 
 pub mod flat;
+pub mod road;
 
 use std::f64::consts::PI;
 
@@ -151,7 +152,7 @@ impl Profiles {
         match s.path {
             // Velocity setpoints are for the flatness controller; as a path (for the
             // other controllers) they are a straight line at the initial speed.
-            PathKind::Straight | PathKind::Velocity => {}
+            PathKind::Straight | PathKind::Velocity | PathKind::Road => {}
             PathKind::Circle => {
                 out.kappa = ramp(t, t0, s.ramp_s).0 / s.radius_m.unwrap_or(f64::INFINITY);
             }

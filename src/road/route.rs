@@ -45,12 +45,17 @@ struct Span {
     length: f64,
     /// Arc length from the route's start to this leg's start, m.
     start: f64,
+    /// Arc length from the leg's start at `u = k · panel` m of road (Gauss–Legendre
+    /// per panel, summed), the last entry at the road's end.
+    table: Vec<f64>,
+    /// The panel, m of road.
+    panel: f64,
 }
 
 /// Legs joined further apart than this are refused, m.
 const JOIN_TOLERANCE_M: f64 = 0.05;
 
-/// Panels per metre of road for a leg's arc length.
+/// Panels per metre of road for a leg's arc-length table.
 const PANELS_PER_M: f64 = 0.5;
 
 /// A route through a network.
@@ -59,7 +64,55 @@ pub struct Route {
     spans: Vec<Span>,
 }
 
+/// Where a point of a route lies on its network.
+#[derive(Debug, Clone, Copy)]
+pub struct Station<'a> {
+    /// The road.
+    pub road: &'a Road,
+    /// Where along the road, m.
+    pub s: f64,
+    /// The lane driven.
+    pub lane: i32,
+    /// Whether the route runs along increasing `s` there.
+    pub forward: bool,
+}
+
+/// A point located against a route: the nearest point of the lane's centre line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Located {
+    /// Arc length of the nearest centre-line point, m.
+    pub arc_m: f64,
+    /// Signed distance from it, m (left of the direction of travel +).
+    pub lateral_m: f64,
+}
+
 impl Span {
+    fn new(road: &Road, lane: i32, start: f64) -> Self {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let n = ((road.length * PANELS_PER_M).ceil() as usize).max(1);
+        #[allow(clippy::cast_precision_loss)]
+        let panel = road.length / n as f64;
+        let mut span = Self {
+            road: road.clone(),
+            lane,
+            forward: lane < 0,
+            length: 0.0,
+            start,
+            table: Vec::with_capacity(n + 1),
+            panel,
+        };
+        let mut sum = 0.0;
+        span.table.push(0.0);
+        for k in 0..n {
+            #[allow(clippy::cast_precision_loss)]
+            let u0 = k as f64 * panel;
+            sum += span.arc_between(u0, (u0 + panel).min(road.length));
+            span.table.push(sum);
+        }
+        span.length = sum;
+        span
+    }
+
     /// `s` on the road at `u` m of road from the leg's start.
     fn s_at(&self, u: f64) -> f64 {
         if self.forward {
@@ -69,15 +122,22 @@ impl Span {
         }
     }
 
-    /// Arc length from the leg's start to `u` m of road.
-    fn arc(&self, u: f64) -> f64 {
-        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-        let n = ((u * PANELS_PER_M).ceil() as usize).max(1);
-        gauss_legendre(0.0, u, n, |v| {
+    /// Arc length between `u0` and `u1` m of road (one Gauss–Legendre panel).
+    fn arc_between(&self, u0: f64, u1: f64) -> f64 {
+        gauss_legendre(u0, u1, 1, |v| {
             self.road
                 .lane_center(self.lane, self.s_at(v))
                 .map_or(1.0, |(_, speed)| speed)
         })
+    }
+
+    /// Arc length from the leg's start to `u` m of road.
+    fn arc(&self, u: f64) -> f64 {
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let k = ((u / self.panel).floor().max(0.0) as usize).min(self.table.len() - 2);
+        #[allow(clippy::cast_precision_loss)]
+        let u0 = k as f64 * self.panel;
+        self.table[k] + self.arc_between(u0, u)
     }
 
     /// The pose `u` m of road from the leg's start, in the direction of travel.
@@ -94,9 +154,19 @@ impl Span {
         })
     }
 
-    /// The road `u` at arc length `a` from the leg's start (Newton on the arc length).
+    /// The road `u` at arc length `a` from the leg's start (the table's panel, then
+    /// Newton on the arc length inside it).
     fn u_at(&self, a: f64) -> f64 {
-        let mut u = a.clamp(0.0, self.road.length);
+        let k = self
+            .table
+            .partition_point(|&t| t <= a)
+            .saturating_sub(1)
+            .min(self.table.len() - 2);
+        let (t0, t1) = (self.table[k], self.table[k + 1]);
+        #[allow(clippy::cast_precision_loss)]
+        let u0 = k as f64 * self.panel;
+        let frac = if t1 > t0 { (a - t0) / (t1 - t0) } else { 0.0 };
+        let mut u = (u0 + frac.clamp(0.0, 1.0) * self.panel).clamp(0.0, self.road.length);
         for _ in 0..30 {
             let speed = self
                 .road
@@ -167,14 +237,7 @@ impl Route {
                     )));
                 }
             }
-            let mut span = Span {
-                road: road.clone(),
-                lane: leg.lane,
-                forward: leg.lane < 0,
-                length: 0.0,
-                start,
-            };
-            span.length = span.arc(road.length);
+            let span = Span::new(road, leg.lane, start);
             if let Some(prev) = spans.last() {
                 if !linked(net, &prev.road, prev.forward, road) {
                     return Err(fail(format!(
@@ -218,19 +281,78 @@ impl Route {
     /// direction of travel.
     #[must_use]
     pub fn pose(&self, a: f64) -> Pose {
-        let a = a.clamp(0.0, self.length());
-        let i = self
-            .spans
-            .partition_point(|s| s.start <= a)
-            .saturating_sub(1);
-        let span = &self.spans[i.min(self.spans.len() - 1)];
-        let u = span.u_at(a - span.start);
-        span.pose(u).unwrap_or(Pose {
+        let (span, local) = self.span_at(a);
+        span.pose(span.u_at(local)).unwrap_or(Pose {
             x: f64::NAN,
             y: f64::NAN,
             heading: f64::NAN,
             curvature: f64::NAN,
         })
+    }
+}
+
+impl Route {
+    /// The leg holding arc length `a` (clamped) and `a` from its start.
+    fn span_at(&self, a: f64) -> (&Span, f64) {
+        let a = a.clamp(0.0, self.length());
+        let i = self
+            .spans
+            .partition_point(|s| s.start <= a)
+            .saturating_sub(1)
+            .min(self.spans.len() - 1);
+        let span = &self.spans[i];
+        (span, a - span.start)
+    }
+
+    /// Where arc length `a` lies on the network: its road, `s` and lane.
+    #[must_use]
+    pub fn station(&self, a: f64) -> Station<'_> {
+        let (span, local) = self.span_at(a);
+        Station {
+            road: &span.road,
+            s: span.s_at(span.u_at(local)),
+            lane: span.lane,
+            forward: span.forward,
+        }
+    }
+
+    /// The roads the route runs on, in order (a road driven twice is listed twice).
+    pub fn roads(&self) -> impl Iterator<Item = &Road> {
+        self.spans.iter().map(|s| &s.road)
+    }
+
+    /// The legs' arc-length spans `[start, end)`, m.
+    pub fn leg_spans(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        self.spans.iter().map(|s| (s.start, s.start + s.length))
+    }
+
+    /// The nearest point of the route's centre line to `(x, y)`, searched by Newton
+    /// from arc length `hint` (the last located point; the route does not fold back
+    /// within a few metres); clamped to the route's ends.
+    #[must_use]
+    pub fn locate(&self, x: f64, y: f64, hint: f64) -> Located {
+        let mut a = hint.clamp(0.0, self.length());
+        let mut p = self.pose(a);
+        for _ in 0..20 {
+            let (sn, cs) = p.heading.sin_cos();
+            let (dx, dy) = (x - p.x, y - p.y);
+            let along = dx * cs + dy * sn;
+            let lateral = -dx * sn + dy * cs;
+            // d(along)/da = −(1 − κ · lateral) for the nearest point's condition.
+            let denom = (1.0 - p.curvature * lateral).max(0.2);
+            let next = (a + along / denom).clamp(0.0, self.length());
+            let moved = (next - a).abs();
+            a = next;
+            p = self.pose(a);
+            if moved < 1e-7 {
+                break;
+            }
+        }
+        let (sn, cs) = p.heading.sin_cos();
+        Located {
+            arc_m: a,
+            lateral_m: -(x - p.x) * sn + (y - p.y) * cs,
+        }
     }
 }
 

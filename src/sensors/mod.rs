@@ -151,6 +151,22 @@ impl SensorSuite {
         self
     }
 
+    /// The suite on a road world's map (the IMUs read gravity through its grade and
+    /// bank; `None`: no change).
+    #[must_use]
+    pub fn with_road(
+        mut self,
+        road: Option<std::sync::Arc<crate::road::RoadTrack>>,
+        start_m: f64,
+    ) -> Self {
+        if road.is_some() {
+            for s in &mut self.sensors {
+                s.model = s.model.clone().with_road(road.clone(), start_m);
+            }
+        }
+        self
+    }
+
     fn build(
         specs: &[SensorSpec],
         coords: Coordinates,

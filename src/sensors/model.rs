@@ -128,6 +128,37 @@ pub struct SensorModel {
     design: Option<AnyModel>,
     /// The input applied when the reading was valid.
     input: DVector<f64>,
+    /// A road world's map (IMU on a body: gravity through the road's grade and bank),
+    /// and the route's arc length the last reading was located at.
+    road: Option<std::sync::Arc<crate::road::RoadTrack>>,
+    road_hint: RouteHint,
+}
+
+/// Where along a route the last reading was located, shared by a model's clones (each
+/// reading carries one), so the search starts near the vehicle.
+#[derive(Debug, Clone, Default)]
+struct RouteHint(std::sync::Arc<std::sync::atomic::AtomicU64>);
+
+impl RouteHint {
+    fn new(arc_m: f64) -> Self {
+        Self(std::sync::Arc::new(std::sync::atomic::AtomicU64::new(
+            arc_m.to_bits(),
+        )))
+    }
+    fn get(&self) -> f64 {
+        f64::from_bits(self.0.load(std::sync::atomic::Ordering::Relaxed))
+    }
+    fn set(&self, arc_m: f64) {
+        self.0
+            .store(arc_m.to_bits(), std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+impl PartialEq for RouteHint {
+    /// A search's starting point, not part of the model.
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 /// The design state's indices on the planar models (car, 4WS and their servo forms).
@@ -155,6 +186,8 @@ impl SensorModel {
             tilt: Tilt::default(),
             design: None,
             input: DVector::zeros(0),
+            road: None,
+            road_hint: RouteHint::default(),
         }
     }
 
@@ -183,6 +216,69 @@ impl SensorModel {
     pub fn with_tilt(mut self, tilt: Tilt) -> Self {
         self.tilt = tilt;
         self
+    }
+
+    /// This model on a road world's map (`start_m`: where the route starts): a GNSS
+    /// antenna above the chassis moves with the road's bank and grade where the state
+    /// is (the arm tilted with them) — the map aids the filter as a digital map aids a
+    /// vehicle's.
+    #[must_use]
+    pub fn with_road(
+        mut self,
+        road: Option<std::sync::Arc<crate::road::RoadTrack>>,
+        start_m: f64,
+    ) -> Self {
+        self.road = road;
+        self.road_hint = RouteHint::new(start_m);
+        self
+    }
+
+    /// Gravity's share along the road at `(x, y)`: `g sin(grade)` forward and
+    /// `g sin(bank)` to the left, m/s² (0 off road worlds): what the tires do not carry
+    /// and the suspension does not feel.
+    fn road_gravity(&self, x: f64, y: f64) -> (f64, f64) {
+        use crate::model::GRAVITY_MPS2 as G;
+        let Some(track) = &self.road else {
+            return (0.0, 0.0);
+        };
+        if !(x.is_finite() && y.is_finite()) {
+            return (0.0, 0.0);
+        }
+        let at = track.route.locate(x, y, self.road_hint.get());
+        self.road_hint.set(at.arc_m);
+        let (_, bank, grade) = track.surface_at(at.arc_m);
+        (G * grade.sin(), G * bank.sin())
+    }
+
+    /// The antenna's horizontal arm in the body's heading frame, and the derivatives of
+    /// its lateral part in `V_x` and `r`. Off road worlds the planar arm `(l_x, l_y)`.
+    /// On a road (the map known) the arm's height `l_z` turns with the chassis'
+    /// steady tilt: roll `ρ` = the road's bank plus the suspension's roll under the
+    /// tires' lateral acceleration `V_x r + g sin(bank)`, pitch `θ` = the grade plus the
+    /// suspension's pitch under `g sin(grade)`; `(l_x cos θ − l_z sin θ, l_y cos ρ −
+    /// l_z sin ρ)`.
+    fn tilted_lever(&self, x: &DVector<f64>) -> ((f64, f64), [f64; 2]) {
+        use crate::model::GRAVITY_MPS2 as G;
+        let [lx, ly, lz] = self.lever;
+        if self.road.is_none() || lz == 0.0 {
+            return ((lx, ly), [0.0; 2]);
+        }
+        let (gx, gy) = self.road_gravity(x[0], x[1]);
+        let (bank, grade) = ((gy / G).asin(), (gx / G).asin());
+        let (vx, r) = (x[VX], x[R]);
+        let rho = bank + self.tilt.roll_per_ay * (vx * r + gy);
+        let theta = grade + self.tilt.pitch_per_ax * gx;
+        let d = -lz * rho.cos() - ly * rho.sin();
+        (
+            (
+                lx * theta.cos() - lz * theta.sin(),
+                ly * rho.cos() - lz * rho.sin(),
+            ),
+            [
+                d * self.tilt.roll_per_ay * r,
+                d * self.tilt.roll_per_ay * vx,
+            ],
+        )
     }
 
     /// The IMU's gain on each acceleration: `1 + g G` (longitudinal, lateral).
@@ -276,6 +372,9 @@ impl SensorModel {
         let (dvx, dvy, dr) = (f[VX], f[VY], f[R]);
         let [lx, ly, _] = self.lever;
         let (gx, gy) = self.tilt_gains();
+        // The design model's accelerations are its tires' forces per mass: what an
+        // accelerometer senses, on a banked or graded road too (gravity's share moves
+        // the vehicle, not the proof mass); the tilt is the suspension's under them.
         DVector::from_column_slice(&[
             r,
             gx * (dvx - r * vy - r * r * lx - dr * ly),
@@ -352,7 +451,7 @@ impl MeasurementModel for SensorModel {
             (Coordinates::Planar, SensorKind::Heading) => DVector::from_column_slice(&[x[PSI]]),
             (Coordinates::Planar, SensorKind::YawRate) => DVector::from_column_slice(&[x[R]]),
             (Coordinates::Planar, SensorKind::Gnss) if self.has_lever() => {
-                let [lx, ly, _] = self.lever;
+                let (lx, ly) = self.tilted_lever(x).0;
                 let (s, c) = x[PSI].sin_cos();
                 DVector::from_column_slice(&[x[0] + lx * c - ly * s, x[1] + lx * s + ly * c])
             }
@@ -405,10 +504,15 @@ impl MeasurementModel for SensorModel {
                 c[(0, 0)] = 1.0;
                 c[(1, 1)] = 1.0;
                 if self.has_lever() {
-                    let [lx, ly, _] = self.lever;
+                    let ((lx, ly), dly) = self.tilted_lever(x);
                     let (s, co) = x[PSI].sin_cos();
                     c[(0, PSI)] = -lx * s - ly * co;
                     c[(1, PSI)] = lx * co - ly * s;
+                    // The arm's lateral shift with the roll the turn gives (road worlds).
+                    for (j, d) in [(VX, dly[0]), (R, dly[1])] {
+                        c[(0, j)] += -s * d;
+                        c[(1, j)] += co * d;
+                    }
                 }
             }
             (Coordinates::Planar, SensorKind::Imu) => {

@@ -240,6 +240,11 @@ pub(crate) fn build_plant(
                 seed: scenario.run.seed,
                 disturbances: w.disturbances.clone(),
                 events: w.events.clone(),
+                road: scenario
+                    .road
+                    .as_ref()
+                    .zip(w.road.as_ref())
+                    .map(|(t, spec)| std::sync::Arc::new(t.surface_mesh(spec.shoulder_m))),
             },
             x0_truth,
             v0,

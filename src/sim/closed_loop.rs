@@ -15,6 +15,7 @@ use super::blocks::{Blocks, build_plant};
 use super::cross_track::CrossTrack;
 use super::guard;
 use super::judge::Judge;
+use super::lane::Lanes;
 use super::measurements::Measurements;
 use super::metrics::Metrics;
 use super::observer::Observer;
@@ -72,6 +73,8 @@ pub(crate) struct Loop {
     judge: Judge,
     metrics: Metrics,
     cross_track: CrossTrack,
+    /// A road world's lane recorder.
+    lanes: Option<Lanes>,
     stats: ControlStats,
     pub(crate) rows: Rows,
     /// The vehicle as one rigid body at each row (the velocity loop, on a plant of
@@ -119,7 +122,21 @@ impl Loop {
         let mut diagnostic_names = blocks.controller.diagnostic_names();
         diagnostic_names.extend(blocks.estimator.diagnostic_names());
         diagnostic_names.extend(plant.diagnostic_names());
+        let lanes = scenario
+            .road
+            .as_ref()
+            .zip(w.road.as_ref())
+            .map(|(track, spec)| {
+                let ch = &scenario.vehicle.chassis;
+                let truck = setup.coords != crate::sensors::Coordinates::Planar;
+                let front = if truck { ch.lf_m + ch.lr_m } else { ch.lf_m };
+                Lanes::new(track.clone(), spec.start_m, front, ch.track_m, truck, dt)
+            });
+        if lanes.is_some() {
+            diagnostic_names.extend(super::lane::COLUMNS.iter().map(|c| (*c).to_owned()));
+        }
         Self {
+            lanes,
             metrics: Metrics::for_scenario(scenario, &setup.design, blocks.controller.as_ref()),
             judge: Judge::new(dt, setup.design.nx(), setup.tracks_position()),
             cross_track: CrossTrack::new(&setup, dt),
@@ -303,9 +320,17 @@ impl Loop {
         self.stats.record(&step);
         let hinf = self.metrics.record(&step);
         self.cross_track.record(&step);
-        let row = self
-            .rows
-            .record(&step, hinf, &self.setup.design, &self.diagnostic_names);
+        let lane = self
+            .lanes
+            .as_mut()
+            .map(|l| l.record(step.plant.truth().as_slice()));
+        let row = self.rows.record(
+            &step,
+            hinf,
+            &self.setup.design,
+            &self.diagnostic_names,
+            lane.as_ref().map_or(&[], |v| v.as_slice()),
+        );
         if !self.setup.tracks_position()
             && let Some(v) = self.plant.rigid_velocity()
         {
@@ -351,6 +376,7 @@ impl Loop {
             rows,
             streamed,
             cross_track: self.cross_track.rms(),
+            lanes: self.lanes.as_ref().map(Lanes::finish),
             outcome,
             metrics: self.metrics,
             solve_times: self.stats.solve_times,

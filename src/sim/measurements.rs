@@ -67,7 +67,11 @@ impl Measurements {
                 Tilt::of_vehicle(v)
             } else {
                 Tilt::default()
-            }),
+            })
+            .with_road(
+                scenario.road.clone().filter(|_| body),
+                w.road.as_ref().map_or(0.0, |r| r.start_m),
+            ),
             coords: setup.coords,
             last: Vec::new(),
             names: w

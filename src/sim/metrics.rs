@@ -127,6 +127,16 @@ pub struct PathSummary {
     /// *path*, whatever the timing (m): what a path follower is judged by, beside the
     /// RMSEs against the timed reference.
     pub cross_track_rmse_m: f64,
+    /// A road world: lane departures, left and right (a front wheel's outer side
+    /// beyond the lane's edge; absent elsewhere).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lane_departures: Option<u64>,
+    /// A road world: the largest offset of the tracked point from the lane centre, m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_lane_offset_m: Option<f64>,
+    /// A road world: the lane figures ([`super::lane::LaneSummary`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lane: Option<super::lane::LaneSummary>,
     /// The estimate against its covariance (null for an estimator without one).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub consistency: Option<Consistency>,
@@ -483,6 +493,9 @@ impl Metrics {
             estimation_rmse: named_rms(state_names, &self.est),
             theta_bound_violations: theta_violations,
             cross_track_rmse_m: f64::NAN,
+            lane_departures: None,
+            max_lane_offset_m: None,
+            lane: None,
             consistency,
             warnings: s.warnings(),
             model_plant_gap_rms: named_rms(state_names, &self.gap),

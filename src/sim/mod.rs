@@ -25,7 +25,7 @@
 //! | [`blocks`] | the controller, estimator and plant a scenario names ([`Blocks::of`]) |
 //! | `measurements` | the readings due at a step, handed to the estimator |
 //! | `record` | what recorders see of a step; the solve statistics |
-//! | [`judge`], [`metrics`], [`cross_track`], `series`, [`observer`] | the recorders: failure checks, the summary's accumulators, the cross-track distance, the rows, telemetry |
+//! | [`judge`], [`metrics`], [`cross_track`], [`lane`], `series`, [`observer`] | the recorders: failure checks, the summary's accumulators, the cross-track distance, a road world's lane position and departures, the rows, telemetry |
 //! | [`outcome`], [`result`] | how a run ended; what it produced, in either mode (one [`RunResult`]) |
 //! | [`scenario`] | a scenario's files and choices, and the design model, reference and plant coordinates they give ([`scenario::Setup`]) |
 //! | [`stepper`] | the loop stepped from outside (Gymnasium, agents) |
@@ -39,6 +39,7 @@ mod closed_loop;
 pub mod cross_track;
 pub mod guard;
 pub mod judge;
+pub mod lane;
 mod measurements;
 pub mod metrics;
 pub mod observer;

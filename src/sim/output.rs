@@ -250,7 +250,28 @@ pub fn write_run_with(
     if let Some(c) = &result.internal_error {
         write_atomic(dir, "internal_error.txt", c.report().as_bytes())?;
     }
+    if files.series
+        && let Some(track) = &scenario.road
+    {
+        write_atomic(dir, "lanes.csv", lanes_csv(track).as_bytes())?;
+    }
     write_atomic(dir, "summary.json", (summary + "\n").as_bytes())
+}
+
+/// `lanes.csv` of a road world: the driven lane's edges and the roads' outer edges
+/// along the route every metre (`line` = `lane_left`, `lane_right`, `road_left`,
+/// `road_right`, left and right of the direction of travel), for `agvlab plot`.
+#[must_use]
+pub fn lanes_csv(track: &crate::road::RoadTrack) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::from("line,x_m,y_m\n");
+    let names = ["lane_left", "lane_right", "road_left", "road_right"];
+    for (name, line) in names.iter().zip(track.edges(1.0)) {
+        for p in line {
+            let _ = writeln!(out, "{name},{},{}", p[0], p[1]);
+        }
+    }
+    out
 }
 
 /// Writes what is known of a run that panicked before its loop could report (while

@@ -177,6 +177,8 @@ pub(crate) struct Trace {
     pub(crate) streamed: Option<StreamedSeries>,
     /// Cross-track RMS of the truth from the reference path (path loops; NaN else).
     pub(crate) cross_track: f64,
+    /// A road world's lane figures and the largest offset from the lane centre.
+    pub(crate) lanes: Option<(super::lane::LaneSummary, f64)>,
     /// How the run ended (after the judge's verdict).
     pub(crate) outcome: Outcome,
     /// The in-loop accumulators.
@@ -223,6 +225,11 @@ fn finish_path(scenario: &Scenario, trace: Trace) -> RunResult {
         &input_names,
     );
     summary.cross_track_rmse_m = trace.cross_track;
+    if let Some((lane, max_offset)) = trace.lanes {
+        summary.lane_departures = Some(lane.left.count + lane.right.count);
+        summary.max_lane_offset_m = Some(max_offset);
+        summary.lane = Some(lane);
+    }
     let timing = Timing::new(trace.wall.elapsed().as_secs_f64(), &trace.solve_times);
     RunResult {
         summary: Summary::Path(Box::new(summary)),

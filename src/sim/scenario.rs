@@ -18,6 +18,7 @@ use crate::model::velocity3::Velocity3Model;
 use crate::model::ws4::Ws4Model;
 use crate::reference::flat::{self, FlatSetpoints};
 use crate::reference::{self, Reference};
+use crate::road::{FrictionOverride, Leg, RoadTrack, TrackError};
 use crate::sensors::Coordinates;
 use crate::spec::SpecError;
 use crate::spec::overrides::Override;
@@ -157,6 +158,14 @@ pub struct Scenario {
     pub vehicle: VehicleSpec,
     /// The world, as loaded.
     pub world: WorldSpec,
+    /// A road world's map and route, read from `[road] opendrive` (not in the resolved
+    /// file: the world names it).
+    #[serde(skip)]
+    pub road: Option<std::sync::Arc<RoadTrack>>,
+    /// A road world's `duration_s` as the file asked, when the route ended before it
+    /// and the run was shortened to the route ([`Scenario::fit_road_duration`]).
+    #[serde(skip)]
+    pub road_duration_asked_s: Option<f64>,
 }
 
 /// Why a scenario could not be resolved.
@@ -290,7 +299,7 @@ impl Scenario {
                 world.reference.path.as_str()
             )));
         }
-        Ok(Self {
+        let mut scenario = Self {
             run: Choices {
                 controller,
                 estimator,
@@ -302,11 +311,50 @@ impl Scenario {
                 estimator_exec: None,
                 exec_timeout_s: default_exec_timeout(),
             },
+            road: load_road(world_path, &world)?,
+            road_duration_asked_s: None,
             vehicle_file: vehicle_path.display().to_string(),
             world_file: world_path.display().to_string(),
             vehicle: vehicle_spec,
             world,
-        })
+        };
+        scenario.fit_road_duration();
+        Ok(scenario)
+    }
+
+    /// Reads a road world's map again (a scenario read back from its resolved file,
+    /// which names the map but does not hold it) and fits its duration.
+    ///
+    /// # Errors
+    /// As [`Scenario::load`] for the `[road]` table.
+    pub fn attach_road(&mut self) -> Result<(), ScenarioError> {
+        self.road = load_road(Path::new(&self.world_file), &self.world)?;
+        self.fit_road_duration();
+        Ok(())
+    }
+
+    /// A road world's run ends where its route does: a `duration_s` longer than the
+    /// route takes from `start_m` at its speed profile (less 50 ms, on the control
+    /// grid) is shortened to it, and [`Scenario::warnings`] says so. Called at load and
+    /// again after a sweep's parameters change the speeds.
+    pub fn fit_road_duration(&mut self) {
+        let (Some(track), Some(spec)) = (&self.road, &self.world.road) else {
+            return;
+        };
+        let profile = reference::road::speed_profile(track, &self.world.reference, spec);
+        let needed = reference::road::time_to_end(track, &profile, spec.start_m);
+        let dt = 1.0 / self.world.rates.control_hz;
+        let fit = ((needed - 0.05) / dt).floor().max(1.0) * dt;
+        let asked = self
+            .road_duration_asked_s
+            .unwrap_or(self.world.world.duration_s);
+        if asked > fit {
+            self.road_duration_asked_s = Some(asked);
+            self.world.world.duration_s = fit;
+        } else {
+            self.road_duration_asked_s = None;
+            self.world.world.duration_s = asked;
+        }
     }
 
     /// The controller tuning for the chosen controller.
@@ -404,6 +452,13 @@ impl Scenario {
     #[must_use]
     pub fn warnings(&self) -> Vec<String> {
         let mut out = Vec::new();
+        if let Some(asked) = self.road_duration_asked_s {
+            out.push(format!(
+                "{}: world.duration_s = {asked} is longer than the route takes at its speed \
+                 profile: the run ends with the route, at {:.2} s",
+                self.world_file, self.world.world.duration_s
+            ));
+        }
         let est = &self.vehicle.estimator;
         if self.run.estimator == EstimatorChoice::HinfKf && est.theta > 0.0 {
             // The filter needs P⁻¹ − θ I + CᵀR⁻¹C ≻ 0; at P₀, without the measurements'
@@ -440,6 +495,100 @@ impl Scenario {
         }
         out
     }
+}
+
+/// The map of a road world: `[road] opendrive` relative to the directory that holds
+/// the world's `worlds/` (else to the working directory), or absolute.
+fn road_file(world_path: &Path, name: &str) -> PathBuf {
+    let given = Path::new(name);
+    if given.is_absolute() {
+        return given.to_path_buf();
+    }
+    if let Some(root) = world_path.parent().and_then(Path::parent) {
+        let candidate = root.join(given);
+        if candidate.exists() {
+            return candidate;
+        }
+    }
+    given.to_path_buf()
+}
+
+/// Reads a road world's map and builds its route; the errors are the world file's, at
+/// `road.opendrive` (the map's own located message inside) or `road.route`, and a
+/// duration longer than the route takes at its speed profile is refused.
+fn load_road(
+    world_path: &Path,
+    world: &WorldSpec,
+) -> Result<Option<std::sync::Arc<RoadTrack>>, ScenarioError> {
+    let Some(spec) = &world.road else {
+        return Ok(None);
+    };
+    let fail = |key: &str, value: String, message: String| -> ScenarioError {
+        let text = crate::spec::read(world_path).unwrap_or_default();
+        let mut c = crate::spec::Check::new(world_path, &text);
+        c.fail("road", key, value, message);
+        match c.finish() {
+            Err(e) => ScenarioError::Spec(e),
+            Ok(()) => ScenarioError::Unavailable("road".to_owned()),
+        }
+    };
+    let file = road_file(world_path, &spec.opendrive);
+    let legs: Vec<Leg> = spec
+        .route
+        .iter()
+        .map(|l| Leg {
+            road: l.road.clone(),
+            lane: l.lane,
+        })
+        .collect();
+    let friction = spec
+        .friction
+        .iter()
+        .map(|f| FrictionOverride {
+            road: f.road.clone(),
+            lane: f.lane,
+            friction_coefficient: f.friction_coefficient,
+        })
+        .collect();
+    let track = RoadTrack::load(&file, legs, friction).map_err(|e| match e {
+        TrackError::Map(m) => fail(
+            "opendrive",
+            format!("{:?}", spec.opendrive),
+            format!("the map: {m}"),
+        ),
+        TrackError::Route(r) => fail("route", String::new(), r.to_string()),
+    })?;
+    for (i, f) in spec.friction.iter().enumerate() {
+        let known = track.network.roads.get(&f.road).is_some_and(|r| {
+            f.lane.is_none_or(|l| {
+                r.lane_sections
+                    .iter()
+                    .any(|s| s.lanes.iter().any(|x| x.id == l))
+            })
+        });
+        if !known {
+            return Err(fail(
+                &format!("friction[{i}].road"),
+                format!("{:?}", f.road),
+                format!(
+                    "the map has no road {:?}{}",
+                    f.road,
+                    f.lane
+                        .map(|l| format!(" with lane {l}"))
+                        .unwrap_or_default()
+                ),
+            ));
+        }
+    }
+    let length = track.route.length();
+    if spec.start_m >= length {
+        return Err(fail(
+            "start_m",
+            spec.start_m.to_string(),
+            format!("must be before the route's end ({length:.1} m)"),
+        ));
+    }
+    Ok(Some(std::sync::Arc::new(track)))
 }
 
 fn default_vehicle_path(world_path: &Path, stem: &str) -> PathBuf {
@@ -577,27 +726,38 @@ impl Setup {
         // origin at its initial speed, the truth at the world's offset from it.
         let planar_x0 =
             DVector::from_column_slice(&[0.0, 0.0, w.reference.speed_mps, 0.0, 0.0, 0.0]);
-        let planar = |design: AnyModel, truth: AnyModel, reference: Reference| Self {
-            design,
-            truth,
-            coords: Coordinates::Planar,
-            x0_truth: DVector::from_column_slice(&[
-                o.x_m,
-                o.y_m,
-                planar_x0[2] + o.speed_mps,
-                0.0,
-                o.heading_rad,
-                0.0,
-            ]),
-            reference,
-            flat_reference: None,
+        // The truth starts at the world's offset from the reference's first sample.
+        let planar = |design: AnyModel, truth: AnyModel, reference: Reference| {
+            let r0 = reference.x[0].clone();
+            Self {
+                design,
+                truth,
+                coords: Coordinates::Planar,
+                x0_truth: DVector::from_column_slice(&[
+                    r0[0] + o.x_m,
+                    r0[1] + o.y_m,
+                    r0[2] + o.speed_mps,
+                    0.0,
+                    r0[4] + o.heading_rad,
+                    0.0,
+                ]),
+                reference,
+                flat_reference: None,
+            }
         };
+        // A road world: the route's samples, shared by every vehicle's reference.
+        let road = s.road.as_ref().zip(w.road.as_ref()).map(|(track, spec)| {
+            let profile = reference::road::speed_profile(track, &w.reference, spec);
+            reference::road::samples(track, &profile, spec.start_m, dt, steps, sub)
+        });
         match s.vehicle.vehicle.kind {
             VehicleKind::Car => {
                 let truth_p = s.vehicle.car_params();
                 let p = s.design_car_params();
                 let design = CarModel::new(p, s.vehicle.form());
-                let reference = if w.reference.path == crate::spec::world::PathKind::Velocity {
+                let reference = if let Some(samples) = &road {
+                    reference::road::car(&p, samples, dt)
+                } else if w.reference.path == crate::spec::world::PathKind::Velocity {
                     // Velocity setpoints: the design model driven by the flatness law
                     // along the flat reference gives a consistent (x_d, u_d) for the
                     // path-tracking controllers (their comparison with flatness control).
@@ -628,15 +788,19 @@ impl Setup {
                 p.cf_per_rad *= m.cf_scale;
                 p.cr_per_rad *= m.cr_scale;
                 let design = Ws4Model::new(p, s.vehicle.form());
-                let reference = reference::build(
-                    &design,
-                    &w.reference,
-                    planar_x0.clone(),
-                    dt,
-                    steps,
-                    sub,
-                    |prof, xd| reference::ws4_feedforward(&p, prof, xd),
-                );
+                let reference = if let Some(samples) = &road {
+                    reference::road::ws4(&p, samples, dt)
+                } else {
+                    reference::build(
+                        &design,
+                        &w.reference,
+                        planar_x0.clone(),
+                        dt,
+                        steps,
+                        sub,
+                        |prof, xd| reference::ws4_feedforward(&p, prof, xd),
+                    )
+                };
                 let (design, reference) = s.steering_design(AnyModel::Ws4(design), reference);
                 planar(
                     design,
@@ -647,13 +811,26 @@ impl Setup {
             VehicleKind::TruckTrailer => {
                 let params = s.vehicle.truck_params();
                 let design = TrailerAxleModel { params };
-                let x0 = DVector::zeros(4);
-                let reference =
-                    reference::build(&design, &w.reference, x0, dt, steps, sub, |prof, _| {
-                        reference::truck_feedforward(prof)
-                    });
-                let start =
-                    DVector::from_column_slice(&[o.x_m, o.y_m, o.heading_rad, o.heading_rad]);
+                let reference = if let Some(samples) = &road {
+                    reference::road::truck(params.hitch_to_axle_m, samples, dt)
+                } else {
+                    reference::build(
+                        &design,
+                        &w.reference,
+                        DVector::zeros(4),
+                        dt,
+                        steps,
+                        sub,
+                        |prof, _| reference::truck_feedforward(prof),
+                    )
+                };
+                let r0 = &reference.x[0];
+                let start = DVector::from_column_slice(&[
+                    r0[0] + o.x_m,
+                    r0[1] + o.y_m,
+                    r0[2] + o.heading_rad,
+                    r0[3] + o.heading_rad,
+                ]);
                 Self {
                     design: AnyModel::TrailerAxle(design),
                     truth: AnyModel::TruckTrailer(TruckTrailerModel { params }),

@@ -138,6 +138,7 @@ impl Rows {
         (hinf_lhs, hinf_rhs): (f64, f64),
         design: &AnyModel,
         names: &[String],
+        extra: &[f64],
     ) -> &Row {
         if self.wants_header() {
             self.header(design.state_names(), design.input_names(), names);
@@ -145,6 +146,7 @@ impl Rows {
         let mut diagnostics = step.command.diagnostics.clone();
         diagnostics.extend(step.estimator.diagnostics());
         diagnostics.extend(step.plant.diagnostics());
+        diagnostics.extend_from_slice(extra);
         self.push(Row {
             t_s: step.t_s,
             truth: step.sensed.truth.clone(),

@@ -560,7 +560,7 @@ pub const PARAMS: &[Param] = &[
         "reference",
         "path",
         Text(
-            "`straight`, `circle`, `lane_change`, `slalom`, `figure_eight`, `parallel_shift`, `turn`, `velocity`",
+            "`straight`, `circle`, `lane_change`, `slalom`, `figure_eight`, `parallel_shift`, `turn`, `velocity`, `road`",
         ),
         "car: all but `parallel_shift`, `turn`; 4WS: all but `velocity`, `turn`; truck: `straight`, `turn`, `circle`",
     ),
@@ -899,6 +899,69 @@ pub const PARAMS: &[Param] = &[
     p(W, "mismatch", "cr_scale", Range(0.1, 10.0), ""),
     p(
         W,
+        "road",
+        "opendrive",
+        Text("path"),
+        "road worlds (`[reference] path = \"road\"`): an OpenDRIVE `.xodr` map, relative to the directory holding `worlds/` (or absolute)",
+    ),
+    p(
+        W,
+        "road",
+        "route",
+        Text("list of { road = \"ID\", lane = N }"),
+        "the lanes driven in order, each linked to the next by a road link or a junction connection (right-hand traffic: lanes < 0 along the road's s)",
+    ),
+    p(
+        W,
+        "road",
+        "start_m",
+        Range(0.0, 1e5),
+        "optional (0): where on the route the run starts, m of arc length",
+    ),
+    p(
+        W,
+        "road",
+        "lateral_accel_mps2",
+        Range(0.1, 10.0),
+        "optional (2): the speed profile's lateral-acceleration limit, v ≤ √(a_y/|κ|)",
+    ),
+    p(
+        W,
+        "road",
+        "decel_mps2",
+        Range(0.1, 10.0),
+        "optional (2): braking into curves (accelerating out of them at `max_accel_mps2`)",
+    ),
+    p(
+        W,
+        "road",
+        "shoulder_m",
+        Range(0.0, 50.0),
+        "optional (2): the Rapier surface's width beyond the outermost lanes, each side",
+    ),
+    p(
+        W,
+        "road.friction",
+        "road",
+        Text("road id"),
+        "friction override (the last listed wins over the map's `<material>`)",
+    ),
+    p(
+        W,
+        "road.friction",
+        "lane",
+        Text("lane id"),
+        "optional: one lane (absent: every lane of the road)",
+    ),
+    p(
+        W,
+        "road.friction",
+        "friction_coefficient",
+        Range(0.05, 2.0),
+        "μ there",
+    ),
+    p(
+        W,
         "ground",
         "roughness_amplitude_m",
         Range(0.0, 0.5),
@@ -1144,8 +1207,8 @@ pub const PARAMS: &[Param] = &[
         S,
         "sweep",
         "break_on",
-        Text("`position`, `cross_track`"),
-        "optional: which RMSE breaks a case",
+        Text("`position`, `cross_track`, `lane`"),
+        "optional: which RMSE breaks a case (`lane`: any lane departure on a road world)",
     ),
     p(
         S,
@@ -1266,6 +1329,7 @@ pub fn markdown(file: FileKind) -> String {
             "axis",
             "random",
             "ground.patches",
+            "road.friction",
         ]
         .contains(&p.table)
         {

@@ -3,7 +3,7 @@
 //! ```toml
 //! [world]           name, description, vehicle (a file stem in vehicles/), duration_s, seed
 //! [rates]           physics_hz, control_hz (physics_hz a multiple of control_hz)
-//! [reference]       path = straight | circle | lane_change | slalom | figure_eight | parallel_shift | turn,
+//! [reference]       path = straight | circle | lane_change | slalom | figure_eight | parallel_shift | turn | road,
 //!                   speed_mps, and the path's own keys (radius_m, lateral_offset_m, ...)
 //! [initial_offset]  x_m, y_m, heading_rad, speed_mps (truth minus reference at t = 0)
 //! [[sensors]]       kind = velocity | heading | yaw_rate | gnss | hitch | imu | wheel_speed,
@@ -18,6 +18,9 @@
 //!                   roughness_wavelength_m, size_m, cell_m, center_x_m, center_y_m
 //! [[ground.patches]] x_min_m, x_max_m, y_min_m, y_max_m, friction_coefficient,
 //!                   cornering_scale (wet or icy areas)
+//! [road]            a road world: opendrive (a .xodr map), route = [{ road, lane }], start_m,
+//!                   lateral_accel_mps2, decel_mps2, shoulder_m; [[road.friction]] road, lane,
+//!                   friction_coefficient
 //! [actuators]       the Rapier plant's actuator dynamics: lag_s (first order), delay_s
 //! [[disturbances]]  unmodelled forces on the Rapier chassis: kind = step | sine | ramp |
 //!                   noise, channel = fx | fy | mz (body frame), magnitude, start_s, end_s,
@@ -80,6 +83,9 @@ pub enum PathKind {
     /// Velocity setpoints `V_x`, `r` for the flatness controller (§8.5): piecewise
     /// constant at `setpoint_times_s`, smoothed by a third-order filter.
     Velocity,
+    /// A route through an OpenDRIVE map (`[road]`): the lane's centre line, the speed
+    /// lowered in curves to the lateral-acceleration limit.
+    Road,
 }
 
 impl PathKind {
@@ -95,6 +101,7 @@ impl PathKind {
             Self::ParallelShift => "parallel_shift",
             Self::Turn => "turn",
             Self::Velocity => "velocity",
+            Self::Road => "road",
         }
     }
 }
@@ -153,6 +160,68 @@ fn default_start() -> f64 {
     2.0
 }
 fn default_ramp() -> f64 {
+    2.0
+}
+
+/// One leg of a road world's route: a lane of a road (`route = [{ road = "1", lane =
+/// -1 }, …]`), driven the way its traffic goes (right-hand traffic).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RouteLeg {
+    /// The road's id in the map.
+    pub road: String,
+    /// The lane's id (< 0: right of the reference line, driven along it).
+    pub lane: i32,
+}
+
+/// A friction override of a road world (`[[road.friction]]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoadFriction {
+    /// The road's id.
+    pub road: String,
+    /// The lane (absent: every lane of the road).
+    pub lane: Option<i32>,
+    /// Tire–road friction coefficient μ there.
+    pub friction_coefficient: f64,
+}
+
+/// `[road]`: an OpenDRIVE map and a route through it (with `[reference] path =
+/// "road"`; `speed_mps` is the speed on straights, `max_accel_mps2` the acceleration
+/// out of curves).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoadSpec {
+    /// The `.xodr` file: relative to the directory that holds `worlds/` (else to the
+    /// working directory), or absolute.
+    pub opendrive: String,
+    /// The lanes driven, in order.
+    pub route: Vec<RouteLeg>,
+    /// Where on the route the run starts, m of arc length.
+    #[serde(default)]
+    pub start_m: f64,
+    /// Lateral-acceleration limit of the speed profile, m/s².
+    #[serde(default = "default_lateral_accel")]
+    pub lateral_accel_mps2: f64,
+    /// Deceleration limit of the speed profile (braking into curves), m/s².
+    #[serde(default = "default_road_decel")]
+    pub decel_mps2: f64,
+    /// Width of the plant's surface beyond the outermost lanes on each side, m.
+    #[serde(default = "default_shoulder")]
+    pub shoulder_m: f64,
+    /// Friction overrides per road and lane (`[[road.friction]]`; the last listed wins,
+    /// over the map's `<material>` friction).
+    #[serde(default)]
+    pub friction: Vec<RoadFriction>,
+}
+
+fn default_lateral_accel() -> f64 {
+    2.0
+}
+fn default_road_decel() -> f64 {
+    2.0
+}
+fn default_shoulder() -> f64 {
     2.0
 }
 
@@ -717,6 +786,9 @@ pub struct WorldSpec {
     /// `[mismatch]`.
     #[serde(default)]
     pub mismatch: Mismatch,
+    /// `[road]`: the map and route of a road world.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub road: Option<RoadSpec>,
     /// `[ground]`.
     #[serde(default)]
     pub ground: GroundSpec,
@@ -769,6 +841,7 @@ impl WorldSpec {
                 PathKind::LaneChange,
                 PathKind::Slalom,
                 PathKind::FigureEight,
+                PathKind::Road,
             ],
             VehicleKind::Ws4 => &[
                 PathKind::Straight,
@@ -777,8 +850,14 @@ impl WorldSpec {
                 PathKind::Slalom,
                 PathKind::FigureEight,
                 PathKind::ParallelShift,
+                PathKind::Road,
             ],
-            VehicleKind::TruckTrailer => &[PathKind::Straight, PathKind::Turn, PathKind::Circle],
+            VehicleKind::TruckTrailer => &[
+                PathKind::Straight,
+                PathKind::Turn,
+                PathKind::Circle,
+                PathKind::Road,
+            ],
         };
         if !allowed.contains(&r.path) {
             c.fail(
@@ -957,6 +1036,48 @@ impl WorldSpec {
                 }
             }
             PathKind::Turn => need(c, "heading_change_deg", r.heading_change_deg),
+            PathKind::Road => {
+                if self.road.is_none() {
+                    c.fail(
+                        "reference",
+                        "path",
+                        "\"road\"",
+                        "needs a [road] table: opendrive = \"roads/NAME.xodr\" and a route",
+                    );
+                }
+            }
+        }
+        if let Some(road) = &self.road {
+            if r.path != PathKind::Road {
+                c.fail(
+                    "reference",
+                    "path",
+                    format!("{:?}", r.path.as_str()),
+                    "a world with a [road] table drives it: path = \"road\"",
+                );
+            }
+            if road.opendrive.trim().is_empty() {
+                c.fail("road", "opendrive", "\"\"", "must name a .xodr file");
+            }
+            if road.route.is_empty() {
+                c.fail(
+                    "road",
+                    "route",
+                    "[]",
+                    "must list at least one leg, { road = \"ID\", lane = -1 }",
+                );
+            }
+            c.range("road", "start_m", road.start_m);
+            c.range("road", "lateral_accel_mps2", road.lateral_accel_mps2);
+            c.range("road", "decel_mps2", road.decel_mps2);
+            c.range("road", "shoulder_m", road.shoulder_m);
+            for (i, f) in road.friction.iter().enumerate() {
+                c.range(
+                    &format!("road.friction[{i}]"),
+                    "friction_coefficient",
+                    f.friction_coefficient,
+                );
+            }
         }
         let o = &self.initial_offset;
         c.range("initial_offset", "x_m", o.x_m);

@@ -73,6 +73,8 @@ pub fn run_case(
                     record.rmse_heading_rad = finite(s.rmse.heading_rad);
                     record.rmse_pos_m = finite(s.rmse.x_m.hypot(s.rmse.y_m));
                     record.cross_track_m = finite(s.cross_track_rmse_m);
+                    record.lane_departures = s.lane_departures;
+                    record.max_lane_offset_m = s.max_lane_offset_m.and_then(finite);
                     record.effort = r
                         .input_names
                         .iter()
@@ -84,11 +86,20 @@ pub fn run_case(
                         .hinf_bound
                         .as_ref()
                         .and_then(|b| finite(1.0 - b.lhs / b.rhs));
-                    let judged = match h.break_on {
-                        spec::BreakOn::Position => record.rmse_pos_m,
-                        spec::BreakOn::CrossTrack => record.cross_track_m,
+                    record.broken = match h.break_on {
+                        spec::BreakOn::Position => {
+                            record.rmse_pos_m.is_none_or(|e| e > h.rmse_threshold_m)
+                        }
+                        spec::BreakOn::CrossTrack => {
+                            record.cross_track_m.is_none_or(|e| e > h.rmse_threshold_m)
+                        }
+                        // A road world breaks when it leaves its lane (the threshold
+                        // does not apply); any other world by its cross-track error.
+                        spec::BreakOn::Lane => match record.lane_departures {
+                            Some(n) => n > 0,
+                            None => record.cross_track_m.is_none_or(|e| e > h.rmse_threshold_m),
+                        },
                     };
-                    record.broken = judged.is_none_or(|e| e > h.rmse_threshold_m);
                 }
                 sim::Summary::Velocity(s) => {
                     record.rmse_vx_mps = finite(s.rmse.vx_mps);

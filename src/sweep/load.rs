@@ -292,6 +292,8 @@ impl Sweep {
         for (p, v) in &case.params {
             p.apply(&mut s, *v);
         }
+        // A road world's speeds may have changed: its run ends with its route.
+        s.fit_road_duration();
         if s.world.ground.roughness_amplitude_m > 0.0 {
             cover_path_with_ground(&mut s);
         }

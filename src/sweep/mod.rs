@@ -171,6 +171,12 @@ pub struct CaseRecord {
     pub rmse_pos_m: Option<f64>,
     /// Path runs: RMS distance to the reference path whatever the timing, m.
     pub cross_track_m: Option<f64>,
+    /// Road worlds: lane departures (both sides).
+    #[serde(default)]
+    pub lane_departures: Option<u64>,
+    /// Road worlds: the largest offset from the lane centre, m.
+    #[serde(default)]
+    pub max_lane_offset_m: Option<f64>,
     /// Velocity runs: RMSE of `V_x`, `V_y` (m/s), `r` (rad/s).
     pub rmse_vx_mps: Option<f64>,
     /// See `rmse_vx_mps`.

@@ -46,6 +46,7 @@ pub enum Parameter {
     WheelTicksPerRev,
     LatencyCompensation,
     GateProbability,
+    RoadLateralAccelMps2,
 }
 
 /// Which way a parameter makes the task harder (for the breaking point: the first
@@ -138,7 +139,7 @@ fn gnss(s: &mut Scenario) -> impl Iterator<Item = &mut crate::spec::world::Senso
 const DESIGN_SCALE: (f64, f64) = (0.1, 10.0);
 
 /// The table, in [`Parameter::ALL`]'s order.
-pub const TABLE: [Row; 26] = [
+pub const TABLE: [Row; 27] = [
     Row {
         parameter: Parameter::DesignIzScale,
         name: "design_iz_scale",
@@ -502,6 +503,22 @@ pub const TABLE: [Row; 26] = [
             }
         },
     },
+    Row {
+        parameter: Parameter::RoadLateralAccelMps2,
+        name: "road_lateral_accel_mps2",
+        what: "a road world's lateral-acceleration limit, m/s²: the speed in its curves, \
+               v = √(a_y/|κ|) (road worlds)",
+        range: (0.1, 10.0),
+        neutral: None,
+        choices: None,
+        harder: Harder::Up,
+        sets: Sets::Key("road", "lateral_accel_mps2"),
+        apply: |s, v| {
+            if let Some(r) = s.world.road.as_mut() {
+                r.lateral_accel_mps2 = v;
+            }
+        },
+    },
 ];
 
 // The table's rows are in the enum's order: `Parameter::row` indexes it.
@@ -515,8 +532,8 @@ const _: () = {
 
 impl Parameter {
     /// Every parameter, in column order.
-    pub const ALL: [Self; 26] = {
-        let mut all = [Self::DesignIzScale; 26];
+    pub const ALL: [Self; 27] = {
+        let mut all = [Self::DesignIzScale; 27];
         let mut i = 0;
         while i < TABLE.len() {
             all[i] = TABLE[i].parameter;
@@ -648,7 +665,9 @@ mod tests {
             load("car_agv_lane_change.toml"),
         );
         for p in Parameter::ALL {
-            let base = if matches!(p, Parameter::ImuGyroBiasStd | Parameter::WheelTicksPerRev) {
+            let base = if p == Parameter::RoadLateralAccelMps2 {
+                load("road_car_urban.toml")
+            } else if matches!(p, Parameter::ImuGyroBiasStd | Parameter::WheelTicksPerRev) {
                 agv.clone()
             } else {
                 truck.clone()

@@ -14,7 +14,7 @@
 //! mode = "one-at-a-time"       # the axes: each alone ("one-at-a-time") or "grid"
 //! samples = 0                  # Monte-Carlo samples per world × controller
 //! rmse_threshold_m = 0.5       # a completed path case "breaks" above this RMSE
-//! break_on = "position"        # of the position ("position") or the path ("cross_track")
+//! break_on = "position"        # of the position ("position"), the path ("cross_track"), or a lane departure ("lane")
 //! rmse_threshold_radps = 0.1   # a completed velocity case "breaks" above this r RMSE
 //!
 //! [[axis]]                     # swept values of one parameter
@@ -177,6 +177,8 @@ pub enum BreakOn {
     Position,
     /// RMS distance to the reference path whatever the timing (a path follower's task).
     CrossTrack,
+    /// A road world: any lane departure (a front wheel beyond the lane's edge).
+    Lane,
 }
 
 fn rapier() -> PlantChoice {

@@ -55,7 +55,7 @@ pub fn write_cases_csv(
     }
     write!(
         w,
-        ",outcome,sim_s,rmse_x_m,rmse_y_m,rmse_heading_rad,rmse_pos_m,cross_track_m,rmse_vx_mps,rmse_vy_mps,rmse_r_radps"
+        ",outcome,sim_s,rmse_x_m,rmse_y_m,rmse_heading_rad,rmse_pos_m,cross_track_m,lane_departures,max_lane_offset_m,rmse_vx_mps,rmse_vy_mps,rmse_r_radps"
     )?;
     for i in 1..=n_effort {
         write!(w, ",effort_{i}")?;
@@ -72,7 +72,7 @@ pub fn write_cases_csv(
         }
         write!(
             w,
-            ",{},{},{},{},{},{},{},{},{},{}",
+            ",{},{},{},{},{},{},{},{},{},{},{},{}",
             r.outcome,
             r.sim_s,
             num(r.rmse_x_m),
@@ -80,6 +80,9 @@ pub fn write_cases_csv(
             num(r.rmse_heading_rad),
             num(r.rmse_pos_m),
             num(r.cross_track_m),
+            r.lane_departures
+                .map_or_else(String::new, |n| n.to_string()),
+            num(r.max_lane_offset_m),
             num(r.rmse_vx_mps),
             num(r.rmse_vy_mps),
             num(r.rmse_r_radps)
@@ -451,6 +454,8 @@ pub fn markdown(manifest: &Manifest, s: &Summary) -> String {
         match manifest.break_on {
             super::spec::BreakOn::Position => "position RMSE",
             super::spec::BreakOn::CrossTrack => "cross-track RMSE",
+            super::spec::BreakOn::Lane =>
+                "vehicle leaves its lane (road worlds: any lane departure) or, off roads, its cross-track RMSE",
         },
         s.rmse_threshold_m,
         s.rmse_threshold_radps

@@ -83,7 +83,12 @@ impl RerunRecorder {
         let panels = if live.reference_xy.is_empty() && live.states.len() == 3 {
             velocity_panels()
         } else {
-            path_panels(&live.states, attitude, &self.readings.sensors())
+            path_panels(
+                &live.states,
+                attitude,
+                self.road.is_some(),
+                &self.readings.sensors(),
+            )
         };
         let xy = live.reference_xy.clone();
         if !xy.is_empty() {
@@ -91,10 +96,14 @@ impl RerunRecorder {
             self.rec
                 .log_static(
                     "world/reference",
-                    &rerun::LineStrips3D::new([xy
-                        .iter()
-                        .map(|p| f32s([p[0], p[1], 0.05]))
-                        .collect::<Vec<_>>()])
+                    &rerun::LineStrips3D::new([{
+                        let mut hint = 0.0;
+                        xy.iter()
+                            .map(|p| {
+                                f32s([p[0], p[1], self.ground_z(p[0], p[1], &mut hint) + 0.05])
+                            })
+                            .collect::<Vec<_>>()
+                    }])
                     .with_colors([rerun::Color::from_rgb(240, 200, 40)]),
                 )
                 .map_err(rr)?;

@@ -362,6 +362,40 @@ pub fn xy_figure(title: &str, panels: &[XyPanel], cols: usize) -> Result<String,
     Ok(svg)
 }
 
+/// A road run's lane and road edges under its path, from `lanes.csv` (none without
+/// one, or when it cannot be read: the figure is still drawn).
+fn lane_curves(dir: &Path) -> Vec<Curve> {
+    let Ok(text) = std::fs::read_to_string(dir.join("lanes.csv")) else {
+        return Vec::new();
+    };
+    let mut lines: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    for row in text.lines().skip(1) {
+        let mut f = row.split(',');
+        let (Some(name), Some(x), Some(y)) = (f.next(), f.next(), f.next()) else {
+            continue;
+        };
+        let (Ok(x), Ok(y)) = (x.parse::<f64>(), y.parse::<f64>()) else {
+            continue;
+        };
+        match lines.last_mut() {
+            Some((n, pts)) if n == name => pts.push((x, y)),
+            _ => lines.push((name.to_owned(), vec![(x, y)])),
+        }
+    }
+    lines
+        .into_iter()
+        .map(|(name, pts)| {
+            let (label, colour) = match name.as_str() {
+                "lane_left" | "lane_right" => {
+                    (name.replace('_', " ") + " edge", RGBColor(150, 150, 150))
+                }
+                _ => (name.replace('_', " ") + " edge", RGBColor(90, 90, 90)),
+            };
+            (label, colour, pts)
+        })
+        .collect()
+}
+
 /// Writes the figures of the run in `dir` into `dir`; returns their file names.
 ///
 /// # Errors
@@ -429,11 +463,12 @@ pub fn plot_run(dir: &Path) -> Result<Vec<String>, TelemetryError> {
     // A velocity run (flatness control) has no path; it has disturbances instead.
     let has_path = states.first().is_some_and(|n| n.ends_with("_m"));
     // XY path.
-    let xy_curves: Vec<Curve> = vec![
+    let mut xy_curves: Vec<Curve> = lane_curves(dir);
+    xy_curves.extend([
         ("estimate".to_owned(), ESTIMATE, xy("est")),
         ("actual".to_owned(), TRUTH, xy("truth")),
         ("reference".to_owned(), REFERENCE, xy("ref")),
-    ];
+    ]);
     // Equal scales unless the path is long and thin (a lane change on 300 m).
     let (xr, yr) = (range(&xy_curves, 0, false), range(&xy_curves, 1, false));
     let aspect = (xr.1 - xr.0) / (yr.1 - yr.0).max(1e-9);

@@ -61,6 +61,8 @@ pub struct RerunRecorder {
     pub(super) named: std::cell::RefCell<std::collections::BTreeSet<String>>,
     /// The sensors' readings.
     pub(super) readings: ReadingTraces,
+    /// A road world's track: paths are drawn on its surface.
+    pub(super) road: Option<std::sync::Arc<crate::road::RoadTrack>>,
 }
 
 impl std::fmt::Debug for RerunRecorder {
@@ -68,6 +70,18 @@ impl std::fmt::Debug for RerunRecorder {
         f.debug_struct("RerunRecorder")
             .field("every", &self.every)
             .finish_non_exhaustive()
+    }
+}
+
+impl RerunRecorder {
+    /// The ground's height under a path point: a road world's surface at the route's
+    /// nearest point (searched on from `hint`), else 0.
+    pub(super) fn ground_z(&self, x: f64, y: f64, hint: &mut f64) -> f64 {
+        self.road.as_ref().map_or(0.0, |t| {
+            let at = t.route.locate(x, y, *hint);
+            *hint = at.arc_m;
+            t.surface_at(at.arc_m).0
+        })
     }
 }
 
@@ -130,6 +144,7 @@ impl RerunRecorder {
             label: None,
             named: std::cell::RefCell::default(),
             readings: ReadingTraces::default(),
+            road: scenario.road.clone(),
         };
         me.log_scene(scenario)?;
         if with_shapes {
@@ -196,6 +211,7 @@ impl RerunRecorder {
                 "lyapunov_v" => "plots/lyapunov_v".to_owned(),
                 "riccati_residual" => "plots/riccati/residual".to_owned(),
                 "roll_rad" | "pitch_rad" | "wheels_lifted" => format!("plots/plant/{name}"),
+                n if crate::sim::lane::COLUMNS.contains(&n) => format!("plots/lane/{n}"),
                 other => format!("plots/controller/{other}"),
             };
             let value = |r: &Row| r.diagnostics.get(i).copied().unwrap_or(f64::NAN);
@@ -219,12 +235,13 @@ impl RerunRecorder {
             series("plots/riccati/solve_time_us".to_owned(), solve_us)?;
         }
 
-        // Paths (static: the whole run).
+        // Paths (static: the whole run), 5 cm above the ground (a road's surface).
         let strip = |f: &dyn Fn(&Row) -> [f64; 2]| -> Vec<[f32; 3]> {
+            let mut hint = 0.0;
             rows.iter()
                 .map(|r| {
                     let p = f(r);
-                    f32s([p[0], p[1], 0.05])
+                    f32s([p[0], p[1], self.ground_z(p[0], p[1], &mut hint) + 0.05])
                 })
                 .collect()
         };

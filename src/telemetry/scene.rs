@@ -70,6 +70,73 @@ impl RerunRecorder {
         }
         Ok(())
     }
+    /// A road world's road: its surface (darker where the map or the world gives a
+    /// friction below 0.8), the lane markings, the route's centre line.
+    fn log_road(
+        &self,
+        mesh: &crate::road::SurfaceMesh,
+        track: &crate::road::RoadTrack,
+    ) -> Result<(), TelemetryError> {
+        let rec = &self.rec.rec;
+        // Each triangle gets its own vertices so its colour is its own friction's.
+        let mut vertices = Vec::with_capacity(3 * mesh.triangles.len());
+        let mut colors = Vec::with_capacity(3 * mesh.triangles.len());
+        for (t, f) in mesh.triangles.iter().zip(&mesh.friction) {
+            let c = match f {
+                Some(mu) if *mu < 0.8 => rerun::Color::from_rgb(60, 70, 95),
+                _ => rerun::Color::from_rgb(85, 85, 90),
+            };
+            for &i in t {
+                let v = mesh.vertices[i as usize];
+                vertices.push(f32s([v[0], v[1], v[2]]));
+                colors.push(c);
+            }
+        }
+        #[allow(clippy::cast_possible_truncation)]
+        let triangles: Vec<[u32; 3]> = (0..mesh.triangles.len() as u32)
+            .map(|i| [3 * i, 3 * i + 1, 3 * i + 2])
+            .collect();
+        rec.log_static(
+            "world/road/surface",
+            &rerun::Mesh3D::new(vertices)
+                .with_triangle_indices(triangles)
+                .with_vertex_colors(colors),
+        )
+        .map_err(rr)?;
+        let strips: Vec<Vec<[f32; 3]>> = mesh
+            .markings
+            .iter()
+            .map(|l| l.iter().map(|v| f32s(*v)).collect())
+            .collect();
+        rec.log_static(
+            "world/road/markings",
+            &rerun::LineStrips3D::new(strips)
+                .with_colors([rerun::Color::from_rgb(235, 235, 235)])
+                .with_radii([0.06f32]),
+        )
+        .map_err(rr)?;
+        // The route's centre line, every metre, 3 cm above the surface.
+        let length = track.route.length();
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let n = (length.ceil() as usize).max(1);
+        let line: Vec<[f32; 3]> = (0..=n)
+            .map(|i| {
+                let a = length * to_f64(i) / to_f64(n);
+                let p = track.route.pose(a);
+                let (z, _, _) = track.surface_at(a);
+                f32s([p.x, p.y, z + 0.03])
+            })
+            .collect();
+        rec.log_static(
+            "world/road/route",
+            &rerun::LineStrips3D::new([line])
+                .with_colors([rerun::Color::from_rgb(240, 200, 40)])
+                .with_radii([0.05f32]),
+        )
+        .map_err(rr)?;
+        Ok(())
+    }
+
     /// The scene every run of the world shares (not prefixed): the axes, the ground,
     /// its patches.
     pub(super) fn log_scene(&self, scenario: &Scenario) -> Result<(), TelemetryError> {
@@ -77,6 +144,14 @@ impl RerunRecorder {
         rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
             .map_err(rr)?;
         let g = &scenario.world.ground;
+        let road_mesh = scenario
+            .road
+            .as_ref()
+            .zip(scenario.world.road.as_ref())
+            .map(|(t, spec)| t.surface_mesh(spec.shoulder_m));
+        if let (Some(mesh), Some(track)) = (&road_mesh, &scenario.road) {
+            self.log_road(mesh, track)?;
+        }
         match Roughness::new(g, scenario.run.seed) {
             Some(rough) => {
                 // The heightfield as a mesh (at most 201 × 201 vertices).
@@ -111,10 +186,15 @@ impl RerunRecorder {
                 .map_err(rr)?;
             }
             None => {
+                // Under a road that dips below 0, the plane is where the plant has it.
+                let lowest = road_mesh
+                    .as_ref()
+                    .map_or(0.0, |m| m.vertices.iter().map(|v| v[2]).fold(0.0, f64::min));
+                let top = if lowest < 0.0 { lowest - 1.0 } else { 0.0 };
                 rec.log_static(
                     "world/ground",
                     &rerun::Boxes3D::from_centers_and_half_sizes(
-                        [f32s([g.center_x_m, g.center_y_m, -0.01])],
+                        [f32s([g.center_x_m, g.center_y_m, top - 0.01])],
                         [[500.0, 500.0, 0.01]],
                     )
                     .with_colors([rerun::Color::from_rgb(120, 130, 110)]),

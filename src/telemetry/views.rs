@@ -95,6 +95,7 @@ pub fn send_comparison_layout(
 pub(super) fn path_panels(
     states: &[String],
     attitude: bool,
+    lane: bool,
     sensors: &[(String, Vec<String>)],
 ) -> Node {
     let mut tabs = vec![
@@ -134,6 +135,29 @@ pub(super) fn path_panels(
                     })
                 })
                 .collect(),
+        ));
+    }
+    if lane {
+        tabs.push(Node::Grid(
+            "lane".to_owned(),
+            vec![
+                Node::series(
+                    "offset from the lane centre (m, left +)",
+                    "plots/lane/lane_offset_m",
+                ),
+                Node::TimeSeries {
+                    name: "to the lane's edges (m; < 0: outside)".to_owned(),
+                    contents: vec![
+                        "plots/lane/lane_left_m".to_owned(),
+                        "plots/lane/lane_right_m".to_owned(),
+                    ],
+                },
+                Node::series(
+                    "lateral acceleration (m/s²)",
+                    "plots/lane/lateral_accel_mps2",
+                ),
+                Node::series("along the route (m)", "plots/lane/route_arc_m"),
+            ],
         ));
     }
     if attitude {
@@ -227,7 +251,13 @@ impl RerunRecorder {
             .flat_map(|r| [[r.truth[0], r.truth[1]], [r.reference[0], r.reference[1]]])
             .collect();
         let attitude = result.diagnostic_names.iter().any(|n| n == "roll_rad");
-        let panels = path_panels(&result.state_names, attitude, &self.readings.sensors());
+        let lane = result.diagnostic_names.iter().any(|n| n == "lane_offset_m");
+        let panels = path_panels(
+            &result.state_names,
+            attitude,
+            lane,
+            &self.readings.sensors(),
+        );
         layout::send(&self.rec.rec, &self.layout(&xy, panels))
     }
 

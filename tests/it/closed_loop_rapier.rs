@@ -84,7 +84,7 @@ fn validate_plant_cli_prints_a_passing_table() {
     );
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
-        text.contains("all 13 checks pass") && text.contains("understeer gradient"),
+        text.contains("all 14 checks pass") && text.contains("road grade"),
         "{text}"
     );
     let truck = Path::new(env!("CARGO_MANIFEST_DIR")).join("vehicles/truck_trailer.toml");

@@ -37,6 +37,7 @@ mod rapier_world;
 mod rapier_ws4;
 mod reference;
 mod riccati;
+mod road;
 mod rollover;
 mod sensors;
 mod spec_errors;

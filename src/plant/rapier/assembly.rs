@@ -442,6 +442,8 @@ pub struct Start {
     pub hitch_angle_rad: f64,
     /// The trailer's hitch-to-axle length, m (`None` without a trailer).
     pub hitch_to_axle_m: Option<f64>,
+    /// Placed on a road's surface (velocity along the chassis, not the level heading).
+    pub on_road: bool,
 }
 
 /// Readies the built multibody to run: no default joint damping (exact dynamics), each
@@ -483,8 +485,13 @@ pub fn start(
             mb.forward_kinematics(bodies, true);
             mb.update_rigid_bodies(bodies, true);
         }
-        let v_world = Rotation::from_rotation_z(r(start.heading_rad))
-            * Vector::new(r(start.speed_mps), 0.0, 0.0);
+        // Along the chassis on the ground (a road's grade); level ground: the heading.
+        let v_world = if start.on_road {
+            *bodies[root.chassis].rotation() * Vector::new(r(start.speed_mps), 0.0, 0.0)
+        } else {
+            Rotation::from_rotation_z(r(start.heading_rad))
+                * Vector::new(r(start.speed_mps), 0.0, 0.0)
+        };
         let mut gv = mb.generalized_velocity_mut();
         gv[0] = v_world.x;
         gv[1] = v_world.y;

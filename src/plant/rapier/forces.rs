@@ -68,10 +68,11 @@ impl RapierPlant {
             // Off the ground the carcass relaxes: the lag restarts from zero slip.
             let mut new_lag = crate::plant::tire::SlipLag::default();
             let mut tire_state = crate::plant::tire::TireForces::default();
-            if let Some((dist, n)) =
-                self.ground
-                    .cast_down(&self.colliders, center, 2.0 * c.radius_m)
+            if let Some(hit) = self
+                .ground
+                .cast_down(&self.colliders, center, 2.0 * c.radius_m)
             {
+                let (dist, n) = (hit.distance_m, hit.normal);
                 let pen = c.radius_m - dist;
                 // Forces act at the rolling radius R below the centre along the normal,
                 // the R of the design models' F_x = T/R.
@@ -88,6 +89,7 @@ impl RapierPlant {
                         stiffness_scale: surface.stiffness_scale * self.stiffness_scale,
                         friction: surface
                             .friction_coefficient
+                            .or(hit.road_friction)
                             .unwrap_or(c.friction_coefficient),
                     };
                     // Spin speed at the end of the step under the drive torque alone;

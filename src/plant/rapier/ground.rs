@@ -86,7 +86,31 @@ impl Roughness {
 pub struct Ground {
     colliders: Vec<ColliderHandle>,
     patches: Vec<SurfacePatch>,
+    /// The road surface's collider and each of its triangles' friction.
+    road: Option<(ColliderHandle, Vec<Option<f64>>)>,
 }
+
+/// A ground hit under a wheel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hit {
+    /// Distance along the ray, m.
+    pub distance_m: f64,
+    /// Surface normal (world).
+    pub normal: Vector,
+    /// The road's friction there (a road world's surface with a friction; `None`
+    /// elsewhere).
+    pub road_friction: Option<f64>,
+}
+
+/// The road surface a ground carries: the mesh and where the base plane goes.
+#[derive(Debug, Clone, Copy)]
+pub struct RoadSurface<'a> {
+    /// The surface triangles.
+    pub mesh: &'a crate::road::SurfaceMesh,
+}
+
+/// The base plane lies this far below the lowest road point (when that is below 0), m.
+const PLANE_BELOW_ROAD_M: f64 = 1.0;
 
 /// The surface under a contact point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -98,15 +122,53 @@ pub struct Surface {
 }
 
 impl Ground {
-    /// Inserts the ground of `spec` into `colliders`.
+    /// Inserts the ground of `spec` into `colliders`, with a road world's surface
+    /// (`road`): a triangle mesh; the base plane at 0, or 1 m below the road's lowest
+    /// point when that is lower, so a ray over the road always meets the road first.
     #[must_use]
-    pub fn build(spec: &GroundSpec, seed: u64, colliders: &mut ColliderSet) -> Self {
+    pub fn build(
+        spec: &GroundSpec,
+        seed: u64,
+        road: Option<RoadSurface<'_>>,
+        colliders: &mut ColliderSet,
+    ) -> Self {
+        let lowest = road
+            .map(|r| {
+                r.mesh
+                    .vertices
+                    .iter()
+                    .map(|v| v[2])
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .unwrap_or(0.0);
+        let plane_top = if lowest < 0.0 {
+            lowest - PLANE_BELOW_ROAD_M
+        } else {
+            0.0
+        };
         let mut handles = vec![
             colliders.insert(
                 ColliderBuilder::cuboid(r(PLANE_HALF_SIDE_M), r(PLANE_HALF_SIDE_M), 1.0)
-                    .translation(Vector::new(0.0, 0.0, -1.0)),
+                    .translation(Vector::new(0.0, 0.0, r(plane_top - 1.0))),
             ),
         ];
+        let mut road_collider = None;
+        if let Some(surface) = road
+            && !surface.mesh.triangles.is_empty()
+        {
+            let vertices: Vec<Vector> = surface
+                .mesh
+                .vertices
+                .iter()
+                .map(|v| Vector::new(r(v[0]), r(v[1]), r(v[2])))
+                .collect();
+            if let Ok(builder) = ColliderBuilder::trimesh(vertices, surface.mesh.triangles.clone())
+            {
+                let h = colliders.insert(builder);
+                handles.push(h);
+                road_collider = Some((h, surface.mesh.friction.clone()));
+            }
+        }
         if let Some(rough) = Roughness::new(spec, seed) {
             #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
             let n = (spec.size_m / spec.cell_m).ceil() as usize + 1;
@@ -138,28 +200,52 @@ impl Ground {
         Self {
             colliders: handles,
             patches: spec.patches.clone(),
+            road: road_collider,
         }
     }
 
-    /// The nearest ground hit of a ray from `origin` straight down within `max_m`:
-    /// distance and surface normal (world).
+    /// The nearest ground hit of a ray from `origin` straight down within `max_m`.
     #[must_use]
-    pub fn cast_down(
-        &self,
-        colliders: &ColliderSet,
-        origin: Vector,
-        max_m: f64,
-    ) -> Option<(f64, Vector)> {
+    pub fn cast_down(&self, colliders: &ColliderSet, origin: Vector, max_m: f64) -> Option<Hit> {
         let ray = Ray::new(origin, Vector::new(0.0, 0.0, -1.0));
         self.colliders
             .iter()
-            .filter_map(|&h| colliders.get(h))
-            .filter_map(|c| {
+            .filter_map(|&h| colliders.get(h).map(|c| (h, c)))
+            .filter_map(|(h, c)| {
                 c.shape()
                     .cast_ray_and_get_normal(c.position(), &ray, r(max_m), true)
+                    .map(|hit| (h, hit))
             })
-            .min_by(|a, b| a.time_of_impact.total_cmp(&b.time_of_impact))
-            .map(|hit| (d(hit.time_of_impact), hit.normal))
+            .min_by(|a, b| a.1.time_of_impact.total_cmp(&b.1.time_of_impact))
+            .map(|(h, hit)| {
+                let road_friction = self.road.as_ref().and_then(|(road, friction)| {
+                    if *road != h {
+                        return None;
+                    }
+                    match hit.feature {
+                        FeatureId::Face(i) => {
+                            // A trimesh's back faces are numbered after its front ones.
+                            let n = friction.len().max(1);
+                            let i = usize::try_from(i).unwrap_or(0);
+                            friction.get(i % n).copied().flatten()
+                        }
+                        _ => None,
+                    }
+                });
+                Hit {
+                    distance_m: d(hit.time_of_impact),
+                    normal: hit.normal,
+                    road_friction,
+                }
+            })
+    }
+
+    /// The ground's height under `(x, y)` and its normal there (a ray from 10 km up).
+    #[must_use]
+    pub fn height_at(&self, colliders: &ColliderSet, x: f64, y: f64) -> Option<(f64, Vector)> {
+        let top = 10_000.0;
+        self.cast_down(colliders, Vector::new(r(x), r(y), r(top)), 2.0 * top)
+            .map(|h| (top - h.distance_m, h.normal))
     }
 
     /// The surface at `(x, y)`: the last patch that contains it, else the default.

@@ -57,7 +57,7 @@ use assembly::{Builder, Corner, Unit, WheelDef, d, r};
 use ground::Ground;
 use readout::Readout;
 pub use topology::{axle_tires, tire_setup};
-use topology::{units_of, yaw_pose};
+use topology::{ground_pose, units_of, yaw_pose};
 
 /// TGS substeps per physics step. The joints are reduced coordinates (exact by
 /// construction) and there are no contacts, so one substep at 1 kHz suffices; it is
@@ -81,6 +81,8 @@ pub struct PlantWorld {
     pub disturbances: Vec<DisturbanceSpec>,
     /// Changes of the plant mid-run (payload, tire stiffness).
     pub events: Vec<PlantEvent>,
+    /// A road world's surface (its triangles with their friction).
+    pub road: Option<std::sync::Arc<crate::road::SurfaceMesh>>,
 }
 
 /// The Rapier plant of one vehicle.
@@ -162,7 +164,15 @@ impl RapierPlant {
         let mut bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
         let mut multibody_joints = MultibodyJointSet::new();
-        let ground = Ground::build(&world.ground, world.seed, &mut colliders);
+        let ground = Ground::build(
+            &world.ground,
+            world.seed,
+            world
+                .road
+                .as_deref()
+                .map(|mesh| ground::RoadSurface { mesh }),
+            &mut colliders,
+        );
         let suspension = spec.suspension.clone();
         let mut builder = Builder {
             bodies: &mut bodies,
@@ -183,17 +193,23 @@ impl RapierPlant {
         };
         let mut units = Vec::new();
         if let Some(first) = defs.first() {
-            let origin = match readout {
-                Readout::Planar { .. } => yaw_pose(x0[0], x0[1], heading),
+            let (ox, oy) = match readout {
+                Readout::Planar { .. } => (x0[0], x0[1]),
                 // The truck's unit origin is its CoG, lr ahead of the rear axle.
                 Readout::Truck { .. } => {
                     let lr = spec.chassis.lr_m;
-                    yaw_pose(
-                        x0[0] + lr * heading.cos(),
-                        x0[1] + lr * heading.sin(),
-                        heading,
-                    )
+                    (x0[0] + lr * heading.cos(), x0[1] + lr * heading.sin())
                 }
+            };
+            // On a road: on its surface, tilted with its grade and bank (elsewhere at
+            // z = 0, level, as the terrain has always started).
+            let origin = match world
+                .road
+                .as_ref()
+                .and_then(|_| ground.height_at(&colliders, ox, oy))
+            {
+                Some((z, n)) if n.z > 0.5 => ground_pose(ox, oy, z, heading, n),
+                _ => yaw_pose(ox, oy, heading),
             };
             let truck = builder.add_unit(0, first, origin, None);
             units.push(truck);
@@ -221,6 +237,7 @@ impl RapierPlant {
                 speed_mps: speed,
                 hitch_angle_rad: hitch_angle,
                 hitch_to_axle_m: spec.trailer.as_ref().map(|t| t.hitch_to_axle_m),
+                on_road: world.road.is_some(),
             },
         );
         let params = IntegrationParameters {

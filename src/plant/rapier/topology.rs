@@ -179,3 +179,15 @@ pub(super) fn yaw_pose(x: f64, y: f64, yaw: f64) -> Pose {
         Rotation::from_rotation_z(r(yaw)),
     )
 }
+
+/// The pose at `(x, y, z)` with heading `yaw` on ground of normal `n`: z along `n`, x the
+/// heading's direction projected onto the ground plane.
+pub(super) fn ground_pose(x: f64, y: f64, z: f64, yaw: f64, n: Vector) -> Pose {
+    let f = Vector::new(r(yaw.cos()), r(yaw.sin()), 0.0);
+    let ex = (f - n * f.dot(n)).normalize();
+    let ey = n.cross(ex);
+    Pose::from_parts(
+        Vector::new(r(x), r(y), r(z)),
+        Rotation::from_mat3(&Matrix::from_cols(ex, ey, n)),
+    )
+}
