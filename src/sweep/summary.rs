@@ -348,39 +348,56 @@ fn spearman(pairs: &[(f64, f64)]) -> Option<f64> {
     (saa > 0.0 && sbb > 0.0).then(|| sab / (saa * sbb).sqrt())
 }
 
+/// The value a parameter is "unstressed" at over `rs`: its neutral value, or, for one
+/// without (μ, speeds: the world's own) that every case sets (a grid), the easiest
+/// value the cases give it (the largest when smaller is harder, the smallest when
+/// larger is) — so a grid of such parameters still has breaking points, each with the
+/// others at their easiest. `None`: the cases that leave it unset are the baseline.
+fn baseline(p: Parameter, rs: &[&CaseRecord]) -> Option<f64> {
+    if let Some(n) = p.neutral() {
+        return Some(n);
+    }
+    // A case that leaves it unset (one at a time) is its baseline already.
+    if rs.iter().any(|r| !r.params.contains_key(p.name())) {
+        return None;
+    }
+    let values = rs.iter().filter_map(|r| r.params.get(p.name()).copied());
+    match p.harder() {
+        Harder::Up => values.reduce(f64::min),
+        Harder::Down => values.reduce(f64::max),
+        Harder::Both => None,
+    }
+}
+
 /// The breaking point of `p` over `rs` (cases where every other parameter is at its
-/// neutral value or unset).
+/// baseline, [`baseline`]): the first value, going from the baseline the harder way,
+/// that breaks a case.
 fn breaking_point(p: Parameter, manifest: &Manifest, rs: &[&CaseRecord]) -> BreakingPoint {
+    let bases: BTreeMap<&str, Option<f64>> = manifest
+        .parameters
+        .iter()
+        .map(|name| (name.as_str(), parameter(name).and_then(|q| baseline(q, rs))))
+        .collect();
+    let at_base = |r: &CaseRecord, name: &str| match (r.params.get(name), bases.get(name)) {
+        (None, _) => true,
+        (Some(v), Some(Some(n))) => v == n,
+        (Some(_), _) => false,
+    };
     let others_neutral = |r: &CaseRecord| {
-        manifest.parameters.iter().all(|name| {
-            if name == p.name() {
-                return true;
-            }
-            match (
-                r.params.get(name),
-                parameter(name).and_then(Parameter::neutral),
-            ) {
-                (None, _) => true,
-                (Some(v), Some(n)) => *v == n,
-                (Some(_), None) => false,
-            }
-        })
+        manifest
+            .parameters
+            .iter()
+            .all(|name| name == p.name() || at_base(r, name))
     };
     let broken: Vec<f64> = rs
         .iter()
         .filter(|r| r.broken && others_neutral(r))
         .filter_map(|r| r.params.get(p.name()).copied())
         .collect();
-    // Broken with this parameter at neutral (or unset) and the others neutral too.
-    let at_neutral = rs.iter().any(|r| {
-        r.broken
-            && others_neutral(r)
-            && match (r.params.get(p.name()), p.neutral()) {
-                (None, _) => true,
-                (Some(v), Some(n)) => *v == n,
-                (Some(_), None) => false,
-            }
-    });
+    // Broken with this parameter at its baseline (or unset) and the others too.
+    let at_neutral = rs
+        .iter()
+        .any(|r| r.broken && others_neutral(r) && at_base(r, p.name()));
     if at_neutral {
         return BreakingPoint {
             at_neutral,
@@ -389,7 +406,7 @@ fn breaking_point(p: Parameter, manifest: &Manifest, rs: &[&CaseRecord]) -> Brea
     }
     let min = broken.iter().copied().reduce(f64::min);
     let max = broken.iter().copied().reduce(f64::max);
-    match (p.harder(), p.neutral()) {
+    match (p.harder(), bases.get(p.name()).copied().flatten()) {
         (Harder::Up, Some(n)) => BreakingPoint {
             at_neutral,
             below: None,
@@ -481,7 +498,7 @@ pub fn markdown(manifest: &Manifest, s: &Summary) -> String {
         );
     }
     if !manifest.axes.is_empty() {
-        out.push_str("\nBreaking points (first swept value that breaks a case, others neutral; \"nominal\": broken without the stress):\n\n| controller | vehicle |");
+        out.push_str("\nBreaking points (first swept value that breaks a case, the others neutral — or, without a neutral value, at their easiest swept value; \"nominal\": broken without the stress):\n\n| controller | vehicle |");
         for p in &manifest.axes {
             let _ = write!(out, " {p} |");
         }
@@ -577,6 +594,49 @@ mod tests {
         assert!((spearman(&down).expect("varies") + 1.0).abs() < 1e-12);
         assert_eq!(ranks(&[3.0, 1.0, 3.0, 2.0]), vec![3.5, 1.0, 3.5, 2.0]);
         assert_eq!(spearman(&[(1.0, 2.0), (1.0, 3.0)]), None);
+    }
+
+    /// A grid of two parameters without neutral values (μ harder down, a speed harder
+    /// up), every case setting both: each parameter's breaking point is read with the
+    /// other at its easiest swept value (μ = 1, speed 10).
+    #[test]
+    fn a_grid_without_neutral_values_breaks_from_the_easiest_values() {
+        let (mu, v) = ("friction_coefficient", "speed_mps");
+        let mut records = Vec::new();
+        for (i, (m, s)) in [1.0, 0.6, 0.3]
+            .iter()
+            .flat_map(|m| [10.0, 20.0, 30.0].map(move |s| (*m, s)))
+            .enumerate()
+        {
+            // Breaks below μ = 0.6 at any speed, and at 30 m/s on any μ.
+            let broken = m < 0.6 || s >= 30.0;
+            records.push(record(i, &[(mu, m), (v, s)], broken, 0.1));
+        }
+        let m = Manifest {
+            parameters: vec![mu.to_owned(), v.to_owned()],
+            axes: vec![mu.to_owned(), v.to_owned()],
+            total_cases: records.len(),
+            ..manifest()
+        };
+        let s = summarize(&m, &records);
+        let b = &s.groups[0].breaking_points;
+        assert_eq!(
+            (b[mu].below, b[mu].above, b[mu].at_neutral),
+            (Some(0.3), None, false)
+        );
+        assert_eq!(
+            (b[v].below, b[v].above, b[v].at_neutral),
+            (None, Some(30.0), false)
+        );
+        // One at a time (the other unset in the cases that stress one), the world's
+        // own value stays the baseline: unchanged behaviour.
+        let one = vec![
+            record(0, &[], false, 0.1),
+            record(1, &[(v, 10.0)], true, 0.9),
+            record(2, &[(v, 20.0)], true, 0.9),
+        ];
+        let s = summarize(&m, &one);
+        assert_eq!(s.groups[0].breaking_points[v].above, Some(10.0));
     }
 
     #[test]
