@@ -164,47 +164,48 @@ fn planar_state(s: &RoadSample, lr: f64, lf: f64, mass: f64, l: f64, kr: f64) ->
     ])
 }
 
-/// The car's reference along `samples`.
-#[must_use]
-pub fn car(p: &CarParams, samples: &[RoadSample], dt_s: f64) -> Reference {
+/// A planar vehicle's reference along `samples`: the steady-cornering state of its
+/// single-track geometry `(l_r, l_f, m, l, K_r)` and the feed-forward `ff` on it.
+fn planar(
+    samples: &[RoadSample],
+    dt_s: f64,
+    (lr, lf, mass, l, kr): (f64, f64, f64, f64, f64),
+    ff: impl Fn(&ProfileSample, &DVector<f64>) -> DVector<f64>,
+) -> Reference {
     let (x, u) = samples
         .iter()
         .map(|s| {
-            let xd = planar_state(
-                s,
-                p.lr_m,
-                p.lf_m,
-                p.mass_kg,
-                p.wheelbase_m(),
-                p.cr_n_per_rad,
-            );
-            let ud = super::car_feedforward(p, &profile_sample(s), &xd);
+            let xd = planar_state(s, lr, lf, mass, l, kr);
+            let ud = ff(&profile_sample(s), &xd);
             (xd, ud)
         })
         .unzip();
     Reference { dt_s, x, u }
 }
 
+/// The car's reference along `samples`.
+#[must_use]
+pub fn car(p: &CarParams, samples: &[RoadSample], dt_s: f64) -> Reference {
+    let geometry = (p.lr_m, p.lf_m, p.mass_kg, p.wheelbase_m(), p.cr_n_per_rad);
+    planar(samples, dt_s, geometry, |prof, xd| {
+        super::car_feedforward(p, prof, xd)
+    })
+}
+
 /// The 4WS vehicle's reference along `samples` (rear wheels straight: the route is
 /// driven like a car's; the crab of `parallel_shift` is not a road manoeuvre).
 #[must_use]
 pub fn ws4(p: &Ws4Params, samples: &[RoadSample], dt_s: f64) -> Reference {
-    let (x, u) = samples
-        .iter()
-        .map(|s| {
-            let xd = planar_state(
-                s,
-                p.lr_m,
-                p.lf_m,
-                p.mass_kg,
-                p.wheelbase_m(),
-                p.rear_axle_stiffness_n_per_rad(),
-            );
-            let ud = super::ws4_feedforward(p, &profile_sample(s), &xd);
-            (xd, ud)
-        })
-        .unzip();
-    Reference { dt_s, x, u }
+    let geometry = (
+        p.lr_m,
+        p.lf_m,
+        p.mass_kg,
+        p.wheelbase_m(),
+        p.rear_axle_stiffness_n_per_rad(),
+    );
+    planar(samples, dt_s, geometry, |prof, xd| {
+        super::ws4_feedforward(p, prof, xd)
+    })
 }
 
 /// The truck's reference along `samples`: design state `[x_i, y_i, θ, ψ]` (the

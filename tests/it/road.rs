@@ -50,6 +50,18 @@ fn one_road(length: f64, geometry: &str, elevation: &str, superelevation: &str) 
     )
 }
 
+/// The track of `file`'s road 1, lane -1.
+fn lane_minus_one(file: &Path) -> Result<RoadTrack, agvlab::road::TrackError> {
+    RoadTrack::load(
+        file,
+        vec![Leg {
+            road: "1".to_owned(),
+            lane: -1,
+        }],
+        Vec::new(),
+    )
+}
+
 /// A car world on `roads/map.xodr`'s lane -1 at `speed` for `duration`.
 fn road_world(dir: &Path, speed: f64, duration: f64) -> PathBuf {
     let text = format!(
@@ -194,15 +206,7 @@ fn coasting_up_a_grade_decelerates_by_g_sin_grade() {
         let file = dir.join("roads/map.xodr");
         let elevation = format!(r#"<elevation s="0" a="0" b="{grade}" c="0" d="0"/>"#);
         std::fs::write(&file, one_road(600.0, geometry, &elevation, "")).expect("map");
-        let track = RoadTrack::load(
-            &file,
-            vec![Leg {
-                road: "1".to_owned(),
-                lane: -1,
-            }],
-            Vec::new(),
-        )
-        .expect("track");
+        let track = lane_minus_one(&file).expect("track");
         let world = PlantWorld {
             road: Some(Arc::new(track.surface_mesh(2.0))),
             ..PlantWorld::default()
@@ -286,15 +290,7 @@ fn the_reference_is_the_maps_geometry_within_a_millimetre() {
     let file = dir.join("roads/map.xodr");
     let text = one_road(total, &geometry, "", "");
     std::fs::write(&file, &text).expect("map");
-    let track = RoadTrack::load(
-        &file,
-        vec![Leg {
-            road: "1".to_owned(),
-            lane: -1,
-        }],
-        Vec::new(),
-    )
-    .expect("track");
+    let track = lane_minus_one(&file).expect("track");
     let _ = std::fs::remove_dir_all(&dir);
     // The independent reference line at s, and its heading.
     let reference = |s: f64| -> (f64, f64, f64) {
@@ -431,17 +427,7 @@ fn the_imu_and_the_antenna_read_the_roads_grade_and_bank() {
     let dir = scratch("imu");
     let file = dir.join("roads/map.xodr");
     std::fs::write(&file, one_road(600.0, geometry, elevation, sup)).expect("map");
-    let track = Arc::new(
-        RoadTrack::load(
-            &file,
-            vec![Leg {
-                road: "1".to_owned(),
-                lane: -1,
-            }],
-            Vec::new(),
-        )
-        .expect("track"),
-    );
+    let track = Arc::new(lane_minus_one(&file).expect("track"));
     let _ = std::fs::remove_dir_all(&dir);
     let world = PlantWorld {
         road: Some(Arc::new(track.surface_mesh(2.0))),

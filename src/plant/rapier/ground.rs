@@ -102,13 +102,6 @@ pub struct Hit {
     pub road_friction: Option<f64>,
 }
 
-/// The road surface a ground carries: the mesh and where the base plane goes.
-#[derive(Debug, Clone, Copy)]
-pub struct RoadSurface<'a> {
-    /// The surface triangles.
-    pub mesh: &'a crate::road::SurfaceMesh,
-}
-
 /// The base plane lies this far below the lowest road point (when that is below 0), m.
 const PLANE_BELOW_ROAD_M: f64 = 1.0;
 
@@ -129,13 +122,12 @@ impl Ground {
     pub fn build(
         spec: &GroundSpec,
         seed: u64,
-        road: Option<RoadSurface<'_>>,
+        road: Option<&crate::road::SurfaceMesh>,
         colliders: &mut ColliderSet,
     ) -> Self {
         let lowest = road
-            .map(|r| {
-                r.mesh
-                    .vertices
+            .map(|mesh| {
+                mesh.vertices
                     .iter()
                     .map(|v| v[2])
                     .fold(f64::INFINITY, f64::min)
@@ -153,20 +145,18 @@ impl Ground {
             ),
         ];
         let mut road_collider = None;
-        if let Some(surface) = road
-            && !surface.mesh.triangles.is_empty()
+        if let Some(mesh) = road
+            && !mesh.triangles.is_empty()
         {
-            let vertices: Vec<Vector> = surface
-                .mesh
+            let vertices: Vec<Vector> = mesh
                 .vertices
                 .iter()
                 .map(|v| Vector::new(r(v[0]), r(v[1]), r(v[2])))
                 .collect();
-            if let Ok(builder) = ColliderBuilder::trimesh(vertices, surface.mesh.triangles.clone())
-            {
+            if let Ok(builder) = ColliderBuilder::trimesh(vertices, mesh.triangles.clone()) {
                 let h = colliders.insert(builder);
                 handles.push(h);
-                road_collider = Some((h, surface.mesh.friction.clone()));
+                road_collider = Some((h, mesh.friction.clone()));
             }
         }
         if let Some(rough) = Roughness::new(spec, seed) {

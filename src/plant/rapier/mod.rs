@@ -167,10 +167,7 @@ impl RapierPlant {
         let ground = Ground::build(
             &world.ground,
             world.seed,
-            world
-                .road
-                .as_deref()
-                .map(|mesh| ground::RoadSurface { mesh }),
+            world.road.as_deref(),
             &mut colliders,
         );
         let suspension = spec.suspension.clone();
