@@ -28,8 +28,9 @@
 //! | [`sensors`] | the world's sensors: rates, noise, bias, seeded streams |
 //! | [`actuators`] | rate and box limits, held over the control period |
 //! | [`reference`](mod@reference) | reference paths and feed-forwards; the flat-output references of the velocity loop |
-//! | [`road`] | real roads: OpenDRIVE's plan-view geometry (the reader and road worlds are being built on it) |
+//! | [`road`] | real roads: the OpenDRIVE reader, plan-view geometry, lanes, routes and speed profiles of road worlds |
 //! | [`exec`] | the JSON-lines wire of controllers and estimators in other processes |
+//! | [`fmu`] | the truth plant as an FMI 2.0 co-simulation unit: its variables, instance state machine, model description and `.fmu` archive (the C functions are the `agvlab-fmu` crate) |
 //! | [`spec`] | vehicle, world and sweep files: strict parsing, documented ranges, located errors |
 //! | [`sweep`] | sweeps: grids and Monte-Carlo over stress parameters, in parallel, resumable |
 //! | [`telemetry`] | the rerun recorder and layout, static SVG figures |
@@ -48,6 +49,7 @@ pub mod cli;
 pub mod control;
 pub mod estimate;
 pub mod exec;
+pub mod fmu;
 pub mod math;
 pub mod model;
 pub mod plant;

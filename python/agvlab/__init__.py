@@ -151,6 +151,13 @@ class Scenario:
     input_names = property(lambda self: list(self._native.input_names))
     velocity_setpoints = property(lambda self: self._native.velocity_setpoints)
 
+    def reference(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The reference at the control instants, as the loop samples it: ``(t_s, x_d,
+        u_d)`` with ``x_d`` of shape (steps + 1, len(state_names)) (``series.csv``'s
+        ``ref_*`` columns) and ``u_d`` the feed-forward, (steps + 1, len(input_names)).
+        For a master stepping the FMU of this world (``agvlab fmu``)."""
+        return self._native.reference()
+
     def resolved_toml(self) -> str:
         """The scenario as ``scenario.resolved.toml`` records it."""
         return self._native.resolved_toml()

@@ -7,6 +7,8 @@ use crate::errors::scenario_error;
 use agvlab::model::DynamicModel;
 use agvlab::sim::scenario::{ControllerChoice, Overrides, PlantChoice, Scenario, Setup};
 use agvlab::spec::overrides::Override;
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
@@ -52,6 +54,13 @@ impl PyScenario {
         Ok(s)
     }
 }
+
+/// `(t_s, x_d, u_d)` of [`PyScenario::reference`].
+type ReferenceArrays<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+);
 
 #[pymethods]
 impl PyScenario {
@@ -136,6 +145,34 @@ impl PyScenario {
             loaded,
             ..self.clone()
         })
+    }
+
+    /// The reference at the control instants, as the loop samples it: `(t_s, x_d,
+    /// u_d)`, `x_d` (steps + 1) × nx (the `ref_*` columns of `series.csv`) and `u_d`
+    /// the feed-forward, (steps + 1) × nu (design coordinates of the path loop).
+    fn reference<'py>(&self, py: Python<'py>) -> PyResult<ReferenceArrays<'py>> {
+        let setup = Setup::new(&self.loaded);
+        let r = &setup.reference;
+        let n = self.loaded.world.control_steps() + 1;
+        let (nx, nu) = (setup.design.nx(), setup.design.nu());
+        #[allow(clippy::cast_precision_loss)]
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * r.dt_s).collect();
+        let mut x = Vec::with_capacity(n * nx);
+        let mut u = Vec::with_capacity(n * nu);
+        for k in 0..n {
+            let (xd, ud) = r.at(k);
+            x.extend(xd.iter());
+            u.extend(ud.iter());
+        }
+        let shape = |rows: usize, cols: usize, v: Vec<f64>| {
+            Array2::from_shape_vec((rows, cols), v)
+                .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+        };
+        Ok((
+            PyArray1::from_vec(py, t),
+            shape(n, nx, x)?.into_pyarray(py),
+            shape(n, nu, u)?.into_pyarray(py),
+        ))
     }
 
     /// The scenario as `scenario.resolved.toml` writes it.

@@ -175,6 +175,15 @@ pub enum Command {
     TireCurves(TireCurvesArgs),
     /// List the shipped vehicles and worlds.
     List(ListArgs),
+    /// Write the truth plant of a vehicle (optionally in a world: its terrain, road,
+    /// friction, actuator dynamics, disturbances, initial state) as an FMI 2.0
+    /// co-simulation FMU for Simulink, OpenModelica, FMPy and other masters. Inputs are
+    /// the applied inputs (series.csv's u_* names), outputs the truth (truth_* names),
+    /// tire forces and servo angles.
+    ///
+    /// Exit codes: 0 written, 2 bad input or the FMU library not built, 1 the file
+    /// could not be written.
+    Fmu(FmuArgs),
     /// Feasibility limit ρ* of the H∞ Riccati equation (smallest attenuation level with
     /// a stabilizing solution), by bisection, for each vehicle's design model
     /// linearized in straight driving at the given speeds.
@@ -322,6 +331,9 @@ pub enum CliError {
         /// How many.
         panics: usize,
     },
+    /// An FMU could not be written (exit code 1 for the file, 2 for the rest).
+    #[error(transparent)]
+    Fmu(#[from] crate::fmu::package::PackError),
     /// Bad user input (exit code 2).
     #[error("invalid {what}: {value} ({why})")]
     Input {
@@ -351,6 +363,10 @@ impl CliError {
             | Self::Validation { .. }
             | Self::Telemetry(_) => 1,
             Self::Incomplete { .. } => 3,
+            Self::Fmu(e) => match e {
+                crate::fmu::package::PackError::Io { .. } => 1,
+                _ => 2,
+            },
             Self::Internal { .. } | Self::SweepPanics { .. } => 4,
             Self::Sweep(e) => match e.as_ref() {
                 crate::sweep::SweepError::Output(_) => 1,
@@ -389,6 +405,7 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
         Command::Reproduce(a) => reproduce(a.table, a.plant, &a.worlds, &a.out, &a.rerun, a.plots),
         Command::Linearize(a) => linearize(&a.vehicle, &a.state, &a.input, a.rho, a.r, a.model),
         Command::List(a) => list(&a.vehicles, &a.worlds),
+        Command::Fmu(a) => fmu::command(a),
         Command::ValidatePlant(a) => validate_plant(&a.vehicle),
         Command::TireCurves(a) => tire_curves(&a.vehicle, &a.out),
         Command::Rollover(a) => rollover(&a.vehicle, a.speed, &a.out),
@@ -410,6 +427,7 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
 mod compare;
 mod convergence;
 mod feasibility;
+mod fmu;
 mod linearize;
 mod list;
 mod margins;
@@ -426,6 +444,7 @@ pub use convergence::ConvergenceArgs;
 use convergence::convergence;
 use feasibility::feasibility;
 pub use feasibility::{FeasibilityArgs, VehicleChoice, WeightChoice};
+pub use fmu::{FmiVersion, FmuArgs};
 use linearize::linearize;
 pub use linearize::{FormChoice, LinearizeArgs};
 pub use list::ListArgs;

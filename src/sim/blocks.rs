@@ -234,21 +234,29 @@ pub(crate) fn build_plant(
         }
         PlantChoice::Rapier => Box::new(RapierPlant::with_world(
             &scenario.vehicle,
-            &PlantWorld {
-                ground: w.ground.clone(),
-                actuators: w.actuators.clone(),
-                seed: scenario.run.seed,
-                disturbances: w.disturbances.clone(),
-                events: w.events.clone(),
-                road: scenario
-                    .road
-                    .as_ref()
-                    .zip(w.road.as_ref())
-                    .map(|(t, spec)| std::sync::Arc::new(t.surface_mesh(spec.shoulder_m))),
-            },
+            &plant_world(scenario),
             x0_truth,
             v0,
             h,
         )),
+    }
+}
+
+/// What the scenario's world adds to the Rapier plant: the ground, the actuators'
+/// dynamics, the seed, the disturbances and events, a road world's surface.
+#[must_use]
+pub fn plant_world(scenario: &Scenario) -> PlantWorld {
+    let w = &scenario.world;
+    PlantWorld {
+        ground: w.ground.clone(),
+        actuators: w.actuators.clone(),
+        seed: scenario.run.seed,
+        disturbances: w.disturbances.clone(),
+        events: w.events.clone(),
+        road: scenario
+            .road
+            .as_ref()
+            .zip(w.road.as_ref())
+            .map(|(t, spec)| std::sync::Arc::new(t.surface_mesh(spec.shoulder_m))),
     }
 }

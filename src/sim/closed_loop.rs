@@ -96,11 +96,10 @@ impl Loop {
         let w = &scenario.world;
         let dt = 1.0 / w.rates.control_hz;
         let sub = w.substeps();
-        let h = dt / f64::from(u32::try_from(sub).unwrap_or(u32::MAX));
+        let h = w.physics_step_s();
         let steps = w.control_steps();
         let u0 = setup.reference.at(0).1.clone();
-        // The truck's kinematic state has no speed: it starts rolling at v_d(0).
-        let v0 = u0.get(0).copied().unwrap_or(0.0);
+        let v0 = setup.initial_speed();
         let plant =
             plant.unwrap_or_else(|| build_plant(scenario, &setup.x0_truth, setup.truth, v0, h));
         // The actuator-aware design steers by rates: the plant behind their integrators.

@@ -499,7 +499,8 @@ impl Scenario {
 
 /// The map of a road world: `[road] opendrive` relative to the directory that holds
 /// the world's `worlds/` (else to the working directory), or absolute.
-fn road_file(world_path: &Path, name: &str) -> PathBuf {
+#[must_use]
+pub fn road_file(world_path: &Path, name: &str) -> PathBuf {
     let given = Path::new(name);
     if given.is_absolute() {
         return given.to_path_buf();
@@ -897,6 +898,14 @@ impl Setup {
             reference,
             flat_reference: Some(refs),
         })
+    }
+
+    /// The speed the Rapier plant starts rolling at besides the truth state: the truck's
+    /// kinematic state has none, so it starts at `v_d(0)` (the first input of its
+    /// reference; unused for the car and the 4WS vehicle, whose state holds it).
+    #[must_use]
+    pub fn initial_speed(&self) -> f64 {
+        self.reference.at(0).1.get(0).copied().unwrap_or(0.0)
     }
 
     /// The initial truth in design coordinates.

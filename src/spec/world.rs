@@ -1294,6 +1294,14 @@ impl WorldSpec {
         n
     }
 
+    /// The physics step, s: the control period over [`Self::substeps`] (so a control
+    /// period is a whole number of physics steps).
+    #[must_use]
+    pub fn physics_step_s(&self) -> f64 {
+        let dt = 1.0 / self.rates.control_hz;
+        dt / f64::from(u32::try_from(self.substeps()).unwrap_or(u32::MAX))
+    }
+
     /// Physics steps per control step.
     #[must_use]
     pub fn substeps(&self) -> usize {

@@ -23,6 +23,7 @@ mod docs;
 mod exec_controller;
 mod flatness;
 mod flatness_rapier;
+mod fmu;
 mod fuzz_files;
 mod highway;
 mod hinf_controller;

@@ -128,6 +128,49 @@ pub struct RapierPlant {
     rates_before: [[f64; 3]; 2],
 }
 
+/// A copy of the plant's whole state: bodies, joints, contacts, the tires' and
+/// servos' states, pending events, the clock. The pipeline holds only per-step
+/// workspace (rapier's own note), so the copy takes a fresh one; a copy stepped with
+/// the same inputs gives the same bits as the original (`tests/it/fmu.rs` checks it):
+/// what the FMU's `fmi2GetFMUstate`/`fmi2SetFMUstate` rest on.
+impl Clone for RapierPlant {
+    fn clone(&self) -> Self {
+        Self {
+            gravity: self.gravity,
+            params: self.params,
+            pipeline: PhysicsPipeline::new(),
+            islands: self.islands.clone(),
+            broad_phase: self.broad_phase.clone(),
+            narrow_phase: self.narrow_phase.clone(),
+            bodies: self.bodies.clone(),
+            colliders: self.colliders.clone(),
+            impulse_joints: self.impulse_joints.clone(),
+            multibody_joints: self.multibody_joints.clone(),
+            soft_bodies: self.soft_bodies.clone(),
+            ccd: self.ccd.clone(),
+            ground: self.ground.clone(),
+            units: self.units.clone(),
+            corners: self.corners.clone(),
+            readout: self.readout,
+            kind: self.kind,
+            actuators: self.actuators.clone(),
+            hitch_local: self.hitch_local,
+            disturbances: self.disturbances.clone(),
+            seed: self.seed,
+            t_s: self.t_s,
+            last_disturbance: self.last_disturbance,
+            pending_events: self.pending_events.clone(),
+            stiffness_scale: self.stiffness_scale,
+            drag_kg_per_m: self.drag_kg_per_m,
+            truth: self.truth.clone(),
+            prev_truth: self.prev_truth.clone(),
+            last_dt: self.last_dt,
+            rates_now: self.rates_now,
+            rates_before: self.rates_before,
+        }
+    }
+}
+
 impl std::fmt::Debug for RapierPlant {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("RapierPlant")

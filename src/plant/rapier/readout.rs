@@ -113,6 +113,31 @@ impl RapierPlant {
         self.corners.iter().map(|c| c.last_tire).collect()
     }
 
+    /// Each corner's short name, in corner order: an axle's left then right wheel,
+    /// `fl`, `fr`, `rl`, `rr` on the first unit (a further axle `r3l`, …), `tl`, `tr`
+    /// on the trailer.
+    #[must_use]
+    pub fn corner_names(&self) -> Vec<String> {
+        let mut seen = vec![0_usize; self.units.len().max(1)];
+        self.corners
+            .iter()
+            .map(|c| {
+                let k = seen.get(c.unit).copied().unwrap_or(0);
+                if let Some(n) = seen.get_mut(c.unit) {
+                    *n += 1;
+                }
+                let axle = match (c.unit, k / 2) {
+                    (0, 0) => "f".to_owned(),
+                    (0, 1) => "r".to_owned(),
+                    (0, a) => format!("r{}", a + 1),
+                    (_, 0) => "t".to_owned(),
+                    (_, a) => format!("t{}", a + 1),
+                };
+                format!("{axle}{}", if c.left { "l" } else { "r" })
+            })
+            .collect()
+    }
+
     /// Whether each wheel of the (first) unit on one side is off the ground: `[left,
     /// right]` (two-wheel lift, the onset of tip-up).
     #[must_use]
