@@ -1,7 +1,8 @@
 //! Benchmarks: Riccati solves (cold and warm-started) for the three vehicles' design
 //! models, one full H∞ controller step, one H∞ KF step, one Rapier physics step (car,
-//! 4WS), Rapier's own step for the same multibodies without agvlab, a whole 20 s car closed loop on the Rapier plant, and a small sweep on one and
-//! two workers (the parallel speed-up).
+//! 4WS), Rapier's own step for the same multibodies without agvlab, a whole 20 s car
+//! closed loop on the Rapier plant, the FMU's `doStep` against the plant it wraps, and
+//! a small sweep on one and two workers (the parallel speed-up).
 //!
 //! Warm starts use the `P` of the previous control step (10 ms earlier on a smooth
 //! trajectory), which is what the controller does at every step.
@@ -485,6 +486,79 @@ fn rapier_floor(c: &mut Criterion) {
     }
 }
 
+/// The FMU's unit (`agvlab::fmu::Instance`, what `fmi2DoStep` calls): the 20 s lane
+/// change stepped through it in 10 ms communication steps with a run's applied inputs,
+/// against the same physics steps on the plant directly; `closed_loop` has the run
+/// itself (with its controller and filter).
+fn fmu_unit(c: &mut Criterion) {
+    use agvlab::fmu::{Definition, Instance};
+    use std::sync::Arc;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scenario = Scenario::load(
+        &root.join("worlds/car_path_3.toml"),
+        None,
+        ControllerChoice::Hinf,
+        EstimatorChoice::HinfKf,
+        PlantChoice::Rapier,
+        None,
+    )
+    .expect("scenario");
+    let def = Arc::new(Definition::new(&scenario.vehicle, Some(&scenario), "bench").expect("def"));
+    let vr = |n: &str| def.value_reference(n).expect("variable");
+    let (steer, torque) = (vr("u_steer_rad"), vr("u_torque_nm"));
+    let start = || {
+        let mut i = Instance::new(Arc::clone(&def));
+        i.enter_initialization();
+        i.exit_initialization();
+        i.set_real(steer, 0.02);
+        i.set_real(torque, 100.0);
+        i
+    };
+    // The lane change's 20 s through the unit, its inputs those of a run, and the same
+    // physics steps on the plant directly (one run's state sequence for both: a single
+    // step's cost moves with the state, e.g. the speed).
+    let run = sim::run(&scenario).expect("runs");
+    let cols = run.columns();
+    let (us, ut) = (
+        cols.column("u_steer_rad").expect("u"),
+        cols.column("u_torque_nm").expect("u"),
+    );
+    let mut group = c.benchmark_group("fmu");
+    group.sample_size(10);
+    group.bench_function(
+        "car 20 s through the unit (2000 doSteps of 10 ms, a run's inputs)",
+        |b| {
+            b.iter(|| {
+                let mut i = start();
+                for k in 0..cols.rows - 1 {
+                    i.set_real(steer, us[k]);
+                    i.set_real(torque, ut[k]);
+                    #[allow(clippy::cast_precision_loss)]
+                    i.do_step(k as f64 * 0.01, 0.01);
+                }
+                i
+            });
+        },
+    );
+    let fresh = start();
+    group.bench_function(
+        "car 20 s on the plant directly (20000 physics steps, the same inputs)",
+        |b| {
+            b.iter(|| {
+                let mut plant = fresh.plant().expect("built").clone();
+                for k in 0..cols.rows - 1 {
+                    let u = DVector::from_column_slice(&[ut[k], us[k]]);
+                    for _ in 0..10 {
+                        plant.step(black_box(&u), 0.001).expect("finite");
+                    }
+                }
+                plant
+            });
+        },
+    );
+    group.finish();
+}
+
 criterion_group!(
     benches,
     riccati,
@@ -492,6 +566,7 @@ criterion_group!(
     truth_plant,
     rapier_floor,
     exec_protocol,
+    fmu_unit,
     sweep_parallel
 );
 criterion_main!(benches);

@@ -172,3 +172,86 @@ pub fn model_description(def: &Definition, guid: &str) -> String {
     out.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
     out
 }
+
+/// The variables of the units of `defs` (`(label, definition)`, one per vehicle kind) as
+/// one Markdown table: a variable several units have with the same meaning and range
+/// is one row naming them; the tire rows stand for every corner (`<c>`: `fl`, `fr`,
+/// `rl`, `rr`, and `tl`, `tr` on the trailer). The docs' variables table is generated
+/// from it.
+#[must_use]
+pub fn variables_markdown(defs: &[(&str, &Definition)]) -> String {
+    struct Row<'a> {
+        name: String,
+        causality: &'static str,
+        unit: &'static str,
+        range: String,
+        description: String,
+        vehicles: Vec<&'a str>,
+    }
+    let mut rows: Vec<Row> = Vec::new();
+    for (label, def) in defs {
+        for v in def.variables() {
+            let (name, description) = match v.name.strip_prefix("tire_") {
+                Some(rest) => {
+                    let (corner, quantity) = rest.split_once('_').unwrap_or((rest, ""));
+                    (
+                        format!("tire_<c>_{quantity}"),
+                        v.description
+                            .replace(&format!(" of wheel {corner}"), " of each wheel"),
+                    )
+                }
+                None => (v.name.clone(), v.description.clone()),
+            };
+            let causality = match (v.causality, v.ty) {
+                (Causality::Parameter, Type::Integer) => "parameter (Integer)",
+                (Causality::Parameter, Type::Real) => "parameter",
+                (Causality::Input, _) => "input",
+                (Causality::Output, Type::Integer) => "output (Integer)",
+                (Causality::Output, Type::Real) => "output",
+            };
+            let range = v.range.map_or(String::new(), |(lo, hi)| {
+                format!("[{}, {}]", num(lo), num(hi))
+            });
+            // One row per name and meaning (the truck's ψ is its trailer's heading).
+            match rows
+                .iter_mut()
+                .find(|r| r.name == name && r.description == description && r.range == range)
+            {
+                Some(r) => {
+                    if !r.vehicles.contains(label) {
+                        r.vehicles.push(label);
+                    }
+                }
+                None => rows.push(Row {
+                    name,
+                    causality,
+                    unit: v.unit,
+                    range,
+                    description,
+                    vehicles: vec![label],
+                }),
+            }
+        }
+    }
+    let all = defs.len();
+    let mut out = String::from(
+        "| variable | causality | unit | range | vehicles | what |\n|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let vehicles = if r.vehicles.len() == all {
+            "all".to_owned()
+        } else {
+            r.vehicles.join(", ")
+        };
+        let _ = writeln!(
+            out,
+            "| `{}` | {} | {} | {} | {vehicles} | {} |",
+            r.name,
+            r.causality,
+            if r.unit.is_empty() { "1" } else { r.unit },
+            r.range,
+            r.description,
+        );
+    }
+    out
+}

@@ -252,6 +252,21 @@ fn describe_state(kind: VehicleKind, name: &str) -> String {
     }
 }
 
+/// What an input is, for the description.
+fn describe_input(name: &str) -> String {
+    match name {
+        "torque_nm" => "drive torque, in all, split over the driven wheels (negative brakes)",
+        "steer_rad" => "front road-wheel steer command (the steering servo tracks it)",
+        "traction_n" => "traction force of each axle",
+        "steer_front_rad" => "front road-wheel steer command (the steering servo tracks it)",
+        "steer_rear_rad" => "rear road-wheel steer command (the steering servo tracks it)",
+        "v_mps" => "speed command of the tractor (the plant's (v, omega) adapter turns it into drive torque)",
+        "omega_radps" => "yaw-rate command of the tractor (the adapter turns it into a steer angle)",
+        _ => name,
+    }
+    .to_owned()
+}
+
 /// A 128-bit FNV-1a fingerprint of `parts`, as a GUID.
 #[must_use]
 pub fn fingerprint_guid(parts: &[&[u8]]) -> String {
@@ -584,9 +599,7 @@ impl Definition {
             let start = if truck && i == 0 { d.speed_mps } else { 0.0 };
             v.push(Variable {
                 unit: unit_of(&full),
-                description: format!(
-                    "applied input {name} (held over the communication step; clamped to the range, with a warning)"
-                ),
+                description: format!("{}; held over the step", describe_input(name)),
                 name: full,
                 ty: Type::Real,
                 causality: Causality::Input,
@@ -686,8 +699,8 @@ impl Definition {
         }
         for c in &corners {
             for (q, what) in [
-                ("fx_n", "longitudinal tire force, wheel frame"),
-                ("fy_n", "lateral tire force, wheel frame"),
+                ("fx_n", "longitudinal tire force (wheel frame)"),
+                ("fy_n", "lateral tire force (wheel frame)"),
                 ("fz_n", "normal load"),
                 ("slip_angle_rad", "slip angle"),
                 ("slip_ratio", "slip ratio"),
@@ -695,7 +708,7 @@ impl Definition {
                 output(
                     &mut v,
                     format!("tire_{c}_{q}"),
-                    format!("{what}, {c} wheel"),
+                    format!("{what} of wheel {c}"),
                     Type::Real,
                 );
             }

@@ -45,6 +45,7 @@ fn key_tables_are_generated_from_the_registry() {
             "sweep parameters",
             agvlab::sweep::spec::parameters_markdown(),
         ),
+        ("fmu variables", fmu_variables()),
     ];
     let bless = std::env::var("AGVLAB_BLESS").is_ok_and(|v| v == "1");
     let mut stale = Vec::new();
@@ -86,6 +87,16 @@ fn key_tables_are_generated_from_the_registry() {
         bless || stale.is_empty(),
         "tables out of date: {stale:?} (AGVLAB_BLESS=1 cargo test --release --test it docs::)"
     );
+}
+
+/// The FMU's variables of the three shipped vehicles, without a world.
+fn fmu_variables() -> String {
+    use agvlab::fmu::Definition;
+    let def = |stem: &str| {
+        Definition::new(&crate::common::vehicle(stem), None, stem).expect("definition")
+    };
+    let (car, ws4, truck) = (def("car"), def("ws4"), def("truck_trailer"));
+    agvlab::fmu::description::variables_markdown(&[("car", &car), ("4WS", &ws4), ("truck", &truck)])
 }
 
 /// GitHub's and mdBook's anchor of a heading: lowercase, alphanumerics, `-` and `_`
