@@ -41,11 +41,13 @@ def cli_binary() -> str:
     pytest.skip("no agvlab binary (set AGVLAB_BIN or build with cargo)")
 
 
-def make_fmu(tmp: Path, vehicle: str, world: str | None = None) -> Path:
-    out = tmp / f"{vehicle}-{world or 'flat'}.fmu"
+def make_fmu(tmp: Path, vehicle: str, world: str | None = None, sensors: bool = False) -> Path:
+    out = tmp / f"{vehicle}-{world or 'flat'}{'-sensors' if sensors else ''}.fmu"
     cmd = [cli_binary(), "fmu", vehicle, "--out", str(out)]
     if world:
         cmd += ["--world", world]
+    if sensors:
+        cmd += ["--sensors"]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     if "shared library" in done.stderr and "not built" in done.stderr:
         pytest.skip("the FMU library is not built (cargo build --release -p agvlab-fmu)")
@@ -95,6 +97,29 @@ def test_fmpy_validates_the_fmu(tmp_path, vehicle, world):
     md = fmpy.read_model_description(str(fmu))
     assert md.coSimulation.canGetAndSetFMUstate
     assert md.coSimulation.modelIdentifier == "agvlab"
+
+
+def test_the_sensors_readings_as_outputs(tmp_path):
+    fmu = make_fmu(tmp_path, "car", "car_agv_lane_change_outage", sensors=True)
+    assert validate_fmu(str(fmu)) == []
+    r = fmpy.simulate_fmu(str(fmu), stop_time=12.0, output_interval=H,
+                          output=["sensor0_gnss_x_m", "sensor0_gnss_t_valid_s",
+                                  "sensor0_gnss_count", "truth_x_m"])
+    # RTK GNSS at 10 Hz, 100 ms late, out from 4 to 9 s (under a bridge): no fix before
+    # the first arrives, none during the outage, each valid 0.1 s before it arrived.
+    count = r["sensor0_gnss_count"]
+    assert count[0] == 0 and np.isnan(r["sensor0_gnss_x_m"][0])
+    t = r["time"]
+    during = (t > 4.25) & (t < 9.05)
+    assert np.ptp(count[during]) == 0, "no fixes in the outage"
+    fresh = np.flatnonzero(np.diff(count) > 0) + 1
+    lag = t[fresh] - r["sensor0_gnss_t_valid_s"][fresh]
+    assert len(fresh) >= 50 and np.all(lag > 0.09) and np.all(lag < 0.13)
+    # The fix is the antenna's (0.5 m behind the CoG, heading near 0 here) within the
+    # receiver's errors.
+    k = fresh[-1]
+    valid = int(round(r["sensor0_gnss_t_valid_s"][k] / H))
+    assert abs(r["sensor0_gnss_x_m"][k] - (r["truth_x_m"][valid] - 0.5)) < 0.1
 
 
 # --- FMPy: a run replayed ------------------------------------------------------------

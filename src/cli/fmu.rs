@@ -28,6 +28,10 @@ pub struct FmuArgs {
     /// (a file, or a name in worlds/). Without it: flat ground, at rest at the origin.
     #[arg(long)]
     pub world: Option<PathBuf>,
+    /// The world's sensors' readings as outputs too (GNSS, IMU, encoders… as the world
+    /// configures them: latency, outages, outliers, noise seeded by `seed`).
+    #[arg(long, requires = "world")]
+    pub sensors: bool,
     /// FMI version of the unit.
     #[arg(long, value_enum, default_value = "2")]
     pub fmi: FmiVersion,
@@ -80,6 +84,9 @@ pub(super) fn command(a: &FmuArgs) -> Result<String, CliError> {
         &vehicle_path.display().to_string(),
     )
     .map_err(|e| PackError::Definition(e.0))?;
+    if a.sensors {
+        def = def.with_sensors().map_err(|e| PackError::Definition(e.0))?;
+    }
     let out = match &a.out {
         Some(p) if p.extension().is_none() => p.with_extension("fmu"),
         Some(p) => p.clone(),

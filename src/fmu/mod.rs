@@ -4,7 +4,7 @@
 //!
 //! | file | what |
 //! |---|---|
-//! | [`unit`] | the unit in safe Rust: its definition (the vehicle and world files it was made of, its variables and their defaults) and an instance's state machine — parameters, inputs, `doStep` over whole physics steps, outputs, saved states, every message for the master's logger |
+//! | [`unit`](mod@unit) | the unit in safe Rust: its definition (the vehicle and world files it was made of, its variables and their defaults) and an instance's state machine — parameters, inputs, `doStep` over whole physics steps, outputs, saved states, every message for the master's logger |
 //! | [`description`] | `modelDescription.xml` of a definition |
 //! | [`package`] | the `.fmu` archive: the description, the shared library, the files under `resources/` |
 //!

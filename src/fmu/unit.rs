@@ -63,6 +63,9 @@ pub struct UnitHeader {
     /// Where the world came from (informational).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub world_file: Option<String>,
+    /// The world's sensors' readings are outputs too (`agvlab fmu --sensors`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub sensors: bool,
 }
 
 /// An FMI status, in the standard's order of severity.
@@ -106,8 +109,10 @@ pub enum Causality {
 enum Slot {
     Param(Param),
     Input(usize),
-    /// Index into the instance's Real (or Integer) outputs.
+    /// Index into the instance's Real outputs.
     Output(usize),
+    /// Index into the instance's Integer outputs.
+    IntOutput(usize),
 }
 
 /// The parameters.
@@ -176,6 +181,10 @@ pub struct Definition {
     experiment: Option<(f64, f64)>,
     /// A road world's map file (the unit file names it `roads/NAME.xodr`).
     map_source: Option<PathBuf>,
+    /// The world's scenario and setup, for its sensors (`--sensors`).
+    world_scenario: Option<Box<(Scenario, Setup)>>,
+    /// Integer outputs.
+    n_int_outputs: usize,
 }
 
 /// Why a definition could not be made.
@@ -382,6 +391,7 @@ impl Definition {
                 agvlab_version: env!("CARGO_PKG_VERSION").to_owned(),
                 vehicle_file: vehicle_file.to_owned(),
                 world_file: scenario.map(|s| s.world_file.clone()),
+                sensors: false,
             },
             vehicle: vehicle.clone(),
             world: world_spec,
@@ -396,14 +406,63 @@ impl Definition {
             n_real_outputs: 0,
             experiment,
             map_source,
+            world_scenario: scenario.map(|s| Box::new((s.clone(), Setup::new(s)))),
+            n_int_outputs: 0,
         };
-        def.variables = def.make_variables()?;
-        def.n_real_outputs = def
-            .variables
-            .iter()
-            .filter(|v| v.causality == Causality::Output && v.ty == Type::Real)
-            .count();
+        def.set_variables()?;
         Ok(def)
+    }
+
+    fn set_variables(&mut self) -> Result<(), DefinitionError> {
+        self.variables = self.make_variables()?;
+        let count = |ty: Type| {
+            self.variables
+                .iter()
+                .filter(|v| v.causality == Causality::Output && v.ty == ty)
+                .count()
+        };
+        self.n_real_outputs = count(Type::Real);
+        self.n_int_outputs = count(Type::Integer);
+        Ok(())
+    }
+
+    /// The same unit with the world's sensors' readings as outputs too: per sensor
+    /// `i` of kind `K`, each channel `sensor<i>_<K>_<channel>` (the latest reading to
+    /// arrive, NaN before the first), `sensor<i>_<K>_t_valid_s` (the instant it is
+    /// valid for) and `sensor<i>_<K>_count` (readings so far), sampled on the world's
+    /// control grid exactly as a run samples them (seeded by `seed`).
+    ///
+    /// # Errors
+    /// Without a world, or a world without sensors.
+    pub fn with_sensors(mut self) -> Result<Self, DefinitionError> {
+        match &self.world_scenario {
+            None => {
+                return Err(DefinitionError(
+                    "--sensors needs --world: the sensors are the world's".to_owned(),
+                ));
+            }
+            Some(b) if b.0.world.sensors.is_empty() => {
+                return Err(DefinitionError(format!(
+                    "{}: the world has no [[sensors]]",
+                    b.0.world_file
+                )));
+            }
+            Some(_) => {}
+        }
+        self.file.fmu.sensors = true;
+        self.set_variables()?;
+        Ok(self)
+    }
+
+    /// The world's sensors as a run of seed `seed` mounts them.
+    fn sensor_suite(&self, seed: i32) -> Option<crate::sensors::SensorSuite> {
+        let b = self
+            .world_scenario
+            .as_ref()
+            .filter(|_| self.file.fmu.sensors)?;
+        let mut s = b.0.clone();
+        s.run.seed = u64::try_from(seed).unwrap_or(0);
+        Some(crate::sim::sensor_suite(&s, &b.1, true))
     }
 
     /// The definition of a unit file read from an FMU's `resources/` folder (a road
@@ -434,6 +493,9 @@ impl Definition {
             None => None,
         };
         let mut def = Self::new(&vehicle, scenario.as_ref(), &file.fmu.vehicle_file)?;
+        if file.fmu.sensors {
+            def = def.with_sensors()?;
+        }
         def.file.fmu = file.fmu;
         Ok(def)
     }
@@ -608,14 +670,15 @@ impl Definition {
                 slot: Slot::Input(i),
             });
         }
-        let mut reals = 0;
+        let (mut reals, mut ints) = (0, 0);
         let mut output = |v: &mut Vec<Variable>, name: String, description: String, ty: Type| {
-            let slot = Slot::Output(if ty == Type::Real {
+            let slot = if ty == Type::Real {
                 reals += 1;
-                reals - 1
+                Slot::Output(reals - 1)
             } else {
-                0
-            });
+                ints += 1;
+                Slot::IntOutput(ints - 1)
+            };
             v.push(Variable {
                 unit: unit_of(&name),
                 name,
@@ -719,6 +782,37 @@ impl Definition {
             "wheels without ground contact load".into(),
             Type::Integer,
         );
+        if let (Some(suite), Some(b)) = (self.sensor_suite(d.seed), &self.world_scenario) {
+            use crate::estimate::MeasurementModel as _;
+            for (i, (sensor, spec)) in suite.sensors().iter().zip(&b.0.world.sensors).enumerate() {
+                let kind = spec.kind.as_str();
+                let at = format!("sensor{i}_{kind}");
+                for channel in sensor.model.output_names() {
+                    output(
+                        &mut v,
+                        format!("{at}_{channel}"),
+                        format!(
+                            "sensors[{i}] ({kind}): {channel} of the latest reading to arrive (NaN before the first)"
+                        ),
+                        Type::Real,
+                    );
+                }
+                output(
+                    &mut v,
+                    format!("{at}_t_valid_s"),
+                    format!(
+                        "sensors[{i}] ({kind}): the instant the latest reading is valid for (its latency before it arrived)"
+                    ),
+                    Type::Real,
+                );
+                output(
+                    &mut v,
+                    format!("{at}_count"),
+                    format!("sensors[{i}] ({kind}): readings arrived so far"),
+                    Type::Integer,
+                );
+            }
+        }
         Ok(v)
     }
 
@@ -850,7 +944,9 @@ pub struct Instance {
     /// The physics step of the built plant, s.
     h: f64,
     real_outputs: Vec<f64>,
-    wheels_lifted: i32,
+    int_outputs: Vec<i32>,
+    /// The world's sensors (`--sensors`), sampled on its control grid.
+    sensors: Option<SensorRun>,
     /// Clamping warnings so far per input (the first few are logged).
     clamped: Vec<u32>,
     /// Why the plant ended.
@@ -859,6 +955,17 @@ pub struct Instance {
     /// `AGVLAB_INJECT_PANIC_AT_S`: a step across this time panics (for the tests of
     /// the C boundary, as the loop's own).
     inject_panic_at: Option<f64>,
+}
+
+/// The world's sensors in an instance: the suite, each sensor's latest reading
+/// (values, instant of validity) and count, and the control grid they sample on.
+#[derive(Debug, Clone)]
+struct SensorRun {
+    suite: crate::sensors::SensorSuite,
+    latest: Vec<(Vec<f64>, f64)>,
+    count: Vec<i32>,
+    /// Physics steps per control period.
+    every: u64,
 }
 
 /// Clamping warnings logged per input; the rest are counted.
@@ -884,7 +991,8 @@ impl Instance {
             steps: 0,
             h: 1.0 / def.defaults.physics_hz,
             real_outputs: vec![f64::NAN; def.n_real_outputs],
-            wheels_lifted: 0,
+            int_outputs: vec![0; def.n_int_outputs],
+            sensors: None,
             ended: None,
             messages: Vec::new(),
             inject_panic_at: crate::sim::guard::injected_panic_time(),
@@ -977,6 +1085,23 @@ impl Instance {
             self.h = self.def.physics_step(self.params.physics_hz);
             self.plant = Some(self.def.build(&self.params));
             self.steps = 0;
+            self.sensors = self.def.sensor_suite(self.params.seed).map(|suite| {
+                let n = suite.sensors().len();
+                let period = self
+                    .def
+                    .world_scenario
+                    .as_ref()
+                    .map_or(0.01, |b| 1.0 / b.0.world.rates.control_hz);
+                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+                let every = (period / self.h).round().max(1.0) as u64;
+                SensorRun {
+                    suite,
+                    latest: vec![(Vec::new(), f64::NAN); n],
+                    count: vec![0; n],
+                    every,
+                }
+            });
+            self.sample_sensors();
             self.refresh_outputs();
         }
     }
@@ -1029,7 +1154,7 @@ impl Instance {
                 }
                 Status::Ok
             }
-            Slot::Output(_) => self.fail(
+            Slot::Output(_) | Slot::IntOutput(_) => self.fail(
                 Status::Error,
                 format!("{} is an output: it cannot be set", v.name),
             ),
@@ -1127,6 +1252,8 @@ impl Instance {
                 self.ensure_plant();
                 self.real_outputs[i]
             }
+            // An Integer output's slot is never a Real's (the type is checked above).
+            Slot::IntOutput(_) => f64::NAN,
         })
     }
 
@@ -1137,8 +1264,8 @@ impl Instance {
     pub fn get_integer(&mut self, vr: u32) -> Result<i32, Status> {
         let v = self.variable(vr, Type::Integer)?;
         match v.slot {
-            Slot::Param(_) => Ok(self.params.seed),
-            _ => {
+            Slot::Param(_) | Slot::Input(_) | Slot::Output(_) => Ok(self.params.seed),
+            Slot::IntOutput(i) => {
                 if self.phase == Phase::Instantiated {
                     return Err(self.fail(
                         Status::Error,
@@ -1149,7 +1276,7 @@ impl Instance {
                     ));
                 }
                 self.ensure_plant();
-                Ok(self.wheels_lifted)
+                Ok(self.int_outputs[i])
             }
         }
     }
@@ -1216,15 +1343,27 @@ impl Instance {
         let u = DVector::from_column_slice(&self.inputs);
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let n = n as u64;
-        let Some(plant) = self.plant.as_mut() else {
+        if self.plant.is_none() {
             return self.fail(
                 Status::Error,
                 "fmi2DoStep: no plant (initialization did not complete)".into(),
             );
-        };
+        }
         for _ in 0..n {
+            let Some(plant) = self.plant.as_mut() else {
+                break;
+            };
             match plant.step(&u, h) {
-                Ok(()) => self.steps += 1,
+                Ok(()) => {
+                    self.steps += 1;
+                    if self
+                        .sensors
+                        .as_ref()
+                        .is_some_and(|s| self.steps.is_multiple_of(s.every))
+                    {
+                        self.sample_sensors();
+                    }
+                }
                 Err(fault) => {
                     if fault == PlantFault::Rollover {
                         self.steps += 1;
@@ -1248,6 +1387,32 @@ impl Instance {
         }
         self.refresh_outputs();
         Status::Ok
+    }
+
+    /// The sensors due at the current physics step, a control instant `k`: they read
+    /// the plant with the input held over the last period, as the loop's do.
+    fn sample_sensors(&mut self) {
+        let u = DVector::from_column_slice(&self.inputs);
+        let start = self.start_time;
+        let (Some(run), Some(plant)) = (self.sensors.as_mut(), self.plant.as_ref()) else {
+            return;
+        };
+        let k = usize::try_from(self.steps / run.every).unwrap_or(usize::MAX);
+        let motion = run.suite.needs_motion().then(|| plant.motion()).flatten();
+        let steer = plant.steer_servos().map(|(a, _)| (a[0], a[1]));
+        let readings = run.suite.sample_body(
+            k,
+            &crate::sensors::Body {
+                truth: plant.truth(),
+                motion: motion.as_ref(),
+                input: &u,
+                steer,
+            },
+        );
+        for r in readings {
+            run.latest[r.sensor] = (r.y.iter().copied().collect(), start + r.t_valid_s);
+            run.count[r.sensor] += 1;
+        }
     }
 
     fn refresh_outputs(&mut self) {
@@ -1282,7 +1447,20 @@ impl Instance {
         }
         #[allow(clippy::cast_possible_truncation)]
         let lifted = diag[2] as i32;
-        self.wheels_lifted = lifted;
+        let mut ints = vec![lifted];
+        if let Some(run) = &self.sensors {
+            use crate::estimate::MeasurementModel as _;
+            for (i, sensor) in run.suite.sensors().iter().enumerate() {
+                let (y, t_valid) = &run.latest[i];
+                let channels = sensor.model.output_names().len();
+                out.extend((0..channels).map(|j| y.get(j).copied().unwrap_or(f64::NAN)));
+                out.push(*t_valid);
+                ints.push(run.count[i]);
+            }
+        }
+        debug_assert_eq!(ints.len(), self.int_outputs.len());
+        ints.resize(self.int_outputs.len(), 0);
+        self.int_outputs = ints;
         debug_assert_eq!(out.len(), self.real_outputs.len());
         out.resize(self.real_outputs.len(), f64::NAN);
         self.real_outputs = out;

@@ -55,6 +55,7 @@ pub mod velocity;
 
 pub use blocks::Blocks;
 pub use judge::NEES_LIMIT;
+pub use measurements::sensor_suite;
 pub use observer::{Arrived, NoObserver, Observer};
 pub use outcome::Outcome;
 pub use result::{Columns, Row, RunResult, Summary};

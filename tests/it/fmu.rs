@@ -343,3 +343,136 @@ fn a_unit_without_a_world_starts_at_rest_on_flat_ground() {
     let fz = i.get_real(vr(&def, "tire_tl_fz_n")).expect("fz");
     assert!(fz > 1000.0, "{fz}");
 }
+
+/// Every reading a run's estimator was handed, per control step: `(sensor, y,
+/// t_valid)`.
+#[derive(Default)]
+struct Readings(Vec<Vec<(usize, Vec<f64>, f64)>>);
+
+impl agvlab::sim::Observer for Readings {
+    fn readings(&mut self, arrived: &agvlab::sim::Arrived<'_>) {
+        self.0.push(
+            arrived
+                .readings
+                .iter()
+                .map(|r| (r.sensor, r.y.iter().copied().collect(), r.t_valid_s))
+                .collect(),
+        );
+    }
+    fn step(&mut self, _t_s: f64, _plant: &dyn agvlab::plant::Plant) {}
+}
+
+#[test]
+fn with_sensors_the_unit_reads_as_the_run_does() {
+    // RTK GNSS with latency and a wandering bias, an IMU, wheel encoders; outages and
+    // multipath; the truck's GNSS on its tractor and its hitch-angle sensor.
+    sensors_as_in_the_run("car_agv_lane_change");
+    sensors_as_in_the_run("ws4_agv_lane_change_multipath");
+    sensors_as_in_the_run("truck_agv_turn_outage");
+    // Without a world, or a world without sensors: refused with the reason.
+    let bare = Definition::new(&common::vehicle("car"), None, "car").expect("def");
+    assert!(
+        bare.with_sensors()
+            .expect_err("no world")
+            .0
+            .contains("--world")
+    );
+}
+
+fn sensors_as_in_the_run(world: &str) {
+    let s = scenario(world, None, 8.0);
+    let mut seen = Readings::default();
+    let run = agvlab::sim::run_observed(&s, &mut seen).expect("runs");
+    let cols = run.columns();
+    let def = Arc::new(
+        Definition::new(&s.vehicle, Some(&s), "test")
+            .and_then(Definition::with_sensors)
+            .expect("definition"),
+    );
+    let names: Vec<String> = def.variables().iter().map(|v| v.name.clone()).collect();
+    for n in ["sensor0_gnss_t_valid_s", "sensor0_gnss_count"] {
+        assert!(names.iter().any(|m| m == n), "{n} in {names:?}");
+    }
+    let kinds: Vec<&str> = s.world.sensors.iter().map(|x| x.kind.as_str()).collect();
+    let channels: Vec<Vec<u32>> = (0..kinds.len())
+        .map(|i| {
+            def.variables()
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| {
+                    v.name.starts_with(&format!("sensor{i}_{}_", kinds[i]))
+                        && !v.name.ends_with("_t_valid_s")
+                        && !v.name.ends_with("_count")
+                })
+                .map(|(j, _)| u32::try_from(j).expect("vr"))
+                .collect()
+        })
+        .collect();
+    let inputs: Vec<(u32, Vec<f64>)> = def
+        .variables()
+        .iter()
+        .filter(|v| v.causality == Causality::Input)
+        .map(|v| (vr(&def, &v.name), cols.column(&v.name).expect("u")))
+        .collect();
+    let mut fmu = Instance::new(Arc::clone(&def));
+    fmu.enter_initialization();
+    // The loop's first reading sees the actuators' initial input, the reference's u_d(0).
+    let setup = agvlab::sim::scenario::Setup::new(&s);
+    let u0 = setup.reference.at(0).1.clone();
+    for (j, (r, _)) in inputs.iter().enumerate() {
+        fmu.set_real(*r, u0[j]);
+    }
+    fmu.exit_initialization();
+    let mut latest: Vec<Option<(Vec<f64>, f64)>> = vec![None; kinds.len()];
+    let mut count = vec![0; kinds.len()];
+    let mut compared = 0;
+    for k in 0..cols.rows {
+        for (sensor, y, t) in &seen.0[k] {
+            latest[*sensor] = Some((y.clone(), *t));
+            count[*sensor] += 1;
+        }
+        for (i, kind) in kinds.iter().enumerate() {
+            let n = fmu
+                .get_integer(vr(&def, &format!("sensor{i}_{kind}_count")))
+                .expect("count");
+            assert_eq!(
+                n, count[i],
+                "{world}: sensor {i} ({kind}) count at step {k}"
+            );
+            if let Some((y, t)) = &latest[i] {
+                let got: Vec<f64> = channels[i]
+                    .iter()
+                    .map(|&c| fmu.get_real(c).expect("channel"))
+                    .collect();
+                assert!(
+                    got.iter().zip(y).all(|(a, b)| a.to_bits() == b.to_bits()),
+                    "{world}: sensor {i} ({kind}) at step {k}: {got:?} vs {y:?}"
+                );
+                let tv = fmu
+                    .get_real(vr(&def, &format!("sensor{i}_{kind}_t_valid_s")))
+                    .expect("t");
+                assert_eq!(tv.to_bits(), t.to_bits(), "sensor {i} t_valid at step {k}");
+                compared += 1;
+            }
+        }
+        if k + 1 == cols.rows {
+            break;
+        }
+        for (r, u) in &inputs {
+            fmu.set_real(*r, u[k]);
+        }
+        #[allow(clippy::cast_precision_loss)]
+        let t = k as f64 * 0.01;
+        assert_eq!(fmu.do_step(t, 0.01), Status::Ok);
+    }
+    assert!(count.iter().all(|&n| n > 10), "{count:?}");
+    assert!(compared > 1000, "{compared}");
+    // Without a world, or a world without sensors: refused with the reason.
+    let bare = Definition::new(&common::vehicle("car"), None, "car").expect("def");
+    assert!(
+        bare.with_sensors()
+            .expect_err("no world")
+            .0
+            .contains("--world")
+    );
+}
