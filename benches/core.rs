@@ -241,11 +241,13 @@ fn exec_protocol(c: &mut Criterion) {
     use agvlab::control::exec::{ExecController, Hello, Named, PROTOCOL};
     use agvlab::control::{ControlContext, Controller};
     // Two minimal children: Python answering the feed-forward (a user's starting
-    // point), and a C line filter answering every line with one fixed object that is
-    // both a ready and a command (the transport's own cost; compiled here with `cc`).
+    // point; it leaves at the run's closing message), and a C line filter answering
+    // every line with one fixed object that is both a ready and a command (the
+    // transport's own cost; compiled here with `cc`).
     let python = "python3 -u -c 'import sys, json\n\
                   sys.stdin.readline(); print(json.dumps({\"type\": \"ready\"}), flush=True)\n\
                   for line in sys.stdin:\n    m = json.loads(line)\n    \
+                  if \"u_d\" not in m: break\n    \
                   print(json.dumps({\"u\": m[\"u_d\"]}), flush=True)'";
     let dir = std::env::temp_dir().join(format!("agvlab-bench-exec-{}", std::process::id()));
     let _ = std::fs::create_dir_all(&dir);

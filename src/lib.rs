@@ -29,6 +29,7 @@
 //! | [`actuators`] | rate and box limits, held over the control period |
 //! | [`reference`](mod@reference) | reference paths and feed-forwards; the flat-output references of the velocity loop |
 //! | [`road`] | real roads: the OpenDRIVE reader, plan-view geometry, lanes, routes and speed profiles of road worlds |
+//! | [`ros2`] | agvlab as a ROS 2 node: the messages, the node (pure-Rust DDS), the graph in the controller's place and the sensors' readings on their topics |
 //! | [`exec`] | the JSON-lines wire of controllers and estimators in other processes |
 //! | [`fmu`] | the truth plant as an FMI 2.0 co-simulation unit: its variables, instance state machine, model description and `.fmu` archive (the C functions are the `agvlab-fmu` crate) |
 //! | [`spec`] | vehicle, world and sweep files: strict parsing, documented ranges, located errors |
@@ -56,6 +57,7 @@ pub mod plant;
 pub mod presets;
 pub mod reference;
 pub mod road;
+pub mod ros2;
 pub mod sensors;
 pub mod sim;
 pub mod spec;

@@ -184,6 +184,15 @@ pub enum Command {
     /// Exit codes: 0 written, 2 bad input or the FMU library not built, 1 the file
     /// could not be written.
     Fmu(FmuArgs),
+    /// Run a world's truth plant, sensors, reference and metrics as a ROS 2 node (no
+    /// ROS 2 installation needed): /clock, /tf, /odom, the sensors' topics,
+    /// /reference/path and /reference/odom out; /ackermann_cmd or /actuator_cmd in,
+    /// lockstep (deterministic, the default) or real time. Writes the run directory of
+    /// `agvlab run`.
+    ///
+    /// Exit codes: as `run` (3 when the controller's node stops answering:
+    /// controller_failed), 2 also when DDS cannot start.
+    Ros2(Ros2Args),
     /// Feasibility limit ρ* of the H∞ Riccati equation (smallest attenuation level with
     /// a stabilizing solution), by bisection, for each vehicle's design model
     /// linearized in straight driving at the given speeds.
@@ -334,6 +343,9 @@ pub enum CliError {
     /// An FMU could not be written (exit code 1 for the file, 2 for the rest).
     #[error(transparent)]
     Fmu(#[from] crate::fmu::package::PackError),
+    /// The ROS 2 graph could not be joined (exit code 2).
+    #[error("{0}")]
+    Ros2(String),
     /// Bad user input (exit code 2).
     #[error("invalid {what}: {value} ({why})")]
     Input {
@@ -357,7 +369,7 @@ impl CliError {
     #[must_use]
     pub fn exit_code(&self) -> i32 {
         match self {
-            Self::Input { .. } | Self::Scenario(_) => 2,
+            Self::Input { .. } | Self::Scenario(_) | Self::Ros2(_) => 2,
             Self::Output(_)
             | Self::NoSolution { .. }
             | Self::Validation { .. }
@@ -406,6 +418,7 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
         Command::Linearize(a) => linearize(&a.vehicle, &a.state, &a.input, a.rho, a.r, a.model),
         Command::List(a) => list(&a.vehicles, &a.worlds),
         Command::Fmu(a) => fmu::command(a),
+        Command::Ros2(a) => ros2::command(a),
         Command::ValidatePlant(a) => validate_plant(&a.vehicle),
         Command::TireCurves(a) => tire_curves(&a.vehicle, &a.out),
         Command::Rollover(a) => rollover(&a.vehicle, a.speed, &a.out),
@@ -434,6 +447,7 @@ mod margins;
 mod plot;
 mod reproduce;
 mod rollover;
+mod ros2;
 mod run;
 mod sweep;
 mod tire_curves;
@@ -457,6 +471,7 @@ pub use reproduce::{ReproduceArgs, TableChoice};
 pub use reproduce::{ReproducedTable, reproduce_tables, reproduce_tables_with};
 pub use rollover::RolloverArgs;
 use rollover::rollover;
+pub use ros2::Ros2Args;
 use run::path_summary;
 pub use run::{RunArgs, execute, execute_paced, run_one, run_one_with};
 use run::{incomplete, load_resolved};
