@@ -10,7 +10,8 @@ ackermann_msgs/AckermannDriveStamped on /ackermann_cmd, stamped as the odometry 
 The law is agvlab's built-in pure pursuit's (Coulter 1992): look-ahead 0.5 s x V + 3 m
 from the rear axle to the first reference rear-axle point at least that far, steer
 atan(2 l sin(alpha) / L_d); the speed asked is the reference's. --stop-after S stops
-answering from t = S (agvlab then ends the run as controller_failed).
+answering from t = S, --nan-after S answers with a NaN steer from t = S (agvlab ends the
+run as controller_failed either way).
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--vehicle", default=str(Path(__file__).resolve().parents[2] / "vehicles" / "car.toml"))
     ap.add_argument("--stop-after", type=float, default=None)
+    ap.add_argument("--nan-after", type=float, default=None,
+                    help="from t = S answer with a NaN steering angle (a malformed command)")
     ap.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0")))
     ap.add_argument("--quit-after-idle", type=float, default=10.0,
                     help="exit when no odometry has come for this long once the run started, s")
@@ -95,6 +98,8 @@ def main(argv: list[str] | None = None) -> int:
             target = next((q for q in path[k:] if math.hypot(q[0] - rx, q[1] - ry) >= ld), path[-1])
             alpha = math.remainder(math.atan2(target[1] - ry, target[0] - rx) - yaw, 2.0 * math.pi)
             steer = math.atan(2.0 * wheelbase * math.sin(alpha) / ld)
+            if a.nan_after is not None and t >= a.nan_after:
+                steer = float("nan")
             cmd = m.AckermannDriveStamped(
                 header=m.Header(stamp=m.Time(sec=stamp[0], nanosec=stamp[1]), frame_id="base_link"),
                 drive=m.AckermannDrive(steering_angle=steer, speed=refs[stamp]))

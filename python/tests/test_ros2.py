@@ -40,10 +40,10 @@ def graph_env(domain: int) -> dict:
     return env
 
 
-def drive(tmp: Path, domain: int, *node_args: str, timeout_s: float = 3.0):
+def drive(tmp: Path, domain: int, *node_args: str, timeout_s: float = 3.0, name: str = "ros2"):
     """`agvlab ros2 car_path_3 --lockstep` with the pure-pursuit node beside it."""
     env = graph_env(domain)
-    out = tmp / "ros2"
+    out = tmp / name
     sim = subprocess.Popen([cli_binary(), "ros2", "car_path_3", "--lockstep", "--out", str(out),
                             "--timeout-s", str(timeout_s), "--startup-timeout-s", "60"],
                            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -62,11 +62,11 @@ def drive(tmp: Path, domain: int, *node_args: str, timeout_s: float = 3.0):
         if sim.poll() is None:
             sim.kill()
     summary = json.loads((out / "summary.json").read_text())
-    return sim.returncode, sim_out + sim_err, summary
+    return sim.returncode, sim_out + sim_err, summary, out
 
 
 def test_a_cyclone_dds_pure_pursuit_node_drives_the_lane_change(tmp_path):
-    rc, text, summary = drive(tmp_path, 17)
+    rc, text, summary, out = drive(tmp_path, 17)
     assert rc == 0, text
     assert summary["outcome"]["kind"] == "completed"
     assert summary["controller"] == "ros2"
@@ -78,12 +78,26 @@ def test_a_cyclone_dds_pure_pursuit_node_drives_the_lane_change(tmp_path):
         ours, theirs = summary["rmse"][key], builtin["rmse"][key]
         print(f"RMSE {key}: through ROS 2 {ours * 1e3:.3f} mm, built-in {theirs * 1e3:.3f} mm")
         assert abs(ours - theirs) <= 0.1 * theirs
+    # Lockstep is deterministic: the same node again gives the same series, byte for byte.
+    rc, text, _, again = drive(tmp_path, 19, name="again")
+    assert rc == 0, text
+    assert (again / "series.csv").read_bytes() == (out / "series.csv").read_bytes()
 
 
 def test_a_node_that_stops_answering_ends_the_run_as_controller_failed(tmp_path):
-    rc, text, summary = drive(tmp_path, 18, "--stop-after", "5.0", timeout_s=1.0)
+    rc, text, summary, _ = drive(tmp_path, 18, "--stop-after", "5.0", timeout_s=1.0)
     assert rc == 3, text
     outcome = summary["outcome"]
     assert outcome["kind"] == "controller_failed"
     assert "/ackermann_cmd" in outcome["message"]
     assert abs(outcome["t_s"] - 5.0) < 0.02
+
+
+def test_a_malformed_command_ends_the_run_as_controller_failed(tmp_path):
+    rc, text, summary, _ = drive(tmp_path, 20, "--nan-after", "2.0")
+    assert rc == 3, text
+    outcome = summary["outcome"]
+    assert outcome["kind"] == "controller_failed"
+    assert outcome["message"] == "/ackermann_cmd: drive.steering_angle = NaN: not a number"
+    assert abs(outcome["t_s"] - 2.0) < 0.02
+

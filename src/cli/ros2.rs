@@ -51,6 +51,9 @@ pub struct Ros2Args {
     /// Output directory [default: out/WORLD-ros2].
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Also save the run's rerun recording to this .rrd file.
+    #[arg(long, value_name = "FILE")]
+    pub rerun_save: Option<PathBuf>,
 }
 
 fn parse_factor(s: &str) -> Result<f64, String> {
@@ -146,8 +149,24 @@ pub(super) fn command(a: &Ros2Args) -> Result<String, CliError> {
             "lockstep"
         }
     );
-    let result = sim::run_blocks(&scenario, blocks, &mut sim::NoObserver)?;
-    output::write_run(&dir, &scenario, &result)?;
+    let result = match &a.rerun_save {
+        Some(file) => {
+            let rec = telemetry::open(
+                &Sink::Save(file.clone()),
+                &format!("{}-ros2", scenario.world.world.name),
+            )?;
+            let mut recorder = RerunRecorder::new(rec, &scenario, 30.0)?;
+            let r = sim::run_blocks(&scenario, blocks, &mut recorder)?;
+            output::write_run(&dir, &scenario, &r)?;
+            recorder.finish(&r)?;
+            r
+        }
+        None => {
+            let r = sim::run_blocks(&scenario, blocks, &mut sim::NoObserver)?;
+            output::write_run(&dir, &scenario, &r)?;
+            r
+        }
+    };
     let outcome = result.summary.outcome();
     if *outcome != Outcome::Completed {
         return Err(incomplete(&scenario, outcome, &dir));
