@@ -1240,21 +1240,24 @@ impl Instance {
             }
             Slot::Input(i) => self.inputs[i],
             Slot::Output(i) => {
-                if self.phase == Phase::Instantiated {
-                    return Err(self.fail(
-                        Status::Error,
-                        format!(
-                            "{}: outputs are available from fmi2EnterInitializationMode on",
-                            v.name
-                        ),
-                    ));
-                }
-                self.ensure_plant();
+                self.outputs_ready(&v.name)?;
                 self.real_outputs[i]
             }
             // An Integer output's slot is never a Real's (the type is checked above).
             Slot::IntOutput(_) => f64::NAN,
         })
+    }
+
+    /// Outputs exist from initialization on (the plant built when first needed).
+    fn outputs_ready(&mut self, name: &str) -> Result<(), Status> {
+        if self.phase == Phase::Instantiated {
+            return Err(self.fail(
+                Status::Error,
+                format!("{name}: outputs are available from fmi2EnterInitializationMode on"),
+            ));
+        }
+        self.ensure_plant();
+        Ok(())
     }
 
     /// `fmi2GetInteger` of one variable.
@@ -1266,16 +1269,7 @@ impl Instance {
         match v.slot {
             Slot::Param(_) | Slot::Input(_) | Slot::Output(_) => Ok(self.params.seed),
             Slot::IntOutput(i) => {
-                if self.phase == Phase::Instantiated {
-                    return Err(self.fail(
-                        Status::Error,
-                        format!(
-                            "{}: outputs are available from fmi2EnterInitializationMode on",
-                            v.name
-                        ),
-                    ));
-                }
-                self.ensure_plant();
+                self.outputs_ready(&v.name)?;
                 Ok(self.int_outputs[i])
             }
         }
