@@ -24,6 +24,9 @@ pub struct ConvergenceArgs {
     /// Skip the validate-plant checks.
     #[arg(long)]
     pub no_validate: bool,
+    /// The Rapier plant's fidelity.
+    #[arg(long, value_enum, default_value_t = Fidelity::Multibody)]
+    pub fidelity: Fidelity,
     /// Output directory.
     #[arg(long, default_value = "out/convergence")]
     pub out: PathBuf,
@@ -79,6 +82,7 @@ pub(super) fn convergence(
     only: &[String],
     rates: &[f64],
     validate_vehicles: bool,
+    fidelity: Fidelity,
     out: &Path,
 ) -> Result<String, CliError> {
     let mut rates = rates.to_vec();
@@ -92,14 +96,16 @@ pub(super) fn convergence(
         if !only.is_empty() && !only.contains(&stem) {
             continue;
         }
-        scenarios.push(Scenario::load(
+        let mut scenario = Scenario::load(
             &worlds.join(&stem).with_extension("toml"),
             None,
             ControllerChoice::Hinf,
             EstimatorChoice::HinfKf,
             PlantChoice::Rapier,
             None,
-        )?);
+        )?;
+        scenario.world.plant.fidelity = fidelity;
+        scenarios.push(scenario);
     }
     let jobs: Vec<(usize, f64)> = (0..scenarios.len())
         .flat_map(|i| rates.iter().map(move |r| (i, *r)))
@@ -127,7 +133,8 @@ pub(super) fn convergence(
     let mut text = String::new();
     let _ = writeln!(
         text,
-        "Convergence of the Rapier plant in the physics rate (H∞ + H∞ KF, control {} Hz; deviation from the {finest} Hz run)\n",
+        "Convergence of the {} Rapier plant in the physics rate (H∞ + H∞ KF, control {} Hz; deviation from the {finest} Hz run)\n",
+        fidelity.as_str(),
         scenarios
             .first()
             .map_or(100.0, |s| s.world.rates.control_hz)
@@ -185,11 +192,14 @@ pub(super) fn convergence(
             .par_iter()
             .map(|&(i, r)| {
                 let (kind, spec) = &kinds[i];
-                let dt = 1.0 / r;
+                let rig = validate::Rig {
+                    dt: 1.0 / r,
+                    fidelity,
+                };
                 match kind {
-                    VehicleKind::Car => validate::validate_car_at(spec, dt),
-                    VehicleKind::Ws4 => validate::validate_ws4_at(spec, dt),
-                    VehicleKind::TruckTrailer => validate::validate_truck_at(spec, dt),
+                    VehicleKind::Car => validate::validate_car_at(spec, rig),
+                    VehicleKind::Ws4 => validate::validate_ws4_at(spec, rig),
+                    VehicleKind::TruckTrailer => validate::validate_truck_at(spec, rig),
                 }
             })
             .collect();

@@ -19,6 +19,7 @@ use crate::sim::scenario::{
 };
 use crate::sim::{self, Outcome, output, output::OutputError};
 use crate::spec::vehicle::TuningName;
+use crate::spec::world::Fidelity;
 use crate::spec::{self, vehicle::VehicleSpec, world::WorldSpec};
 use crate::telemetry::{self, RerunRecorder, Sink, TelemetryError};
 use std::path::{Path, PathBuf};
@@ -388,6 +389,23 @@ impl CliError {
     }
 }
 
+/// Puts the Rapier plant's fidelity `f` in force in `scenario` (`--fidelity`; the
+/// resolved scenario records it as the world's `[plant] fidelity`).
+fn set_fidelity(scenario: &mut Scenario, f: Option<Fidelity>) -> Result<(), CliError> {
+    let Some(f) = f else {
+        return Ok(());
+    };
+    if scenario.run.plant != PlantChoice::Rapier && f != Fidelity::Multibody {
+        return Err(CliError::Input {
+            what: "--fidelity",
+            value: f.as_str().to_owned(),
+            why: "is the Rapier plant's fidelity; the design-model plant (--plant model) has none",
+        });
+    }
+    scenario.world.plant.fidelity = f;
+    Ok(())
+}
+
 /// Puts the tuning `t` in force in `vehicle` (`--tuning`).
 fn set_tuning(
     vehicle: &mut crate::spec::vehicle::VehicleSpec,
@@ -414,14 +432,25 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
         Command::Sweep(a) => run_sweep(a),
         Command::Plot(a) => plot::command(a),
         Command::Compare(a) => compare::command(a),
-        Command::Reproduce(a) => reproduce(a.table, a.plant, &a.worlds, &a.out, &a.rerun, a.plots),
+        Command::Reproduce(a) => reproduce(
+            a.table,
+            reproduce::Truth {
+                plant: a.plant,
+                fidelity: a.fidelity,
+                physics_hz: a.physics_hz,
+            },
+            &a.worlds,
+            &a.out,
+            &a.rerun,
+            a.plots,
+        ),
         Command::Linearize(a) => linearize(&a.vehicle, &a.state, &a.input, a.rho, a.r, a.model),
         Command::List(a) => list(&a.vehicles, &a.worlds),
         Command::Fmu(a) => fmu::command(a),
         Command::Ros2(a) => ros2::command(a),
-        Command::ValidatePlant(a) => validate_plant(&a.vehicle),
+        Command::ValidatePlant(a) => validate_plant(&a.vehicle, a.fidelity),
         Command::TireCurves(a) => tire_curves(&a.vehicle, &a.out),
-        Command::Rollover(a) => rollover(&a.vehicle, a.speed, &a.out),
+        Command::Rollover(a) => rollover(&a.vehicle, a.speed, a.fidelity, &a.out),
         Command::Margins(a) => margins(
             &a.vehicle,
             &a.speeds,
@@ -430,9 +459,14 @@ pub fn run(cli: &Cli) -> Result<String, CliError> {
             a.amplitude_deg,
             a.tuning,
         ),
-        Command::Convergence(a) => {
-            convergence(&a.worlds, &a.only, &a.rates, !a.no_validate, &a.out)
-        }
+        Command::Convergence(a) => convergence(
+            &a.worlds,
+            &a.only,
+            &a.rates,
+            !a.no_validate,
+            a.fidelity,
+            &a.out,
+        ),
         Command::Feasibility(a) => feasibility(a.vehicle, &a.speeds, a.weights),
     }
 }
@@ -468,7 +502,7 @@ use margins::margins;
 pub use plot::PlotArgs;
 use reproduce::reproduce;
 pub use reproduce::{ReproduceArgs, TableChoice};
-pub use reproduce::{ReproducedTable, reproduce_tables, reproduce_tables_with};
+pub use reproduce::{ReproducedTable, Truth, reproduce_tables, reproduce_tables_with};
 pub use rollover::RolloverArgs;
 use rollover::rollover;
 pub use ros2::Ros2Args;

@@ -11,6 +11,12 @@ pub struct ReproduceArgs {
     /// Truth plant.
     #[arg(long, value_enum, default_value_t = PlantChoice::Rapier)]
     pub plant: PlantChoice,
+    /// The Rapier plant's fidelity (the chapter's Tables are quoted on the multibody).
+    #[arg(long, value_enum, default_value_t = Fidelity::Multibody)]
+    pub fidelity: Fidelity,
+    /// Physics rate, Hz (default: the worlds' 1000; a multiple of their control rate).
+    #[arg(long)]
+    pub physics_hz: Option<f64>,
     /// Directory holding the shipped worlds.
     #[arg(long, default_value = "worlds")]
     pub worlds: PathBuf,
@@ -102,16 +108,34 @@ pub fn reproduce_tables(
     worlds: &Path,
     out: &Path,
 ) -> Result<Vec<ReproducedTable>, CliError> {
-    reproduce_tables_with(table, plant, worlds, out, &RerunArgs::default(), false)
+    let truth = Truth {
+        plant,
+        fidelity: Fidelity::Multibody,
+        physics_hz: None,
+    };
+    reproduce_tables_with(table, truth, worlds, out, &RerunArgs::default(), false)
 }
 
-/// [`reproduce_tables`] with rerun sinks (one recording per case) and figures.
+/// The truth plant the tables run on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Truth {
+    /// Rapier or the design model.
+    pub plant: PlantChoice,
+    /// The Rapier plant's fidelity.
+    pub fidelity: Fidelity,
+    /// The physics rate, Hz (`None`: the worlds').
+    pub physics_hz: Option<f64>,
+}
+
+/// [`reproduce_tables`] on the plant `truth`, with rerun sinks (one recording per
+/// case) and figures.
 ///
 /// # Errors
-/// As [`reproduce_tables`], and [`CliError::Telemetry`].
+/// As [`reproduce_tables`], [`CliError::Telemetry`], and [`CliError::Input`] for a
+/// physics rate that is not a multiple of a world's control rate.
 pub fn reproduce_tables_with(
     table: TableChoice,
-    plant: PlantChoice,
+    truth: Truth,
     worlds: &Path,
     out: &Path,
     rerun: &RerunArgs,
@@ -125,9 +149,21 @@ pub fn reproduce_tables_with(
             None,
             ControllerChoice::Hinf,
             EstimatorChoice::HinfKf,
-            plant,
+            truth.plant,
             None,
         )?;
+        set_fidelity(&mut s, Some(truth.fidelity))?;
+        if let Some(hz) = truth.physics_hz {
+            let ratio = hz / s.world.rates.control_hz;
+            if !(hz.is_finite() && (1.0..=100_000.0).contains(&hz) && ratio.fract() == 0.0) {
+                return Err(CliError::Input {
+                    what: "--physics-hz",
+                    value: hz.to_string(),
+                    why: "must be a multiple of the worlds' control rate, at most 100 kHz",
+                });
+            }
+            s.world.rates.physics_hz = hz;
+        }
         s.world.mismatch.iz_scale = iz_scale;
         let case = dir
             .file_name()
@@ -209,7 +245,7 @@ pub fn reproduce_tables_with(
 
 pub(super) fn reproduce(
     table: TableChoice,
-    plant: PlantChoice,
+    truth: Truth,
     worlds: &Path,
     out: &Path,
     rerun: &RerunArgs,
@@ -221,7 +257,14 @@ pub(super) fn reproduce(
             source,
         })?;
     }
-    let tables = reproduce_tables_with(table, plant, worlds, out, rerun, plots)?;
+    let tables = reproduce_tables_with(table, truth, worlds, out, rerun, plots)?;
+    let plant_name = match (truth.plant, truth.fidelity) {
+        (PlantChoice::Rapier, Fidelity::Reduced) => "rapier-reduced",
+        (p, _) => p.as_str(),
+    };
+    let rate = truth
+        .physics_hz
+        .map_or_else(String::new, |hz| format!(" at {hz} Hz"));
     let mut s = String::new();
     for t in &tables {
         let title = if t.name == "truck" {
@@ -231,8 +274,7 @@ pub(super) fn reproduce(
         };
         let _ = writeln!(
             s,
-            "{title} (RMSE, x10^-3; ours on plant '{}' / chapter)\n",
-            plant.as_str()
+            "{title} (RMSE, x10^-3; ours on plant '{plant_name}'{rate} / chapter)\n"
         );
         let _ = writeln!(
             s,

@@ -20,6 +20,9 @@ pub struct RolloverArgs {
     /// Entry speed, m/s (default: 50 mph).
     #[arg(long)]
     pub speed: Option<f64>,
+    /// The Rapier plant's fidelity.
+    #[arg(long, value_enum, default_value_t = Fidelity::Multibody)]
+    pub fidelity: Fidelity,
     /// Output directory.
     #[arg(long, default_value = "out/rollover")]
     pub out: PathBuf,
@@ -27,19 +30,24 @@ pub struct RolloverArgs {
 
 /// The four manoeuvres of `spec` at speed `v`, and the steer of 0.3 g.
 #[must_use]
-pub fn manoeuvres(spec: &VehicleSpec, v: f64) -> (f64, Vec<Maneuver>) {
-    let d03 = handling::steer_at_lateral_accel(spec, v, 0.3 * GRAVITY_MPS2);
+pub fn manoeuvres(spec: &VehicleSpec, fidelity: Fidelity, v: f64) -> (f64, Vec<Maneuver>) {
+    let d03 = handling::steer_at_lateral_accel(spec, fidelity, v, 0.3 * GRAVITY_MPS2);
     let a = (6.5 * d03).min(spec.steering.max_steer_deg.to_radians());
     let runs = vec![
-        handling::fishhook(spec, v, a, true),
-        handling::fishhook(spec, v, a, false),
-        handling::sine_with_dwell(spec, v, a, true),
-        handling::sine_with_dwell(spec, v, a, false),
+        handling::fishhook(spec, fidelity, v, a, true),
+        handling::fishhook(spec, fidelity, v, a, false),
+        handling::sine_with_dwell(spec, fidelity, v, a, true),
+        handling::sine_with_dwell(spec, fidelity, v, a, false),
     ];
     (d03, runs)
 }
 
-pub(super) fn rollover(vehicle: &Path, speed: Option<f64>, out: &Path) -> Result<String, CliError> {
+pub(super) fn rollover(
+    vehicle: &Path,
+    speed: Option<f64>,
+    fidelity: Fidelity,
+    out: &Path,
+) -> Result<String, CliError> {
     let path =
         &spec::resolve(spec::params::FileKind::Vehicle, vehicle).map_err(ScenarioError::from)?;
     let spec = VehicleSpec::load(path).map_err(ScenarioError::from)?;
@@ -51,15 +59,16 @@ pub(super) fn rollover(vehicle: &Path, speed: Option<f64>, out: &Path) -> Result
         });
     }
     let v = speed.unwrap_or(ROLLOVER_TEST_SPEED_MPS);
-    let (d03, runs) = manoeuvres(&spec, v);
+    let (d03, runs) = manoeuvres(&spec, fidelity, v);
     let ssf = spec.chassis.track_m / (2.0 * spec.chassis.cog_height_m);
     let mut text = format!(
-        "Rollover manoeuvres of {} ({}) on the Rapier plant at {v} m/s, coasting\n\
+        "Rollover manoeuvres of {} ({}) on the {} Rapier plant at {v} m/s, coasting\n\
          static stability factor t/(2h) = {ssf:.2} (quasi-static tip-up at {ssf:.2} g on a \
          rigid car); tire friction μ = {}; road-wheel steer of 0.3 g (slowly increasing \
          steer) {:.2}°, amplitude 6.5 × that = {:.2}°\n\n",
         spec.vehicle.name,
         path.display(),
+        fidelity.as_str(),
         spec.tires.friction_coefficient,
         d03.to_degrees(),
         (6.5 * d03).to_degrees(),

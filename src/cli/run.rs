@@ -28,6 +28,10 @@ pub struct RunArgs {
     /// Truth plant.
     #[arg(long, value_enum, default_value_t = PlantChoice::Rapier)]
     pub plant: PlantChoice,
+    /// The Rapier plant's fidelity (default: the world's `[plant] fidelity`, else
+    /// multibody).
+    #[arg(long, value_enum)]
+    pub fidelity: Option<Fidelity>,
     /// Seed (default: the world's).
     #[arg(long)]
     pub seed: Option<u64>,
@@ -80,6 +84,7 @@ fn scenario_of(a: &RunArgs) -> Result<Scenario, CliError> {
         a.plant,
         a.seed,
     )?;
+    set_fidelity(&mut scenario, a.fidelity)?;
     scenario.run.compensate = a.compensate == OnOff::On;
     scenario.run.controller_exec.clone_from(&a.controller.exec);
     scenario.run.estimator_exec.clone_from(&a.estimator.exec);

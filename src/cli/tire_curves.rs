@@ -98,9 +98,15 @@ pub(super) fn tire_curves(vehicle: &Path, out: &Path) -> Result<String, CliError
         let mut linear = spec.clone();
         linear.tires.model = crate::spec::vehicle::TireModelName::Linear;
         linear.tires.magic_formula = None;
-        let mut runs = vec![("linear", handling::circular_test(&linear, 50.0, 0.15))];
+        let mut runs = vec![(
+            "linear",
+            handling::circular_test(&linear, Fidelity::Multibody, 50.0, 0.15),
+        )];
         if spec.tires.model == crate::spec::vehicle::TireModelName::MagicFormula {
-            runs.push(("magic_formula", handling::circular_test(&spec, 50.0, 0.15)));
+            runs.push((
+                "magic_formula",
+                handling::circular_test(&spec, Fidelity::Multibody, 50.0, 0.15),
+            ));
         }
         let theory = spec.car_params().understeer_gradient();
         let _ = writeln!(

@@ -18,6 +18,16 @@ use super::Plant;
 use super::rapier::RapierPlant;
 use crate::math::angle::wrap_pi;
 use crate::spec::vehicle::VehicleSpec;
+use crate::spec::world::Fidelity;
+
+/// The plant of `fidelity` on flat ground at `x0`, at [`DT`].
+fn plant(spec: &VehicleSpec, fidelity: Fidelity, x0: &DVector<f64>) -> RapierPlant {
+    let world = super::rapier::PlantWorld {
+        fidelity,
+        ..super::rapier::PlantWorld::default()
+    };
+    RapierPlant::with_world(spec, &world, x0, 0.0, DT)
+}
 
 /// One sample of the circular test.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -51,15 +61,20 @@ const DT: f64 = 0.001;
 /// The circular test on radius `radius_m`, the speed raised at `accel_mps2` from 5 m/s,
 /// until the car leaves the circle by more than 1 m, the steer saturates or 200 s pass.
 #[must_use]
-pub fn circular_test(spec: &VehicleSpec, radius_m: f64, accel_mps2: f64) -> Understeer {
+pub fn circular_test(
+    spec: &VehicleSpec,
+    fidelity: Fidelity,
+    radius_m: f64,
+    accel_mps2: f64,
+) -> Understeer {
     let l = spec.chassis.lf_m + spec.chassis.lr_m;
     let max_steer = spec.steering.max_steer_deg.to_radians();
     let v0 = 5.0;
     // Start on the circle (centre at (0, R)), heading along it, at v0.
-    let mut p = RapierPlant::new(
+    let mut p = plant(
         spec,
+        fidelity,
         &DVector::from_column_slice(&[0.0, 0.0, v0, 0.0, 0.0, 0.0]),
-        DT,
     );
     let (mut int_v, mut int_e) = (0.0, 0.0);
     let mut samples = Vec::new();
@@ -139,12 +154,12 @@ fn slope(points: &[(f64, f64)]) -> f64 {
 /// The yaw rate of a step steer of `deg` at `v` m/s (from t = 0.5 s) for 3 s, and the
 /// time it first reaches half its final value, s after the step.
 #[must_use]
-pub fn step_steer_half_time(spec: &VehicleSpec, v: f64, deg: f64) -> f64 {
+pub fn step_steer_half_time(spec: &VehicleSpec, fidelity: Fidelity, v: f64, deg: f64) -> f64 {
     let delta = deg.to_radians();
-    let mut p = RapierPlant::new(
+    let mut p = plant(
         spec,
+        fidelity,
         &DVector::from_column_slice(&[0.0, 0.0, v, 0.0, 0.0, 0.0]),
-        DT,
     );
     let mut int_v = 0.0;
     let mut hist = Vec::new();
@@ -178,15 +193,16 @@ pub fn step_steer_half_time(spec: &VehicleSpec, v: f64, deg: f64) -> f64 {
 #[must_use]
 pub fn braking_in_a_turn(
     spec: &VehicleSpec,
+    fidelity: Fidelity,
     radius_m: f64,
     v: f64,
     brake_nm: f64,
 ) -> [(f64, f64, f64, f64); 2] {
     let l = spec.chassis.lf_m + spec.chassis.lr_m;
-    let mut p = RapierPlant::new(
+    let mut p = plant(
         spec,
+        fidelity,
         &DVector::from_column_slice(&[0.0, 0.0, v, 0.0, 0.0, 0.0]),
-        DT,
     );
     let (mut int_v, mut int_e) = (0.0, 0.0);
     let mut out = [(f64::NAN, f64::NAN, f64::NAN, f64::NAN); 2];
@@ -291,13 +307,13 @@ pub struct Maneuver {
 /// wheel at [`STEERING_RATIO`]) with the speed held; `NaN` if it is not reached at the
 /// steering limit.
 #[must_use]
-pub fn steer_at_lateral_accel(spec: &VehicleSpec, v: f64, a_y: f64) -> f64 {
+pub fn steer_at_lateral_accel(spec: &VehicleSpec, fidelity: Fidelity, v: f64, a_y: f64) -> f64 {
     let rate = (13.5 / STEERING_RATIO).to_radians();
     let max_steer = spec.steering.max_steer_deg.to_radians();
-    let mut p = RapierPlant::new(
+    let mut p = plant(
         spec,
+        fidelity,
         &DVector::from_column_slice(&[0.0, 0.0, v, 0.0, 0.0, 0.0]),
-        DT,
     );
     let mut int_v = 0.0;
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
@@ -327,16 +343,17 @@ pub fn steer_at_lateral_accel(spec: &VehicleSpec, v: f64, a_y: f64) -> f64 {
 /// throttle released (coasting) as the program starts.
 fn open_loop(
     spec: &VehicleSpec,
+    fidelity: Fidelity,
     name: String,
     v: f64,
     amplitude: f64,
     duration_s: f64,
     steer: impl Fn(f64) -> f64,
 ) -> Maneuver {
-    let mut p = RapierPlant::new(
+    let mut p = plant(
         spec,
+        fidelity,
         &DVector::from_column_slice(&[0.0, 0.0, v, 0.0, 0.0, 0.0]),
-        DT,
     );
     let mut int_v = 0.0;
     let mut out = Maneuver {
@@ -414,7 +431,13 @@ fn open_loop(
 /// dwell 250 ms, reverse to `∓A` at the same rate, hold 3 s, return. `left_first`:
 /// the first steer is to the left.
 #[must_use]
-pub fn fishhook(spec: &VehicleSpec, v: f64, amplitude: f64, left_first: bool) -> Maneuver {
+pub fn fishhook(
+    spec: &VehicleSpec,
+    fidelity: Fidelity,
+    v: f64,
+    amplitude: f64,
+    left_first: bool,
+) -> Maneuver {
     let rate = (720.0 / STEERING_RATIO).to_radians();
     let sign = if left_first { 1.0 } else { -1.0 };
     let a = amplitude;
@@ -441,6 +464,7 @@ pub fn fishhook(spec: &VehicleSpec, v: f64, amplitude: f64, left_first: bool) ->
     let side = if left_first { "left" } else { "right" };
     open_loop(
         spec,
+        fidelity,
         format!("fishhook, {side} first"),
         v,
         a,
@@ -453,7 +477,13 @@ pub fn fishhook(spec: &VehicleSpec, v: f64, amplitude: f64, left_first: bool) ->
 /// standard's largest: 6.5 × the steer of 0.3 g): one 0.7 Hz sine period, its second
 /// peak held 500 ms, then 2 s at zero.
 #[must_use]
-pub fn sine_with_dwell(spec: &VehicleSpec, v: f64, amplitude: f64, left_first: bool) -> Maneuver {
+pub fn sine_with_dwell(
+    spec: &VehicleSpec,
+    fidelity: Fidelity,
+    v: f64,
+    amplitude: f64,
+    left_first: bool,
+) -> Maneuver {
     let w = 2.0 * std::f64::consts::PI * 0.7;
     let sign = if left_first { 1.0 } else { -1.0 };
     let quarter = 0.25 / 0.7;
@@ -473,6 +503,7 @@ pub fn sine_with_dwell(spec: &VehicleSpec, v: f64, amplitude: f64, left_first: b
     let side = if left_first { "left" } else { "right" };
     open_loop(
         spec,
+        fidelity,
         format!("sine with dwell, {side} first"),
         v,
         amplitude,

@@ -20,9 +20,47 @@ use crate::math::integrate::rk4;
 use crate::model::car::CarModel;
 use crate::model::{GRAVITY_MPS2, ModelForm};
 use crate::spec::vehicle::VehicleSpec;
+use crate::spec::world::Fidelity;
 
 /// Physics step of the validation runs (`agvlab validate-plant`), s.
 pub const DT: f64 = 0.001;
+
+/// What the checks run on: the physics step and the Rapier plant's fidelity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rig {
+    /// Physics step, s.
+    pub dt: f64,
+    /// Multibody or reduced.
+    pub fidelity: Fidelity,
+}
+
+impl Rig {
+    /// The multibody plant at [`DT`] (`agvlab validate-plant`'s default).
+    pub const DEFAULT: Self = Self {
+        dt: DT,
+        fidelity: Fidelity::Multibody,
+    };
+
+    /// The plant of the rig on flat ground, at `x0`.
+    fn plant(&self, spec: &VehicleSpec, x0: &DVector<f64>) -> RapierPlant {
+        self.plant_in(spec, super::rapier::PlantWorld::default(), x0, 0.0)
+    }
+
+    /// The plant of the rig in `world` at `x0` (a truck rolling at `v`).
+    fn plant_in(
+        &self,
+        spec: &VehicleSpec,
+        world: super::rapier::PlantWorld,
+        x0: &DVector<f64>,
+        v: f64,
+    ) -> RapierPlant {
+        let world = super::rapier::PlantWorld {
+            fidelity: self.fidelity,
+            ..world
+        };
+        RapierPlant::with_world(spec, &world, x0, v, self.dt)
+    }
+}
 
 /// One validation check.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,16 +82,16 @@ pub struct CheckResult {
 /// truth at 1 kHz.
 fn drive_with(
     spec: &VehicleSpec,
-    dt: f64,
+    rig: Rig,
     v0: f64,
     secs: f64,
     gain: f64,
     input: impl Fn(f64, f64) -> DVector<f64>,
 ) -> Vec<DVector<f64>> {
-    let mut p = RapierPlant::new(
+    let dt = rig.dt;
+    let mut p = rig.plant(
         spec,
         &DVector::from_column_slice(&[0.0, 0.0, v0, 0.0, 0.0, 0.0]),
-        dt,
     );
     let mut integ = 0.0;
     let mut out = Vec::new();
@@ -75,12 +113,12 @@ fn drive_with(
 /// The car with a speed hold at `v0` and steer `steer(t)`.
 fn drive(
     spec: &VehicleSpec,
-    dt: f64,
+    rig: Rig,
     v0: f64,
     secs: f64,
     steer: impl Fn(f64) -> f64,
 ) -> Vec<DVector<f64>> {
-    drive_with(spec, dt, v0, secs, 3000.0, |t, torque| {
+    drive_with(spec, rig, v0, secs, 3000.0, |t, torque| {
         DVector::from_column_slice(&[torque, steer(t)])
     })
 }
@@ -104,10 +142,10 @@ fn relative(name: String, measured: f64, reference: f64, bound: f64) -> CheckRes
 /// the understeer gradient estimated at 20 m/s.
 #[must_use]
 pub fn steady_state_cornering(spec: &VehicleSpec) -> Vec<CheckResult> {
-    steady_state_cornering_at(spec, DT)
+    steady_state_cornering_at(spec, Rig::DEFAULT)
 }
 
-fn steady_state_cornering_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
+fn steady_state_cornering_at(spec: &VehicleSpec, rig: Rig) -> Vec<CheckResult> {
     // On Magic Formula tires the linear theory holds at small slip only: 2° and 3° at
     // 20 m/s (a_y of 3 and 4.5 m/s²) are where the tire's nonlinearity shows.
     let degrees: &[f64] = if spec.tires.model == crate::spec::vehicle::TireModelName::MagicFormula {
@@ -122,7 +160,7 @@ fn steady_state_cornering_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
     for v0 in [10.0, 20.0] {
         for &deg in degrees {
             let delta = f64::to_radians(deg);
-            let hist = drive(spec, dt, v0, 6.0, |t| if t > 0.5 { delta } else { 0.0 });
+            let hist = drive(spec, rig, v0, 6.0, |t| if t > 0.5 { delta } else { 0.0 });
             let Some(last) = hist.last() else { continue };
             let (v, r) = (last[2], last[5]);
             let model = v / (l + cp.understeer_gradient() * v * v);
@@ -163,14 +201,15 @@ fn rise_time(t: &[f64], r: &[f64]) -> f64 {
 /// Step steer of 1° at 15 m/s: yaw-rate rise time against the single-track model's.
 #[must_use]
 pub fn step_steer(spec: &VehicleSpec) -> CheckResult {
-    step_steer_at(spec, DT)
+    step_steer_at(spec, Rig::DEFAULT)
 }
 
-fn step_steer_at(spec: &VehicleSpec, dt: f64) -> CheckResult {
+fn step_steer_at(spec: &VehicleSpec, rig: Rig) -> CheckResult {
+    let dt = rig.dt;
     let v0 = 15.0;
     let delta = f64::to_radians(1.0);
     let step = |t: f64| if t >= 0.5 { delta } else { 0.0 };
-    let hist = drive(spec, dt, v0, 4.0, step);
+    let hist = drive(spec, rig, v0, 4.0, step);
     #[allow(clippy::cast_precision_loss)]
     let times: Vec<f64> = (0..hist.len()).map(|k| (k + 1) as f64 * dt).collect();
     let r_plant: Vec<f64> = hist.iter().map(|x| x[5]).collect();
@@ -200,13 +239,14 @@ fn step_steer_at(spec: &VehicleSpec, dt: f64) -> CheckResult {
 /// μ = 0.3, 12° of steer at 15 m/s: the largest lateral acceleration.
 #[must_use]
 pub fn friction_limit(spec: &VehicleSpec) -> CheckResult {
-    friction_limit_at(spec, DT)
+    friction_limit_at(spec, Rig::DEFAULT)
 }
 
-fn friction_limit_at(spec: &VehicleSpec, dt: f64) -> CheckResult {
+fn friction_limit_at(spec: &VehicleSpec, rig: Rig) -> CheckResult {
+    let dt = rig.dt;
     let mut low = spec.clone();
     low.tires.friction_coefficient = 0.3;
-    let hist = drive(&low, dt, 15.0, 5.0, |t| {
+    let hist = drive(&low, rig, 15.0, 5.0, |t| {
         if t > 0.5 { f64::to_radians(12.0) } else { 0.0 }
     });
     let worst = hist
@@ -226,15 +266,15 @@ fn friction_limit_at(spec: &VehicleSpec, dt: f64) -> CheckResult {
 /// Constant 1000 N·m from 2 m/s for 100 m: lateral drift and acceleration.
 #[must_use]
 pub fn straight_line(spec: &VehicleSpec) -> Vec<CheckResult> {
-    straight_line_at(spec, DT)
+    straight_line_at(spec, Rig::DEFAULT)
 }
 
-fn straight_line_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
+fn straight_line_at(spec: &VehicleSpec, rig: Rig) -> Vec<CheckResult> {
+    let dt = rig.dt;
     let torque = 1000.0;
-    let mut p = RapierPlant::new(
+    let mut p = rig.plant(
         spec,
         &DVector::from_column_slice(&[0.0, 0.0, 2.0, 0.0, 0.0, 0.0]),
-        dt,
     );
     let mut hist = vec![p.truth().clone()];
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
@@ -281,13 +321,13 @@ fn straight_line_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
 /// The 4WS vehicle with a speed hold at `v0` and front and rear steer from t = 0.5 s.
 fn drive_ws4(
     spec: &VehicleSpec,
-    dt: f64,
+    rig: Rig,
     v0: f64,
     secs: f64,
     front: f64,
     rear: f64,
 ) -> Vec<DVector<f64>> {
-    drive_with(spec, dt, v0, secs, 4000.0, |t, traction| {
+    drive_with(spec, rig, v0, secs, 4000.0, |t, traction| {
         let (df, dr) = if t > 0.5 { (front, rear) } else { (0.0, 0.0) };
         DVector::from_column_slice(&[traction, df, dr])
     })
@@ -298,17 +338,17 @@ fn drive_ws4(
 /// small), and in-phase steer moves the vehicle sideways with yaw rate near zero.
 #[must_use]
 pub fn validate_ws4(spec: &VehicleSpec) -> Vec<CheckResult> {
-    validate_ws4_at(spec, DT)
+    validate_ws4_at(spec, Rig::DEFAULT)
 }
 
 /// [`validate_ws4`] at physics step `dt` (s).
 #[must_use]
-pub fn validate_ws4_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
+pub fn validate_ws4_at(spec: &VehicleSpec, rig: Rig) -> Vec<CheckResult> {
     let l = spec.chassis.lf_m + spec.chassis.lr_m;
     let (v_low, delta) = (4.0, f64::to_radians(3.0));
     let radius = |h: &[DVector<f64>]| h.last().map_or(f64::NAN, |x| x[2] / x[5]);
-    let r_front = radius(&drive_ws4(spec, dt, v_low, 8.0, delta, 0.0));
-    let r_counter = radius(&drive_ws4(spec, dt, v_low, 8.0, delta, -delta));
+    let r_front = radius(&drive_ws4(spec, rig, v_low, 8.0, delta, 0.0));
+    let r_counter = radius(&drive_ws4(spec, rig, v_low, 8.0, delta, -delta));
     let kinematic_ratio = delta.tan() / (delta.tan() + delta.tan());
     let mut out = vec![
         relative(
@@ -330,8 +370,8 @@ pub fn validate_ws4_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
     // In phase: a crab. Compare the yaw rate with the front-only one at the same speed.
     let v = 10.0;
     let d = f64::to_radians(2.0);
-    let front_only = drive_ws4(spec, dt, v, 4.0, d, 0.0);
-    let in_phase = drive_ws4(spec, dt, v, 4.0, d, d);
+    let front_only = drive_ws4(spec, rig, v, 4.0, d, 0.0);
+    let in_phase = drive_ws4(spec, rig, v, 4.0, d, d);
     let r_f = front_only.last().map_or(f64::NAN, |x| x[5]);
     let last = in_phase
         .last()
@@ -361,10 +401,11 @@ pub fn validate_ws4_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
 
 /// The truck–trailer at a constant `(v, ω)` command through its adapter for `secs`,
 /// from a straight start at `v`.
-fn drive_truck(spec: &VehicleSpec, dt: f64, v: f64, omega: f64, secs: f64) -> Vec<DVector<f64>> {
+fn drive_truck(spec: &VehicleSpec, rig: Rig, v: f64, omega: f64, secs: f64) -> Vec<DVector<f64>> {
+    let dt = rig.dt;
     let li = spec.truck_params().hitch_to_axle_m;
     let x0 = DVector::from_column_slice(&[0.0, 0.0, 0.0, -li, 0.0, 0.0]);
-    let mut p = RapierPlant::with_world(spec, &super::rapier::PlantWorld::default(), &x0, v, dt);
+    let mut p = rig.plant_in(spec, super::rapier::PlantWorld::default(), &x0, v);
     let u = DVector::from_column_slice(&[v, omega]);
     let mut out = Vec::new();
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
@@ -386,16 +427,17 @@ fn drive_truck(spec: &VehicleSpec, dt: f64, v: f64, omega: f64, secs: f64) -> Ve
 /// trailer over 100 m.
 #[must_use]
 pub fn validate_truck(spec: &VehicleSpec) -> Vec<CheckResult> {
-    validate_truck_at(spec, DT)
+    validate_truck_at(spec, Rig::DEFAULT)
 }
 
 /// [`validate_truck`] at physics step `dt` (s).
 #[must_use]
-pub fn validate_truck_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
+pub fn validate_truck_at(spec: &VehicleSpec, rig: Rig) -> Vec<CheckResult> {
+    let dt = rig.dt;
     let li = spec.truck_params().hitch_to_axle_m;
     let h = spec.hitch.as_ref().map_or(0.0, |x| x.offset_m);
     let (v, r_cmd) = (2.0, 12.0);
-    let hist = drive_truck(spec, dt, v, v / r_cmd, 60.0);
+    let hist = drive_truck(spec, rig, v, v / r_cmd, 60.0);
     // Steady state: the last 10 s (the hitch angle settles over a few L_i of travel).
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let last_10_s = (10.0 / dt).round() as usize;
@@ -451,7 +493,7 @@ pub fn validate_truck_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
         ),
     ];
     let _ = omega;
-    let straight = drive_truck(spec, dt, 5.0, 0.0, 100.0 / 5.0);
+    let straight = drive_truck(spec, rig, 5.0, 0.0, 100.0 / 5.0);
     let drift = straight
         .iter()
         .map(|x| x[1].abs().max(x[4].abs()))
@@ -476,7 +518,8 @@ pub fn validate_truck_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
 /// rate's half-rise time, against the front tires' `σ_α/V`, 50 %), and braking in a turn
 /// (the front-left tire's lateral force falls as the combined-slip formula says, 1 %).
 #[must_use]
-pub fn validate_tires(spec: &VehicleSpec) -> Vec<CheckResult> {
+pub fn validate_tires(spec: &VehicleSpec, fidelity: Fidelity) -> Vec<CheckResult> {
+    let rig = Rig { dt: DT, fidelity };
     use super::handling;
     use super::tire::{Road, TireModel};
     let mut linear = spec.clone();
@@ -487,7 +530,7 @@ pub fn validate_tires(spec: &VehicleSpec) -> Vec<CheckResult> {
         // Small slip: 0.5° (a_y of 0.3 and 0.8 m/s²).
         let delta = 0.5f64.to_radians();
         let gain = |s: &VehicleSpec| {
-            drive(s, DT, v0, 6.0, |t| if t > 0.5 { delta } else { 0.0 })
+            drive(s, rig, v0, 6.0, |t| if t > 0.5 { delta } else { 0.0 })
                 .last()
                 .map_or(f64::NAN, |x| x[5] / delta)
         };
@@ -498,12 +541,12 @@ pub fn validate_tires(spec: &VehicleSpec) -> Vec<CheckResult> {
             0.01,
         ));
     }
-    let circle = handling::circular_test(spec, 50.0, 0.15);
+    let circle = handling::circular_test(spec, fidelity, 50.0, 0.15);
     let theory = spec.car_params().understeer_gradient();
     out.push(relative(
         "circular test R = 50 m, linear tires: understeer gradient (rad/(m/s²)) vs theory"
             .to_owned(),
-        handling::circular_test(&linear, 50.0, 0.15).gradient,
+        handling::circular_test(&linear, fidelity, 50.0, 0.15).gradient,
         theory,
         0.05,
     ));
@@ -551,8 +594,8 @@ pub fn validate_tires(spec: &VehicleSpec) -> Vec<CheckResult> {
         }
     }
     let v = 15.0;
-    let delay = handling::step_steer_half_time(spec, v, 1.0)
-        - handling::step_steer_half_time(&no_lag, v, 1.0);
+    let delay = handling::step_steer_half_time(spec, fidelity, v, 1.0)
+        - handling::step_steer_half_time(&no_lag, fidelity, v, 1.0);
     let sigma = mf(0).map_or(f64::NAN, |(c, load)| c.relaxation_lengths(load).1);
     out.push(relative(
         format!(
@@ -563,7 +606,7 @@ pub fn validate_tires(spec: &VehicleSpec) -> Vec<CheckResult> {
         0.5,
     ));
     // Braking in a turn: the front-left tire before and 0.3 s into the braking.
-    let [before, during] = handling::braking_in_a_turn(spec, 50.0, 14.0, -1500.0);
+    let [before, during] = handling::braking_in_a_turn(spec, fidelity, 50.0, 14.0, -1500.0);
     if let Some((c, _)) = mf(0) {
         let road = Road {
             stiffness_scale: 1.0,
@@ -590,7 +633,7 @@ pub fn validate_tires(spec: &VehicleSpec) -> Vec<CheckResult> {
 
 /// Coasting speed loss over 4 s after 1 s of settling, from 15 m/s with no torque and
 /// no steer, on a straight OpenDRIVE road of grade `grade` (the plant's road surface).
-fn coast_on_grade(spec: &VehicleSpec, dt: f64, grade: f64) -> f64 {
+fn coast_on_grade(spec: &VehicleSpec, rig: Rig, grade: f64) -> f64 {
     use crate::road::{Leg, Network, RoadTrack};
     let text = format!(
         r#"<OpenDRIVE><header revMajor="1" revMinor="6"/>
@@ -617,8 +660,9 @@ fn coast_on_grade(spec: &VehicleSpec, dt: f64, grade: f64) -> f64 {
         road: Some(std::sync::Arc::new(track.surface_mesh(2.0))),
         ..super::rapier::PlantWorld::default()
     };
+    let dt = rig.dt;
     let x0 = DVector::from_column_slice(&[20.0, -1.75, 15.0, 0.0, 0.0, 0.0]);
-    let mut p = RapierPlant::with_world(spec, &world, &x0, 0.0, dt);
+    let mut p = rig.plant_in(spec, world, &x0, 0.0);
     let zero = DVector::zeros(2);
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let (settle, end) = ((1.0 / dt).round() as usize, (5.0 / dt).round() as usize);
@@ -638,9 +682,9 @@ fn coast_on_grade(spec: &VehicleSpec, dt: f64, grade: f64) -> f64 {
 /// Coasting up a 4 % road grade: the deceleration over the level road's (the plant's
 /// own losses) against `g sin(atan 0.04)` (bound 5 %).
 #[must_use]
-pub fn road_grade_at(spec: &VehicleSpec, dt: f64) -> CheckResult {
-    let level = coast_on_grade(spec, dt, 0.0) / 4.0;
-    let up = coast_on_grade(spec, dt, 0.04) / 4.0;
+pub fn road_grade_at(spec: &VehicleSpec, rig: Rig) -> CheckResult {
+    let level = coast_on_grade(spec, rig, 0.0) / 4.0;
+    let up = coast_on_grade(spec, rig, 0.04) / 4.0;
     relative(
         "coasting up a 4 % road grade: deceleration beyond the level road's (m/s²) vs g sin(grade)"
             .to_owned(),
@@ -653,19 +697,19 @@ pub fn road_grade_at(spec: &VehicleSpec, dt: f64) -> CheckResult {
 /// All checks for a car.
 #[must_use]
 pub fn validate_car(spec: &VehicleSpec) -> Vec<CheckResult> {
-    validate_car_at(spec, DT)
+    validate_car_at(spec, Rig::DEFAULT)
 }
 
 /// [`validate_car`] at physics step `dt` (s).
 #[must_use]
-pub fn validate_car_at(spec: &VehicleSpec, dt: f64) -> Vec<CheckResult> {
-    let mut out = steady_state_cornering_at(spec, dt);
-    out.push(step_steer_at(spec, dt));
-    out.push(friction_limit_at(spec, dt));
-    out.extend(straight_line_at(spec, dt));
-    out.push(road_grade_at(spec, dt));
+pub fn validate_car_at(spec: &VehicleSpec, rig: Rig) -> Vec<CheckResult> {
+    let mut out = steady_state_cornering_at(spec, rig);
+    out.push(step_steer_at(spec, rig));
+    out.push(friction_limit_at(spec, rig));
+    out.extend(straight_line_at(spec, rig));
+    out.push(road_grade_at(spec, rig));
     if spec.tires.model == crate::spec::vehicle::TireModelName::MagicFormula {
-        out.extend(validate_tires(spec));
+        out.extend(validate_tires(spec, rig.fidelity));
     }
     out
 }

@@ -258,5 +258,7 @@ pub fn plant_world(scenario: &Scenario) -> PlantWorld {
             .as_ref()
             .zip(w.road.as_ref())
             .map(|(t, spec)| std::sync::Arc::new(t.surface_mesh(spec.shoulder_m))),
+        fidelity: w.plant.fidelity,
+        hitch_joint: crate::plant::rapier::assembly::HitchJoint::default(),
     }
 }

@@ -854,6 +854,13 @@ pub const PARAMS: &[Param] = &[
     ),
     p(
         W,
+        "plant",
+        "fidelity",
+        Text("`multibody` (default), `reduced`"),
+        "the Rapier plant's fidelity: the multibody (every corner a body on a strut) or the reduced plant (one rigid chassis, ray-cast suspension; see the fidelity page); `--fidelity` overrides it",
+    ),
+    p(
+        W,
         "estimator",
         "process_noise_density",
         List(0.0, 1e6, "one per design state"),

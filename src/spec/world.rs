@@ -450,6 +450,40 @@ pub struct PlantSpec {
     /// check; 0: none).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub process_noise_scale: f64,
+    /// Which Rapier plant: the multibody (the default, the one the Tables are
+    /// measured on) or the reduced one (one rigid chassis, ray-cast suspension).
+    #[serde(default, skip_serializing_if = "Fidelity::is_multibody")]
+    pub fidelity: Fidelity,
+}
+
+/// The fidelity of the Rapier truth plant (see docs/src/fidelity.md for the ladder
+/// and what each costs and disagrees on).
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum Fidelity {
+    /// Every corner a body on a prismatic strut of the chassis' multibody.
+    #[default]
+    Multibody,
+    /// One rigid body per chassis; each corner's suspension a spring–damper along its
+    /// contact ray, the unsprung mass's travel a state the plant integrates.
+    Reduced,
+}
+
+impl Fidelity {
+    /// Name in files and outputs.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Multibody => "multibody",
+            Self::Reduced => "reduced",
+        }
+    }
+
+    fn is_multibody(&self) -> bool {
+        *self == Self::Multibody
+    }
 }
 
 impl PlantSpec {

@@ -169,6 +169,11 @@ impl Sweep {
                     {
                         Some("steering_model = 1 is for the car and the 4WS vehicle")
                     }
+                    spec::Parameter::Fidelity
+                        if spec.sweep.plant != crate::sim::scenario::PlantChoice::Rapier =>
+                    {
+                        Some("fidelity = 1 is the Rapier plant's; the sweep runs plant = \"model\"")
+                    }
                     _ => None,
                 };
                 if let Some(why) = problem {

@@ -47,6 +47,7 @@ pub enum Parameter {
     LatencyCompensation,
     GateProbability,
     RoadLateralAccelMps2,
+    Fidelity,
 }
 
 /// Which way a parameter makes the task harder (for the breaking point: the first
@@ -139,7 +140,7 @@ fn gnss(s: &mut Scenario) -> impl Iterator<Item = &mut crate::spec::world::Senso
 const DESIGN_SCALE: (f64, f64) = (0.1, 10.0);
 
 /// The table, in [`Parameter::ALL`]'s order.
-pub const TABLE: [Row; 27] = [
+pub const TABLE: [Row; 28] = [
     Row {
         parameter: Parameter::DesignIzScale,
         name: "design_iz_scale",
@@ -519,6 +520,25 @@ pub const TABLE: [Row; 27] = [
             }
         },
     },
+    Row {
+        parameter: Parameter::Fidelity,
+        name: "fidelity",
+        what: "the Rapier truth plant's fidelity: 0 the multibody, 1 the reduced plant (one \
+               rigid chassis, ray-cast suspension), to compare the two or to run a campaign \
+               on the faster one (plant only)",
+        range: (0.0, 1.0),
+        neutral: None,
+        choices: Some(&[0.0, 1.0]),
+        harder: Harder::Up,
+        sets: Sets::Key("plant", "fidelity"),
+        apply: |s, v| {
+            s.world.plant.fidelity = if v == 0.0 {
+                crate::spec::world::Fidelity::Multibody
+            } else {
+                crate::spec::world::Fidelity::Reduced
+            };
+        },
+    },
 ];
 
 // The table's rows are in the enum's order: `Parameter::row` indexes it.
@@ -532,8 +552,8 @@ const _: () = {
 
 impl Parameter {
     /// Every parameter, in column order.
-    pub const ALL: [Self; 27] = {
-        let mut all = [Self::DesignIzScale; 27];
+    pub const ALL: [Self; 28] = {
+        let mut all = [Self::DesignIzScale; 28];
         let mut i = 0;
         while i < TABLE.len() {
             all[i] = TABLE[i].parameter;

@@ -339,6 +339,7 @@ impl SweepSpec {
                         "tire_model is 0 (linear tires) or 1 (Magic Formula tires)"
                     }
                     Parameter::Tuning => "tuning is 0 (fixed), 1 (scheduled) or 2 (the chapter's)",
+                    Parameter::Fidelity => "fidelity is 0 (multibody) or 1 (reduced)",
                     _ => "steering_model is 0 (steer angle input) or 1 (servo states, rate input)",
                 };
                 c.fail(&t, "values", v, what);

@@ -53,7 +53,7 @@ fn validation_at_the_default_step_is_validate_plant() {
     use agvlab::plant::validate;
     let car = common::vehicle("car");
     let a = validate::validate_car(&car);
-    let b = validate::validate_car_at(&car, validate::DT);
+    let b = validate::validate_car_at(&car, validate::Rig::DEFAULT);
     assert_eq!(a, b);
     assert!(a.iter().all(|c| c.pass));
 }

@@ -21,6 +21,7 @@ mod custom_plant;
 mod determinism;
 mod docs;
 mod exec_controller;
+mod fidelity;
 mod flatness;
 mod flatness_rapier;
 mod fmu;

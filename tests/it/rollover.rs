@@ -10,8 +10,11 @@ use agvlab::plant::handling::{
     ROLLOVER_TEST_SPEED_MPS, fishhook, sine_with_dwell, steer_at_lateral_accel,
 };
 use agvlab::spec::vehicle::VehicleSpec;
+use agvlab::spec::world::Fidelity;
 
 use crate::common;
+
+const MB: Fidelity = Fidelity::Multibody;
 
 fn car() -> VehicleSpec {
     VehicleSpec::load(&common::root().join("vehicles/car.toml")).expect("car")
@@ -21,7 +24,7 @@ fn car() -> VehicleSpec {
 fn the_shipped_car_does_not_tip_up_in_the_fishhook_or_the_sine_with_dwell() {
     let spec = car();
     let v = ROLLOVER_TEST_SPEED_MPS;
-    let d03 = steer_at_lateral_accel(&spec, v, 0.3 * GRAVITY_MPS2);
+    let d03 = steer_at_lateral_accel(&spec, MB, v, 0.3 * GRAVITY_MPS2);
     // The single-track model's steer at 0.3 g: l a/V² + K a (the plant adds its roll).
     let a = 0.3 * GRAVITY_MPS2;
     let p = spec.car_params();
@@ -29,10 +32,10 @@ fn the_shipped_car_does_not_tip_up_in_the_fishhook_or_the_sine_with_dwell() {
     assert!((d03 - theory).abs() < 0.15 * theory, "{d03} vs {theory}");
     let amplitude = 6.5 * d03;
     let runs = [
-        fishhook(&spec, v, amplitude, true),
-        fishhook(&spec, v, amplitude, false),
-        sine_with_dwell(&spec, v, amplitude, true),
-        sine_with_dwell(&spec, v, amplitude, false),
+        fishhook(&spec, MB, v, amplitude, true),
+        fishhook(&spec, MB, v, amplitude, false),
+        sine_with_dwell(&spec, MB, v, amplitude, true),
+        sine_with_dwell(&spec, MB, v, amplitude, false),
     ];
     for m in &runs {
         eprintln!(
@@ -62,8 +65,8 @@ fn a_car_whose_stability_factor_is_below_the_friction_tips_up() {
     let ssf = spec.chassis.track_m / (2.0 * spec.chassis.cog_height_m);
     assert!(ssf < spec.tires.friction_coefficient);
     let v = ROLLOVER_TEST_SPEED_MPS;
-    let d03 = steer_at_lateral_accel(&spec, v, 0.3 * GRAVITY_MPS2);
-    let m = fishhook(&spec, v, 6.5 * d03, true);
+    let d03 = steer_at_lateral_accel(&spec, MB, v, 0.3 * GRAVITY_MPS2);
+    let m = fishhook(&spec, MB, v, 6.5 * d03, true);
     eprintln!(
         "SSF {ssf:.2}: {} tipped {}, lift {:.0} ms",
         m.name,

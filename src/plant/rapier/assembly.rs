@@ -144,6 +144,25 @@ pub struct Unit {
     pub mass_kg: f64,
     /// Principal inertias (roll, pitch, yaw), kg·m².
     pub inertia: [f64; 3],
+    /// Reduced plant: the unsprung corners' mass properties in the chassis body's
+    /// frame, carried by the chassis body with its own (`None`: multibody, the corners
+    /// are bodies of their own).
+    pub unsprung: Option<MassProperties>,
+}
+
+impl Unit {
+    /// The chassis body's mass properties: its own (mass `mass_kg`, principal
+    /// inertias `inertia` at its origin) and, in the reduced plant, the corners'.
+    #[must_use]
+    pub fn body_mass_properties(&self) -> MassProperties {
+        let [ix, iy, iz] = self.inertia;
+        let own = MassProperties::new(
+            Vector::ZERO,
+            r(self.mass_kg),
+            Vector::new(r(ix), r(iy), r(iz)),
+        );
+        self.unsprung.map_or(own, |u| own + u)
+    }
 }
 
 impl Unit {
@@ -153,13 +172,54 @@ impl Unit {
     }
 }
 
+/// How a corner's wheel hangs off its chassis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Strut {
+    /// Multibody: the corner is a body of its own (strut, knuckle and wheel) on a
+    /// prismatic joint of the chassis' multibody, its spring and damper the joint's.
+    Joint(MultibodyJointHandle),
+    /// Reduced: the corner's unsprung mass slides along the chassis' z through its
+    /// anchor, a state the plant integrates ([`RayStrut`]).
+    Ray(RayStrut),
+}
+
+/// The reduced plant's suspension of one corner: the unsprung mass `m_u` at travel `q`
+/// (up +) along the chassis' z from its anchor, under the spring–damper
+/// `−k (q − q_rest) − c q̇`, the bump stops beyond `±travel`, gravity, the tire's
+/// normal load and the anchor's own acceleration (the chassis body carries `m_u` at
+/// the anchor, so `−m_u q̈` along z is what the corner adds to it):
+///
+/// `m_u (q̈ + a_anchor·z) = F_tire·z − m_u g z_z − k (q − q_rest) − c q̇ − F_bump`,
+///
+/// integrated by semi-implicit Euler with the spring and damper implicit (as Rapier
+/// integrates the multibody's joint spring), the tire and bump-stop forces explicit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RayStrut {
+    /// The wheel centre at zero travel, chassis body frame, m.
+    pub anchor: Vector,
+    /// Travel from the anchor along the chassis' z, m (up: compression).
+    pub q_m: f64,
+    /// Its rate, m/s.
+    pub rate_mps: f64,
+    /// Spring stiffness, N/m.
+    pub stiffness_n_per_m: f64,
+    /// The spring's rest travel (preload: at zero travel it carries the static load), m.
+    pub rest_m: f64,
+    /// The unsprung mass, kg.
+    pub mass_kg: f64,
+    /// The anchor's velocity along the chassis' z after the last step (NaN before the
+    /// first), m/s.
+    pub anchor_vz_mps: f64,
+}
+
 /// A built corner.
 #[derive(Debug, Clone)]
 pub struct Corner {
     /// Index of the unit it belongs to.
     pub unit: usize,
-    /// The corner's body, which carries the wheel (the knuckle, or the strut): its
-    /// origin is the wheel centre, its Y the axle.
+    /// The body that carries the wheel: multibody, the corner's own (its origin the
+    /// wheel centre, its Y the axle); reduced, the chassis ([`Strut::Ray`] says where
+    /// the wheel centre is on it).
     pub carrier: RigidBodyHandle,
     /// The wheel's spin.
     pub spin: WheelSpin,
@@ -179,8 +239,8 @@ pub struct Corner {
     pub tire_kz: f64,
     /// Tire vertical damping, N·s/m.
     pub tire_cz: f64,
-    /// The corner's joint (suspension).
-    pub strut_joint: MultibodyJointHandle,
+    /// The corner's suspension.
+    pub strut: Strut,
     /// Suspension travel each way, m, and the bump stops' stiffness, N/m.
     pub travel_m: f64,
     /// Bump-stop stiffness, N/m.
@@ -208,12 +268,35 @@ pub struct WheelDef {
     pub friction_coefficient: f64,
 }
 
-/// Builds units into a multibody.
+/// How the reduced plant's trailer hangs on the hitch.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum HitchJoint {
+    /// A revolute of a two-link multibody (reduced coordinates: exact).
+    #[default]
+    Multibody,
+    /// An impulse joint (Rapier's iterative solver).
+    Impulse,
+}
+
+/// The hitch as built.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Hitch {
+    /// A link of the multibody.
+    Multibody(MultibodyJointHandle),
+    /// An impulse joint.
+    Impulse(ImpulseJointHandle),
+}
+
+/// Builds units into a multibody (or, reduced, into rigid chassis).
 pub struct Builder<'a> {
     /// The world's bodies.
     pub bodies: &'a mut RigidBodySet,
     /// The world's multibody joints.
     pub joints: &'a mut MultibodyJointSet,
+    /// The world's impulse joints (a reduced plant's impulse hitch).
+    pub impulse_joints: &'a mut ImpulseJointSet,
+    /// Reduced: rigid chassis with ray struts (and this hitch); `None`: the multibody.
+    pub reduced: Option<HitchJoint>,
     /// Suspension data.
     pub suspension: &'a Suspension,
     /// Wheel data.
@@ -223,7 +306,7 @@ pub struct Builder<'a> {
     /// Corners built so far.
     pub corners: Vec<Corner>,
     /// The hitch joint, once a trailer is added.
-    pub hitch: Option<MultibodyJointHandle>,
+    pub hitch: Option<Hitch>,
 }
 
 fn unsprung_mass(s: &Suspension) -> f64 {
@@ -266,22 +349,29 @@ impl Builder<'_> {
         let hgt = 2.0 * d(def.cog.z);
         let ix = m_chassis * (wid * wid + hgt * hgt) / 12.0;
         let iy = m_chassis * (len * len + hgt * hgt) / 12.0;
-        let chassis = self.bodies.insert(
-            RigidBodyBuilder::dynamic()
-                .pose(pose * Pose::from_translation(com))
-                .additional_mass_properties(MassProperties::new(
-                    Vector::ZERO,
-                    r(m_chassis),
-                    Vector::new(r(ix), r(iy), r(iz_chassis)),
-                ))
-                .can_sleep(false),
-        );
-        let unit = Unit {
-            chassis,
+        // Reduced: the chassis body carries its corners' unsprung masses at their
+        // anchors (with the inertia the multibody's corner bodies have).
+        let unsprung = self.reduced.map(|_| {
+            def.corners
+                .iter()
+                .fold(MassProperties::default(), |acc, c| {
+                    acc + corner_mass_properties(mu, self.wheel.inertia_kgm2, wheel_pos(c) - com)
+                })
+        });
+        let mut unit = Unit {
+            chassis: RigidBodyHandle::invalid(),
             com,
             mass_kg: m_chassis,
             inertia: [ix, iy, iz_chassis],
+            unsprung,
         };
+        let chassis = self.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .pose(pose * Pose::from_translation(com))
+                .additional_mass_properties(unit.body_mass_properties())
+                .can_sleep(false),
+        );
+        unit.chassis = chassis;
         if let Some((p, hitch_parent, hitch_self)) = parent {
             let hitch = GenericJointBuilder::new(
                 JointAxesMask::LIN_X
@@ -293,7 +383,15 @@ impl Builder<'_> {
             .local_anchor1(hitch_parent - p.com)
             .local_anchor2(hitch_self - com)
             .limits(JointAxis::AngZ, [r(-HITCH_LIMIT_RAD), r(HITCH_LIMIT_RAD)]);
-            self.hitch = self.joints.insert(p.chassis, chassis, hitch, true);
+            self.hitch = match self.reduced {
+                Some(HitchJoint::Impulse) => Some(Hitch::Impulse(
+                    self.impulse_joints.insert(p.chassis, chassis, hitch, true),
+                )),
+                _ => self
+                    .joints
+                    .insert(p.chassis, chassis, hitch, true)
+                    .map(Hitch::Multibody),
+            };
         }
         for c in &def.corners {
             self.add_corner(index, unit, c, pose);
@@ -317,38 +415,47 @@ impl Builder<'_> {
         // corner body; about the axle (the body's Y) the wheel turns on its bearing, and
         // that inertia is the tire module's spin state.
         let iw = self.wheel.inertia_kgm2;
-        let small = CORNER_BODY_INERTIA_KGM2;
-        let body = self.bodies.insert(
-            RigidBodyBuilder::dynamic()
-                .pose(body_pose)
-                .additional_mass_properties(MassProperties::new(
-                    Vector::ZERO,
-                    r(mu),
-                    Vector::new(r(small + 0.5 * iw), r(small), r(small + 0.5 * iw)),
-                ))
-                .can_sleep(false),
-        );
-        let joint = GenericJointBuilder::new(
-            JointAxesMask::LIN_X
-                | JointAxesMask::LIN_Y
-                | JointAxesMask::ANG_X
-                | JointAxesMask::ANG_Y
-                | JointAxesMask::ANG_Z,
-        )
-        .local_anchor1(anchor);
-        let Some(strut_joint) = self.joints.insert(unit.chassis, body, joint, true) else {
-            return;
+        let (carrier, strut) = if self.reduced.is_some() {
+            let strut = RayStrut {
+                anchor,
+                q_m: 0.0,
+                rate_mps: 0.0,
+                stiffness_n_per_m: k,
+                rest_m: rest,
+                mass_kg: mu,
+                anchor_vz_mps: f64::NAN,
+            };
+            (unit.chassis, Strut::Ray(strut))
+        } else {
+            let body = self.bodies.insert(
+                RigidBodyBuilder::dynamic()
+                    .pose(body_pose)
+                    .additional_mass_properties(corner_mass_properties(mu, iw, Vector::ZERO))
+                    .can_sleep(false),
+            );
+            let joint = GenericJointBuilder::new(
+                JointAxesMask::LIN_X
+                    | JointAxesMask::LIN_Y
+                    | JointAxesMask::ANG_X
+                    | JointAxesMask::ANG_Y
+                    | JointAxesMask::ANG_Z,
+            )
+            .local_anchor1(anchor);
+            let Some(strut_joint) = self.joints.insert(unit.chassis, body, joint, true) else {
+                return;
+            };
+            // Spring and damper in generalized coordinates (LinZ is the joint's one DoF).
+            if let Some((mb, id)) = self.joints.get_mut(strut_joint)
+                && let Some(l) = mb.link_mut(id)
+            {
+                l.joint.set_spring(LIN_Z, r(k), r(rest));
+            }
+            (body, Strut::Joint(strut_joint))
         };
-        // Spring and damper in generalized coordinates (LinZ is the joint's one DoF).
-        if let Some((mb, id)) = self.joints.get_mut(strut_joint)
-            && let Some(l) = mb.link_mut(id)
-        {
-            l.joint.set_spring(LIN_Z, r(k), r(rest));
-        }
         let tire = self.tire_for(c);
         self.corners.push(Corner {
             unit: index,
-            carrier: body,
+            carrier,
             spin: WheelSpin::rolling(0.0, iw, self.wheel.radius_m),
             steer: c.steer,
             driven: c.driven,
@@ -358,7 +465,7 @@ impl Builder<'_> {
             radius_m: self.wheel.radius_m,
             tire_kz: s.tire_vertical_stiffness_n_per_m,
             tire_cz: s.tire_vertical_damping_ns_per_m,
-            strut_joint,
+            strut,
             travel_m: s.travel_m,
             bump_stop_n_per_m: BUMP_STOP_RATIO * k,
             damping_ns_per_m: damp,
@@ -417,6 +524,19 @@ pub fn mount_tire(tires: &TireSetup, friction_coefficient: f64, c: &CornerDef) -
     }
 }
 
+/// One corner's unsprung mass `mu` with its inertia (the strut and knuckle's own, the
+/// wheel's transverse half of its spin inertia: a disc; about the axle the wheel turns
+/// on its bearing, and that inertia is the tire module's spin state), centred at `at`.
+fn corner_mass_properties(mu: f64, wheel_inertia_kgm2: f64, at: Vector) -> MassProperties {
+    let small = CORNER_BODY_INERTIA_KGM2;
+    let iw = wheel_inertia_kgm2;
+    MassProperties::new(
+        at,
+        r(mu),
+        Vector::new(r(small + 0.5 * iw), r(small), r(small + 0.5 * iw)),
+    )
+}
+
 /// `n` as `f64`.
 #[allow(clippy::cast_precision_loss)]
 fn to_f64_len(n: usize) -> f64 {
@@ -444,27 +564,45 @@ pub struct Start {
     pub hitch_to_axle_m: Option<f64>,
     /// Placed on a road's surface (velocity along the chassis, not the level heading).
     pub on_road: bool,
+    /// The hitch point in the trailer's unit frame (truck).
+    pub trailer_hitch: Option<Vector>,
 }
 
-/// Readies the built multibody to run: no default joint damping (exact dynamics), each
-/// strut's damper on its `LinZ` DoF, the hitch angle applied (when `hitched`), and the
-/// initial velocities (the hitch rate from the kinematic model (8.70) with the truck
-/// not yet turning).
+/// Readies the built vehicle to run: no default joint damping (exact dynamics), each
+/// strut's damper on its `LinZ` DoF, the hitch angle applied (when there is a hitch),
+/// and the initial velocities (the hitch rate from the kinematic model (8.70) with the
+/// truck not yet turning). A reduced plant's car is a lone body, its truck a two-link
+/// multibody or two bodies on an impulse joint.
 pub fn start(
     joints: &mut MultibodyJointSet,
     bodies: &mut RigidBodySet,
     units: &[Unit],
     corners: &[Corner],
-    hitched: bool,
+    hitch: Option<Hitch>,
     start: Start,
 ) {
-    if let Some(root) = units.first()
-        && let Some(link) = joints.rigid_body_link(root.chassis).copied()
+    let Some(root) = units.first() else {
+        return;
+    };
+    // Along the chassis on the ground (a road's grade); level ground: the heading.
+    let v_world = if start.on_road {
+        *bodies[root.chassis].rotation() * Vector::new(r(start.speed_mps), 0.0, 0.0)
+    } else {
+        Rotation::from_rotation_z(r(start.heading_rad)) * Vector::new(r(start.speed_mps), 0.0, 0.0)
+    };
+    // ψ̇ − θ̇ of (8.70) with θ̇ = 0.
+    let hitch_rate = start.hitch_to_axle_m.map_or(0.0, |li| {
+        -(start.speed_mps / li) * start.hitch_angle_rad.sin()
+    });
+    if let Some(link) = joints.rigid_body_link(root.chassis).copied()
         && let Some(mb) = joints.get_multibody_mut(link.multibody)
     {
         mb.damping_mut().fill(0.0);
         // Suspension dampers (LinZ, the strut joint's one DoF).
         for c in corners {
+            if !matches!(c.strut, Strut::Joint(_)) {
+                continue;
+            }
             let strut = mb
                 .links()
                 .find(|l| l.rigid_body_handle() == c.carrier)
@@ -473,11 +611,14 @@ pub fn start(
                 mb.damping_mut()[dof] = r(c.damping_ns_per_m);
             }
         }
-        let hitch_dof = hitched.then(|| units.get(1)).flatten().and_then(|u| {
-            mb.links()
-                .find(|l| l.rigid_body_handle() == u.chassis)
-                .map(|l| l.assembly_id())
-        });
+        let hitch_dof = matches!(hitch, Some(Hitch::Multibody(_)))
+            .then(|| units.get(1))
+            .flatten()
+            .and_then(|u| {
+                mb.links()
+                    .find(|l| l.rigid_body_handle() == u.chassis)
+                    .map(|l| l.assembly_id())
+            });
         if let Some(dof) = hitch_dof {
             let mut disp = vec![0.0; mb.ndofs()];
             disp[dof] = r(start.hitch_angle_rad);
@@ -485,20 +626,33 @@ pub fn start(
             mb.forward_kinematics(bodies, true);
             mb.update_rigid_bodies(bodies, true);
         }
-        // Along the chassis on the ground (a road's grade); level ground: the heading.
-        let v_world = if start.on_road {
-            *bodies[root.chassis].rotation() * Vector::new(r(start.speed_mps), 0.0, 0.0)
-        } else {
-            Rotation::from_rotation_z(r(start.heading_rad))
-                * Vector::new(r(start.speed_mps), 0.0, 0.0)
-        };
         let mut gv = mb.generalized_velocity_mut();
         gv[0] = v_world.x;
         gv[1] = v_world.y;
         gv[2] = v_world.z;
-        if let (Some(dof), Some(li)) = (hitch_dof, start.hitch_to_axle_m) {
-            // ψ̇ − θ̇ of (8.70) with θ̇ = 0.
-            gv[dof] = r(-(start.speed_mps / li) * start.hitch_angle_rad.sin());
+        if let Some(dof) = hitch_dof {
+            gv[dof] = r(hitch_rate);
+        }
+    } else {
+        // Lone rigid chassis (reduced): the chassis moves as one body along the
+        // heading; a trailer on an impulse hitch turns about the hitch point.
+        bodies[root.chassis].set_linvel(v_world, true);
+        if let (Some(Hitch::Impulse(_)), Some(trailer), Some(at)) =
+            (hitch, units.get(1), start.trailer_hitch)
+        {
+            let hitch_world = trailer.point(&bodies[trailer.chassis], at);
+            let turn = Rotation::from_axis_angle(Vector::Z, r(start.hitch_angle_rad));
+            let rb = &mut bodies[trailer.chassis];
+            let pose = *rb.position();
+            let rotated = Pose::from_parts(
+                hitch_world + turn * (pose.translation - hitch_world),
+                turn * pose.rotation,
+            );
+            rb.set_position(rotated, true);
+            let w = Vector::new(0.0, 0.0, r(hitch_rate));
+            let com = rb.center_of_mass();
+            rb.set_linvel(v_world + w.cross(com - hitch_world), true);
+            rb.set_angvel(w, true);
         }
     }
 }

@@ -6,7 +6,8 @@
 use rapier3d::prelude::*;
 
 use super::RapierPlant;
-use super::assembly::{self, Corner, Steer, d, r};
+use super::assembly::{self, Corner, RayStrut, Steer, Strut, d, r};
+use crate::model::GRAVITY_MPS2;
 use crate::plant::tire::{ContactState, Road};
 use crate::spec::world::DisturbanceChannel;
 
@@ -41,6 +42,31 @@ impl RapierPlant {
         }
     }
 
+    /// Where corner `c`'s wheel centre is and how its carrier moves: the corner body's
+    /// (multibody), or the chassis' with the strut's travel along its z (reduced).
+    pub(super) fn wheel_frame(&self, c: &Corner) -> Option<WheelFrame> {
+        let rb = self.bodies.get(c.carrier)?;
+        let rotation = *rb.rotation();
+        Some(match c.strut {
+            Strut::Joint(_) => WheelFrame {
+                center: rb.translation(),
+                rotation,
+                linvel: rb.linvel(),
+                angvel: rb.angvel(),
+            },
+            Strut::Ray(s) => {
+                let z = rotation * Vector::Z;
+                let center = rb.translation() + rotation * s.anchor + z * r(s.q_m);
+                WheelFrame {
+                    center,
+                    rotation,
+                    linvel: rb.velocity_at_point(center) + z * r(s.rate_mps),
+                    angvel: rb.angvel(),
+                }
+            }
+        })
+    }
+
     /// Tire forces, drive torques and the wheels' spin; `torque_nm(corner)` is each
     /// driven wheel's torque. Returns the gyroscopic moments about the front and the
     /// rear kingpins, N·m (for the servos).
@@ -52,16 +78,16 @@ impl RapierPlant {
         let mut kingpin = (0.0, 0.0);
         for i in 0..self.corners.len() {
             let c = &self.corners[i];
-            let Some(carrier) = self.bodies.get(c.carrier) else {
+            let Some(frame) = self.wheel_frame(c) else {
                 continue;
             };
             let (steer, steer_rate) = self.steer_of(c);
-            let center = carrier.translation();
-            let up = *carrier.rotation() * Vector::Z;
-            let knuckle = *carrier.rotation() * Rotation::from_rotation_z(r(steer));
+            let center = frame.center;
+            let up = frame.rotation * Vector::Z;
+            let knuckle = frame.rotation * Rotation::from_rotation_z(r(steer));
             let axle = knuckle * Vector::Y;
             // The knuckle turns with the carrier and about the kingpin.
-            let body_rate = carrier.angvel() + up * r(steer_rate);
+            let body_rate = frame.angvel + up * r(steer_rate);
             let carrier_rate = d(body_rate.dot(axle));
             let drive = if c.driven { torque_nm(c) } else { 0.0 };
             let mut applied = (Vector::ZERO, center, 0.0);
@@ -77,7 +103,7 @@ impl RapierPlant {
                 // Forces act at the rolling radius R below the centre along the normal,
                 // the R of the design models' F_x = T/R.
                 let contact = center - n * r(c.radius_m);
-                let v_center = carrier.linvel();
+                let v_center = frame.linvel;
                 let fz = (c.tire_kz * pen - c.tire_cz * d(v_center.dot(n))).max(0.0);
                 if pen > 0.0 && fz > 0.0 {
                     // Wheel heading on the ground plane (the knuckle's, which steers).
@@ -131,11 +157,21 @@ impl RapierPlant {
             }
             let torque = axle * r(-spin_torque) + gyro;
             let carrier_h = c.carrier;
+            let strut = match c.strut {
+                Strut::Ray(s) => Some(self.advance_ray_strut(c, s, force, dt)),
+                Strut::Joint(_) => None,
+            };
             if let Some(rb) = self.bodies.get_mut(carrier_h) {
                 rb.add_force_at_point(force, point, false);
                 rb.add_torque(torque, false);
+                if let Some((_, inertial, anchor)) = strut {
+                    rb.add_force_at_point(inertial, anchor, false);
+                }
             }
             let c = &mut self.corners[i];
+            if let Some((s, _, _)) = strut {
+                c.strut = Strut::Ray(s);
+            }
             c.spin.advance(spin_torque, carrier_rate, dt);
             c.lag = new_lag;
             c.last_tire = tire_state;
@@ -148,10 +184,53 @@ impl RapierPlant {
         kingpin
     }
 
-    /// Bump stops: beyond the travel, a stiff spring between chassis and strut body.
+    /// One step of a reduced plant's strut ([`RayStrut`]) under the tire force
+    /// `tire` (world) that acts on its corner this step: the strut advanced, and the
+    /// force it adds to the chassis (`−m_u q̈` along z) with its point (the anchor).
+    fn advance_ray_strut(
+        &self,
+        c: &Corner,
+        mut s: RayStrut,
+        tire: Vector,
+        dt: f64,
+    ) -> (RayStrut, Vector, Vector) {
+        let Some(rb) = self.bodies.get(c.carrier) else {
+            return (s, Vector::ZERO, Vector::ZERO);
+        };
+        let z = *rb.rotation() * Vector::Z;
+        let anchor = rb.translation() + *rb.rotation() * s.anchor;
+        let anchor_vz = d(rb.velocity_at_point(anchor).dot(z));
+        // The anchor's acceleration along z over the last step (one step late).
+        let accel = if s.anchor_vz_mps.is_finite() && dt > 0.0 {
+            (anchor_vz - s.anchor_vz_mps) / dt
+        } else {
+            0.0
+        };
+        s.anchor_vz_mps = anchor_vz;
+        let (m, k, damping) = (s.mass_kg, s.stiffness_n_per_m, c.damping_ns_per_m);
+        let over = s.q_m - s.q_m.clamp(-c.travel_m, c.travel_m);
+        let explicit = d(tire.dot(z)) - m * GRAVITY_MPS2 * d(z.z) - m * accel
+            + k * (s.rest_m - s.q_m)
+            - c.bump_stop_n_per_m * over;
+        let rate = (m * s.rate_mps + dt * explicit) / (m + dt * damping + dt * dt * k);
+        let qdd = if dt > 0.0 {
+            (rate - s.rate_mps) / dt
+        } else {
+            0.0
+        };
+        s.rate_mps = rate;
+        s.q_m += dt * rate;
+        (s, z * r(-m * qdd), anchor)
+    }
+
+    /// Bump stops: beyond the travel, a stiff spring between chassis and strut body
+    /// (the multibody's; a reduced plant's strut has its own in [`RayStrut`]).
     pub(super) fn apply_bump_stops(&mut self) {
         for c in &self.corners {
-            let Some((mb, id)) = self.multibody_joints.get(c.strut_joint) else {
+            let Strut::Joint(joint) = c.strut else {
+                continue;
+            };
+            let Some((mb, id)) = self.multibody_joints.get(joint) else {
                 continue;
             };
             let Some(q) = mb.link(id).map(|l| d(l.joint.coords()[assembly::LIN_Z])) else {
@@ -201,11 +280,9 @@ impl RapierPlant {
                 let [ix, iy, iz] = u.inertia.map(|i| i * s);
                 u.mass_kg = m;
                 u.inertia = [ix, iy, iz];
+                let props = u.body_mass_properties();
                 if let Some(rb) = self.bodies.get_mut(u.chassis) {
-                    rb.set_additional_mass_properties(
-                        MassProperties::new(Vector::ZERO, r(m), Vector::new(r(ix), r(iy), r(iz))),
-                        false,
-                    );
+                    rb.set_additional_mass_properties(props, false);
                 }
             }
         }
@@ -250,4 +327,17 @@ impl RapierPlant {
             rb.add_force(fwd * r(-drag * v * v.abs()), false);
         }
     }
+}
+
+/// A corner's wheel centre and its carrier's rotation and velocities (world).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct WheelFrame {
+    /// The wheel centre.
+    pub center: Vector,
+    /// The carrier's rotation (the axle is its Y turned by the steer).
+    pub rotation: Rotation,
+    /// The wheel centre's velocity.
+    pub linvel: Vector,
+    /// The carrier's angular velocity.
+    pub angvel: Vector,
 }

@@ -51,9 +51,9 @@ use super::{Plant, PlantFault, PlantVisual};
 use crate::math::angle::wrap_pi;
 use crate::model::GRAVITY_MPS2;
 use crate::spec::vehicle::{VehicleKind, VehicleSpec};
-use crate::spec::world::{ActuatorSpec, DisturbanceSpec, GroundSpec, PlantEvent};
+use crate::spec::world::{ActuatorSpec, DisturbanceSpec, Fidelity, GroundSpec, PlantEvent};
 use actuation::Actuators;
-use assembly::{Builder, Corner, Unit, WheelDef, d, r};
+use assembly::{Builder, Corner, HitchJoint, Unit, WheelDef, d, r};
 use ground::Ground;
 use readout::Readout;
 pub use topology::{axle_tires, tire_setup};
@@ -83,6 +83,10 @@ pub struct PlantWorld {
     pub events: Vec<PlantEvent>,
     /// A road world's surface (its triangles with their friction).
     pub road: Option<std::sync::Arc<crate::road::SurfaceMesh>>,
+    /// Multibody or reduced.
+    pub fidelity: Fidelity,
+    /// The reduced plant's hitch joint (the multibody's is always a link).
+    pub hitch_joint: HitchJoint,
 }
 
 /// The Rapier plant of one vehicle.
@@ -104,10 +108,11 @@ pub struct RapierPlant {
     corners: Vec<Corner>,
     readout: Readout,
     kind: VehicleKind,
+    fidelity: Fidelity,
     /// The plant's own actuators, between the command and the wheels.
     actuators: Actuators,
-    /// The hitch point in the trailer's unit frame (truck).
-    hitch_local: Option<Vector>,
+    /// The hitch point in the truck's and in the trailer's unit frame (truck).
+    hitch_local: Option<(Vector, Vector)>,
     disturbances: Vec<DisturbanceSpec>,
     seed: u64,
     /// Simulated time, s.
@@ -153,6 +158,7 @@ impl Clone for RapierPlant {
             corners: self.corners.clone(),
             readout: self.readout,
             kind: self.kind,
+            fidelity: self.fidelity,
             actuators: self.actuators.clone(),
             hitch_local: self.hitch_local,
             disturbances: self.disturbances.clone(),
@@ -207,6 +213,7 @@ impl RapierPlant {
         let mut bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
         let mut multibody_joints = MultibodyJointSet::new();
+        let mut impulse_joints = ImpulseJointSet::new();
         let ground = Ground::build(
             &world.ground,
             world.seed,
@@ -217,6 +224,8 @@ impl RapierPlant {
         let mut builder = Builder {
             bodies: &mut bodies,
             joints: &mut multibody_joints,
+            impulse_joints: &mut impulse_joints,
+            reduced: (world.fidelity == Fidelity::Reduced).then_some(world.hitch_joint),
             suspension: &suspension,
             wheel: WheelDef {
                 radius_m: spec.wheels.radius_m,
@@ -271,13 +280,14 @@ impl RapierPlant {
             &mut bodies,
             &units,
             &corners,
-            hitch_joint.is_some(),
+            hitch_joint,
             assembly::Start {
                 heading_rad: heading,
                 speed_mps: speed,
                 hitch_angle_rad: hitch_angle,
                 hitch_to_axle_m: spec.trailer.as_ref().map(|t| t.hitch_to_axle_m),
                 on_road: world.road.is_some(),
+                trailer_hitch: hitch.map(|h| h.1),
             },
         );
         let params = IntegrationParameters {
@@ -294,7 +304,7 @@ impl RapierPlant {
             narrow_phase: NarrowPhase::new(),
             bodies,
             colliders,
-            impulse_joints: ImpulseJointSet::new(),
+            impulse_joints,
             multibody_joints,
             soft_bodies: SoftBodySet::new(),
             ccd: CCDSolver::new(),
@@ -303,8 +313,9 @@ impl RapierPlant {
             corners,
             readout,
             kind,
+            fidelity: world.fidelity,
             actuators: Actuators::of(spec, &world.actuators, dt_secs),
-            hitch_local: hitch.map(|h| h.1),
+            hitch_local: hitch,
             disturbances: world.disturbances.clone(),
             seed: world.seed,
             t_s: 0.0,
@@ -343,6 +354,18 @@ impl RapierPlant {
         plant.rates_now = [[speed * ch, speed * sh, 0.0], [0.0; 3]];
         plant.rates_before = plant.rates_now;
         plant
+    }
+
+    /// How far apart the hitch point on the truck and the one on the trailer are, m
+    /// (truck; `None` without a trailer): zero for the multibody's hitch, the
+    /// constraint error of an impulse hitch.
+    #[must_use]
+    pub fn hitch_gap_m(&self) -> Option<f64> {
+        let (on_truck, on_trailer) = self.hitch_local?;
+        let ((ut, rt), (ui, ri)) = (self.unit_body(0)?, self.unit_body(1)?);
+        Some(d(
+            (ut.point(rt, on_truck) - ui.point(ri, on_trailer)).length()
+        ))
     }
 
     fn raw_step(&mut self) {
@@ -433,7 +456,10 @@ impl Plant for RapierPlant {
     }
 
     fn name(&self) -> &str {
-        "rapier"
+        match self.fidelity {
+            Fidelity::Multibody => "rapier",
+            Fidelity::Reduced => "rapier-reduced",
+        }
     }
 
     /// `roll_rad`, `pitch_rad`: the (tractor's) chassis attitude, Z-Y-X Euler angles
@@ -483,7 +509,7 @@ impl Plant for RapierPlant {
 
     fn visual(&self) -> PlantVisual {
         let (chassis, wheels) = self.body_poses();
-        let hitch = self.hitch_local.and_then(|h| {
+        let hitch = self.hitch_local.and_then(|(_, h)| {
             self.unit_body(1).map(|(u, rb)| {
                 let p = u.point(rb, h);
                 [d(p.x), d(p.y), d(p.z)]

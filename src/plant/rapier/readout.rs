@@ -162,26 +162,31 @@ impl RapierPlant {
     /// corner body turned by the steer and the spin angle).
     #[must_use]
     pub fn body_poses(&self) -> (Vec<BodyPose>, Vec<BodyPose>) {
-        let pose = |h: RigidBodyHandle, steer: f64, spin: f64| {
-            self.bodies.get(h).map(|rb| {
-                let t = rb.translation();
-                let q = *rb.rotation()
-                    * Rotation::from_rotation_z(r(steer))
-                    * Rotation::from_rotation_y(r(spin));
-                BodyPose {
-                    translation: [d(t.x), d(t.y), d(t.z)],
-                    rotation: [d(q.x), d(q.y), d(q.z), d(q.w)],
-                }
-            })
+        let pose = |t: Vector, rotation: Rotation, steer: f64, spin: f64| {
+            let q =
+                rotation * Rotation::from_rotation_z(r(steer)) * Rotation::from_rotation_y(r(spin));
+            BodyPose {
+                translation: [d(t.x), d(t.y), d(t.z)],
+                rotation: [d(q.x), d(q.y), d(q.z), d(q.w)],
+            }
         };
         (
             self.units
                 .iter()
-                .filter_map(|u| pose(u.chassis, 0.0, 0.0))
+                .filter_map(|u| self.bodies.get(u.chassis))
+                .map(|rb| pose(rb.translation(), *rb.rotation(), 0.0, 0.0))
                 .collect(),
             self.corners
                 .iter()
-                .filter_map(|c| pose(c.carrier, self.steer_of(c).0, c.spin.angle_rad))
+                .filter_map(|c| {
+                    let f = self.wheel_frame(c)?;
+                    Some(pose(
+                        f.center,
+                        f.rotation,
+                        self.steer_of(c).0,
+                        c.spin.angle_rad,
+                    ))
+                })
                 .collect(),
         )
     }
