@@ -20,11 +20,13 @@ use agvlab::model::truck_trailer::{TrailerAxleModel, TruckTrailerParams};
 use agvlab::model::ws4::{Ws4Model, Ws4Params};
 use agvlab::model::{DynamicModel, ModelForm};
 use agvlab::plant::Plant;
+use agvlab::plant::rapier::assembly::HitchJoint;
 use agvlab::plant::rapier::{PlantWorld, RapierPlant};
 use agvlab::presets;
 use agvlab::sim;
 use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::spec::vehicle::VehicleSpec;
+use agvlab::spec::world::Fidelity;
 use agvlab::telemetry::{self, RerunRecorder};
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::DVector;
@@ -156,20 +158,44 @@ fn truth_plant(c: &mut Criterion) {
         ),
     ] {
         let spec = VehicleSpec::load(&root.join(file)).expect("vehicle file");
-        let mut plant = RapierPlant::with_world(
-            &spec,
-            &PlantWorld::default(),
-            &DVector::from_column_slice(&x0),
-            4.0,
-            0.001,
-        );
         let u = DVector::from_column_slice(&u);
-        c.bench_function(
-            &format!("rapier_step/{name} (1 ms physics step, tires, joints)"),
-            |b| {
-                b.iter(|| plant.step(black_box(&u), 0.001).expect("finite"));
-            },
-        );
+        // The multibody, the reduced plant (its trailer on an impulse-joint hitch), and
+        // for the truck the reduced plant with the trailer on a multibody link.
+        let mut fidelities = vec![
+            ("", PlantWorld::default()),
+            (
+                ", reduced",
+                PlantWorld {
+                    fidelity: Fidelity::Reduced,
+                    ..PlantWorld::default()
+                },
+            ),
+        ];
+        if name == "truck_trailer" {
+            fidelities.push((
+                ", reduced, multibody hitch",
+                PlantWorld {
+                    fidelity: Fidelity::Reduced,
+                    hitch_joint: HitchJoint::Multibody,
+                    ..PlantWorld::default()
+                },
+            ));
+        }
+        for (label, world) in fidelities {
+            let mut plant = RapierPlant::with_world(
+                &spec,
+                &world,
+                &DVector::from_column_slice(&x0),
+                4.0,
+                0.001,
+            );
+            c.bench_function(
+                &format!("rapier_step/{name}{label} (1 ms physics step, tires, joints)"),
+                |b| {
+                    b.iter(|| plant.step(black_box(&u), 0.001).expect("finite"));
+                },
+            );
+        }
     }
     // A whole 20 s closed loop: 1 kHz Rapier physics, 100 Hz H∞ + H∞ KF.
     let world = root.join("worlds/car_path_3.toml");
@@ -187,6 +213,12 @@ fn truth_plant(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("car 20 s on rapier (1 kHz physics, 100 Hz control)", |b| {
         b.iter(|| sim::run(black_box(&scenario)).expect("runs"))
+    });
+    // The same run on the reduced-fidelity plant.
+    let mut reduced = scenario.clone();
+    reduced.world.plant.fidelity = Fidelity::Reduced;
+    group.bench_function("car 20 s on rapier, reduced fidelity", |b| {
+        b.iter(|| sim::run(black_box(&reduced)).expect("runs"))
     });
     // The shipped speed schedule's cost: the same run on the fixed weights.
     let mut fixed = scenario.clone();

@@ -1185,6 +1185,13 @@ pub const PARAMS: &[Param] = &[
     p(
         S,
         "sweep",
+        "fidelity",
+        Text("`multibody`, `reduced`"),
+        "optional (each world's): the Rapier plant's fidelity in every case; an axis on `fidelity` overrides it",
+    ),
+    p(
+        S,
+        "sweep",
         "mode",
         Text("`grid`, `one-at-a-time`"),
         "how axes combine",

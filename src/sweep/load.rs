@@ -138,7 +138,7 @@ impl Sweep {
                 );
                 c.finish().map_err(Box::new)?;
             }
-            let s = Scenario::load(
+            let mut s = Scenario::load(
                 f,
                 vehicle.as_deref(),
                 ControllerChoice::Hinf,
@@ -150,6 +150,9 @@ impl Sweep {
                 file: f.clone(),
                 source: Box::new(source),
             })?;
+            if let Some(fidelity) = spec.sweep.fidelity {
+                s.world.plant.fidelity = fidelity;
+            }
             // A choice on an axis needs what it chooses in the vehicle: Magic Formula
             // tires, a speed schedule, steering to make servo states of.
             for (i, a) in spec.axis.iter().enumerate() {

@@ -11,6 +11,7 @@
 //! estimator_theta = 10.0       # optional: the H∞ KF's θ in every case (default: the vehicle's)
 //! duration_s = 6.0             # optional: cut every world to this length
 //! plant = "rapier"             # or "model"
+//! fidelity = "reduced"         # optional: the Rapier plant's fidelity in every case
 //! mode = "one-at-a-time"       # the axes: each alone ("one-at-a-time") or "grid"
 //! samples = 0                  # Monte-Carlo samples per world × controller
 //! rmse_threshold_m = 0.5       # a completed path case "breaks" above this RMSE
@@ -150,6 +151,10 @@ pub struct SweepHeader {
     /// Plant (default Rapier).
     #[serde(default = "rapier")]
     pub plant: PlantChoice,
+    /// The Rapier plant's fidelity in every case (default: each world's; an axis on
+    /// `fidelity` overrides it per case).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fidelity: Option<crate::spec::world::Fidelity>,
     /// How the axes combine.
     #[serde(default)]
     pub mode: Mode,
@@ -286,6 +291,16 @@ impl SweepSpec {
         }
         if let Some(d) = h.duration_s {
             c.range("sweep", "duration_s", d);
+        }
+        if h.fidelity == Some(crate::spec::world::Fidelity::Reduced)
+            && h.plant != PlantChoice::Rapier
+        {
+            c.fail(
+                "sweep",
+                "fidelity",
+                "\"reduced\"",
+                "is the Rapier plant's fidelity; this sweep runs plant = \"model\"",
+            );
         }
         for e in &h.estimators {
             if *e == EstimatorChoice::Dfkf {

@@ -183,13 +183,14 @@ fn the_run_names_the_reduced_plant_and_the_resolved_world_keeps_it() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The truck on a 12 m circle at 2 m/s, then straight, with the trailer on `hitch`:
-/// the largest hitch gap and the final state.
-fn truck_on(hitch: HitchJoint) -> (f64, DVector<f64>) {
+/// The truck on a 12 m circle at 2 m/s for 20 s, then straight for 10 s, on the plant of
+/// `fidelity` with the reduced plant's trailer on `hitch`: the largest hitch gap and the
+/// final state.
+fn truck_on(fidelity: Fidelity, hitch: HitchJoint) -> (f64, DVector<f64>) {
     let spec = common::vehicle("truck_trailer");
     let li = spec.truck_params().hitch_to_axle_m;
     let world = PlantWorld {
-        fidelity: Fidelity::Reduced,
+        fidelity,
         hitch_joint: hitch,
         ..PlantWorld::default()
     };
@@ -206,18 +207,24 @@ fn truck_on(hitch: HitchJoint) -> (f64, DVector<f64>) {
 }
 
 #[test]
-fn the_reduced_trailer_hitch_holds_and_an_impulse_hitch_lands_where_the_multibody_link_does() {
-    let (gap_link, x_link) = truck_on(HitchJoint::Multibody);
-    let (gap_impulse, x_impulse) = truck_on(HitchJoint::Impulse);
+fn the_reduced_trailer_hitch_holds_and_an_impulse_hitch_lands_where_the_multibody_does() {
+    let (gap_mb, x_mb) = truck_on(Fidelity::Multibody, HitchJoint::Multibody);
+    let (gap_link, x_link) = truck_on(Fidelity::Reduced, HitchJoint::Multibody);
+    let (gap_impulse, x_impulse) = truck_on(Fidelity::Reduced, HitchJoint::Impulse);
+    let apart = |a: &DVector<f64>, b: &DVector<f64>| {
+        (a[0] - b[0])
+            .hypot(a[1] - b[1])
+            .max((a[3] - b[3]).hypot(a[4] - b[4]))
+    };
+    let (d_link, d_impulse) = (apart(&x_link, &x_mb), apart(&x_impulse, &x_mb));
     eprintln!(
-        "hitch gap: multibody link {gap_link:.2e} m, impulse joint {gap_impulse:.2e} m; \
-         final trailer axle {:?} vs {:?}",
-        [x_link[3], x_link[4]],
-        [x_impulse[3], x_impulse[4]]
+        "hitch gap: multibody {gap_mb:.2e} m, reduced with a multibody link {gap_link:.2e} m, \
+         with an impulse joint {gap_impulse:.2e} m; after 60 m the reduced truck and trailer \
+         axles lie {d_link:.4} m (link) and {d_impulse:.4} m (impulse) from the multibody's"
     );
     // Reduced coordinates: the hitch is exact.
-    assert!(gap_link < 1e-9);
-    // The impulse joint drifts but holds, and the trailer ends where the link's does.
-    assert!(gap_impulse < 5e-3, "{gap_impulse}");
-    assert!((x_link[3] - x_impulse[3]).hypot(x_link[4] - x_impulse[4]) < 0.05);
+    assert!(gap_mb < 1e-9 && gap_link < 1e-9);
+    // The impulse joint drifts but holds; both reduced trucks end near the multibody's.
+    assert!(gap_impulse < 1e-3, "{gap_impulse}");
+    assert!(d_link < 0.05 && d_impulse < 0.05, "{d_link} {d_impulse}");
 }

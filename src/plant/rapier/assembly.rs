@@ -268,13 +268,16 @@ pub struct WheelDef {
     pub friction_coefficient: f64,
 }
 
-/// How the reduced plant's trailer hangs on the hitch.
+/// How the reduced plant's trailer hangs on the hitch. Measured (`tests/it/fidelity.rs`,
+/// the benches): the impulse joint holds the hitch to 1e-7 m, lands the truck and
+/// trailer as near the multibody's as the link does, and costs a third less per step,
+/// so it is the default.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum HitchJoint {
     /// A revolute of a two-link multibody (reduced coordinates: exact).
-    #[default]
     Multibody,
     /// An impulse joint (Rapier's iterative solver).
+    #[default]
     Impulse,
 }
 

@@ -24,6 +24,15 @@
 //! moment.
 //! The inputs pass through the plant's own actuators first ([`actuation`]: delay, lag,
 //! steering rate limit; for the truck the `(v, ω)` adapter).
+//!
+//! **Reduced fidelity** (`PlantWorld::fidelity`, `[plant] fidelity = "reduced"`): the
+//! same plant without the struts' links. Each chassis is one rigid body carrying its
+//! corners' unsprung masses, each corner's suspension an [`assembly::RayStrut`] whose
+//! travel the plant integrates along the chassis' z (the wheel centre the ray starts
+//! from), the trailer a second body on an impulse-joint hitch (or a two-link
+//! multibody's revolute, [`assembly::HitchJoint`]). Everything else — ground, tires, spin, servos, actuators,
+//! forces, readouts, failures — is the code above; docs/src/fidelity.md validates it
+//! against the multibody.
 
 //!
 //! | file | what |
