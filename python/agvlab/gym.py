@@ -5,9 +5,15 @@ vehicle's actuators, with the world's sensors and the scenario's estimator.
 - ``TrackingEnv(world, vehicle=None, **overrides)``: one run. Registered as
   ``agvlab/CarTracking-v0`` (car path 3, lane change), ``agvlab/Ws4Tracking-v0`` (4WS
   path 3) and ``agvlab/TruckTracking-v0`` (truck setpoint 1).
-- ``TrackingVectorEnv(num_envs, world, …)``: N runs, each on its own Rust thread,
-  stepped together with the GIL released (``gymnasium.vector.VectorEnv``, autoreset on
-  the next step).
+- ``TrackingVectorEnv(num_envs, world, …)``: N runs stepped together, a chunk on the
+  calling thread and the others on Rust worker threads (``gymnasium.vector.VectorEnv``,
+  autoreset on the next step, declared as ``metadata["autoreset_mode"]``).
+
+A single environment steps on the calling thread: the observation, the reward and the
+action's meaning are computed in Rust (``agvlab::sim::env``), and the Python layer only
+moves arrays. ``fidelity="reduced"`` runs the reduced-fidelity Rapier plant (one rigid
+chassis, ray-cast suspension; about 4× cheaper per physics step, validated against the
+multibody: docs/src/fidelity.md).
 
 **Observation** (float64, unbounded ``Box``; design state order and units, ``x`` the
 scenario's ``state_names``): ``[x̂ − x_d (heading wrapped), x̂, x_d(t + 0.5 s) − x_d(t),
@@ -15,9 +21,17 @@ x_d(t + 1 s) − x_d(t), x_d(t + 1.5 s) − x_d(t)]`` — the estimated tracking
 estimate, and a preview of the reference (the estimate comes from the scenario's
 estimator, H∞ KF by default, never from the truth).
 
-**Action** (float32 ``Box(−1, 1)``): the vehicle's inputs scaled to their limits,
-``u = mid + half · a`` (car ``[T, δ]``, 4WS ``[F, δ_f, δ_r]``, truck ``[v, ω]``); the
-actuators then rate-limit them as for every controller.
+**Action** (float32 ``Box(−1, 1)``), by ``action_mode``:
+
+- ``"absolute"`` (default): the vehicle's inputs scaled to their limits,
+  ``u = mid + half · a`` (car ``[T, δ]``, 4WS ``[F, δ_f, δ_r]``, truck ``[v, ω]``);
+- ``"residual_feedforward"``: a correction over the reference's feed-forward,
+  ``u = u_d + residual_scale · half · a``;
+- ``"residual_controller"``: a correction over a built-in controller's command
+  (``controller``: ``"hinf"``, ``"lqr"``, ``"pure-pursuit"``, ``"stanley"``),
+  ``u = u_ctrl + residual_scale · half · a``: residual learning on H∞ or LQR.
+
+The actuators then rate-limit and saturate ``u`` as for every controller.
 
 **Reward**: ``−dt (w_position (e_X² + e_Y²) + w_heading e_ψ² + w_effort ‖a‖²)`` with
 ``e`` the truth's tracking error after the step (m, rad; truck: the trailer axle and
@@ -25,7 +39,14 @@ the truck's heading) and ``dt`` the control period; weights ``w_position = 1 /m�
 ``w_heading = 1 /rad²``, ``w_effort = 0.01`` by default.
 
 **Termination**: ``terminated`` on a classified failure (diverged, stuck, rollover,
-non-finite state); ``truncated`` at the world's duration. ``info``: ``t_s``, the
+non-finite state); ``truncated`` at the world's duration. A terminated episode is
+charged a penalty on its last step: ``termination_penalty`` if given, else
+``c_max · (2T − t)`` with ``t`` its end, ``T`` the world's duration and
+``c_max = w_position · 25² + w_heading · π² + w_effort · n_inputs`` the largest cost rate
+of a running episode (its position error stays under the 25 m of ``diverged``). So an
+episode that ends early never scores better than any episode that finishes (``c_max T``,
+``env.worst_episode_cost``, is the most one can cost), and one that lasts longer is
+charged less. ``info``: ``t_s``, the
 ``seed``; at the end ``outcome`` (its kind), ``message`` and ``summary`` (the
 ``summary.json`` dict of the episode).
 """
@@ -44,103 +65,119 @@ from gymnasium.vector.utils import batch_space
 import agvlab
 from agvlab import _agvlab
 
-__all__ = ["TrackingEnv", "TrackingVectorEnv", "PREVIEW_S"]
+__all__ = ["TrackingEnv", "TrackingVectorEnv", "PREVIEW_S", "ACTION_MODES"]
 
 #: Preview horizons of the reference in the observation, s.
 PREVIEW_S = (0.5, 1.0, 1.5)
 
+#: The action modes (see the module's documentation).
+ACTION_MODES = ("absolute", "residual_feedforward", "residual_controller")
 
-def _pool(world, vehicle, num_envs, estimator, plant, preview_s, w_position, w_heading,
-          w_effort, overrides):
+
+def _native(world, vehicle, estimator, plant, fidelity, controller, overrides):
     scenario = agvlab.load(world, vehicle, **overrides)
     try:
-        native = scenario._native.with_run("hinf", estimator, plant, None)
+        native = scenario._native.with_run(controller, estimator, plant, None, fidelity)
     except _agvlab.SpecFailure as e:
         raise agvlab.ScenarioError(*e.args) from None
+    return scenario, native
+
+
+def _options(scenario, preview_s, w_position, w_heading, w_effort, action_mode,
+             residual_scale, termination_penalty):
+    if action_mode not in ACTION_MODES:
+        raise ValueError(f"action_mode must be one of {ACTION_MODES}, not {action_mode!r}")
     steps = [int(round(p * scenario.control_hz)) for p in preview_s]
-    pool = _agvlab.EnvPool(native, num_envs, steps, w_position, w_heading, w_effort)
-    lower, upper = (np.asarray(v, dtype=np.float64) for v in pool.limits)
-    return scenario, pool, lower, upper
+    return (steps, float(w_position), float(w_heading), float(w_effort), action_mode,
+            float(residual_scale),
+            None if termination_penalty is None else float(termination_penalty))
 
 
-def _check_actions(a, shape) -> np.ndarray:
-    arr = np.asarray(a, dtype=np.float64)
-    if arr.shape != shape:
-        raise ValueError(f"action has shape {arr.shape}, not {shape}")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        i = tuple(int(v) for v in np.argwhere(bad)[0])
-        raise ValueError(f"action{list(i)} = {arr[i]} is not finite")
-    return arr
-
-
-def _info(t_s: float, outcome: str, message: str, summary: str | None, seed=None) -> dict:
-    info: dict[str, Any] = {"t_s": t_s}
-    if seed is not None:
-        info["seed"] = seed
-    if outcome:
-        info["outcome"] = outcome
-        info["message"] = message
-        info["summary"] = json.loads(summary) if summary else None
-    return info
+def _ended_info(t_s: float, ended) -> dict:
+    outcome, message, summary = ended
+    return {"t_s": t_s, "outcome": outcome, "message": message,
+            "summary": json.loads(summary) if summary else None}
 
 
 class TrackingEnv(gymnasium.Env):
-    """One run of ``world`` stepped by an agent (see the module's documentation)."""
+    """One run of ``world`` stepped by an agent on the calling thread (see the module's
+    documentation)."""
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, world: str = "car_path_3", vehicle: str | None = None,
                  estimator: str = "hinf-kf", plant: str = "rapier",
                  preview_s: Sequence[float] = PREVIEW_S, w_position: float = 1.0,
-                 w_heading: float = 1.0, w_effort: float = 0.01, **overrides: Any):
-        self.scenario, self._pool, self.input_lower, self.input_upper = _pool(
-            world, vehicle, 1, estimator, plant, preview_s, w_position, w_heading, w_effort,
-            overrides)
+                 w_heading: float = 1.0, w_effort: float = 0.01, *,
+                 fidelity: str | None = None, action_mode: str = "absolute",
+                 controller: str = "hinf", residual_scale: float = 0.2,
+                 termination_penalty: float | None = None, **overrides: Any):
+        self.scenario, native = _native(world, vehicle, estimator, plant, fidelity,
+                                        controller, overrides)
+        options = _options(self.scenario, preview_s, w_position, w_heading, w_effort,
+                           action_mode, residual_scale, termination_penalty)
+        self._env = _agvlab.Env(native, *options)
+        self.action_mode = action_mode
+        lower, upper = self._env.limits
+        self.input_lower = np.asarray(lower, dtype=np.float64)
+        self.input_upper = np.asarray(upper, dtype=np.float64)
+        self.worst_episode_cost = self._env.worst_episode_cost
         self.state_names = self.scenario.state_names
         self.input_names = self.scenario.input_names
-        self.observation_space = spaces.Box(-np.inf, np.inf, (self._pool.obs_len,), np.float64)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (self._env.obs_len,), np.float64)
         self.action_space = spaces.Box(-1.0, 1.0, (len(self.input_names),), np.float32)
-        self._nu = len(self.input_names)
-        self._running = False
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         run_seed = int(seed) if seed is not None else int(self.np_random.integers(0, 2**63))
-        obs, _, _, _, info = self._pool.round(np.zeros((1, self._nu)), [run_seed])
-        self._running = True
-        t_s, outcome, message, summary = info[0]
-        return obs[0], _info(t_s, outcome, message, summary, run_seed)
+        obs, t_s = self._env.reset(run_seed)
+        return obs, {"t_s": t_s, "seed": run_seed}
 
     def step(self, action):
-        if not self._running:
-            raise RuntimeError("step() before reset(), or after the episode ended")
-        a = _check_actions(action, (self._nu,))
-        obs, rew, term, trunc, info = self._pool.round(a[None, :], [None])
-        if term[0] or trunc[0]:
-            self._running = False
-        t_s, outcome, message, summary = info[0]
-        return obs[0], float(rew[0]), bool(term[0]), bool(trunc[0]), _info(
-            t_s, outcome, message, summary)
+        obs, reward, terminated, truncated, t_s, ended = self._env.step(action)
+        if ended is None:
+            return obs, reward, terminated, truncated, {"t_s": t_s}
+        return obs, reward, terminated, truncated, _ended_info(t_s, ended)
 
-    def close(self):
-        self._pool.close()
+    def termination_penalty(self, t_s: float) -> float:
+        """The penalty charged on the last step of an episode that ends early at
+        ``t_s``."""
+        return self._env.termination_penalty(float(t_s))
+
+    def bench_raw(self, actions, seed: int = 0) -> float:
+        """Seconds per step of the Rust engine alone stepping the rows of ``actions``
+        from ``reset(seed=seed)`` with no Python between the steps (an ended run is
+        reset with ``seed + k``): the baseline of ``step``'s cost."""
+        return self._env.bench_raw(int(seed), np.asarray(actions, dtype=np.float64))
 
 
 class TrackingVectorEnv(VectorEnv):
-    """``num_envs`` runs of ``world``, each on its own Rust thread, stepped together
-    with the GIL released; an ended run is reset on the next step (its reward 0)."""
+    """``num_envs`` runs of ``world`` stepped together: a chunk on the calling thread, the
+    others on Rust worker threads (``threads``, default the machine's cores); an ended
+    run is reset on the next step (its reward 0)."""
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int, world: str = "car_path_3", vehicle: str | None = None,
                  estimator: str = "hinf-kf", plant: str = "rapier",
                  preview_s: Sequence[float] = PREVIEW_S, w_position: float = 1.0,
-                 w_heading: float = 1.0, w_effort: float = 0.01, **overrides: Any):
+                 w_heading: float = 1.0, w_effort: float = 0.01, *,
+                 fidelity: str | None = None, action_mode: str = "absolute",
+                 controller: str = "hinf", residual_scale: float = 0.2,
+                 termination_penalty: float | None = None, threads: int | None = None,
+                 **overrides: Any):
         self.num_envs = int(num_envs)
-        self.scenario, self._pool, self.input_lower, self.input_upper = _pool(
-            world, vehicle, self.num_envs, estimator, plant, preview_s, w_position, w_heading,
-            w_effort, overrides)
+        self.scenario, native = _native(world, vehicle, estimator, plant, fidelity,
+                                        controller, overrides)
+        options = _options(self.scenario, preview_s, w_position, w_heading, w_effort,
+                           action_mode, residual_scale, termination_penalty)
+        self._pool = _agvlab.EnvPool(native, self.num_envs, *options, threads)
+        self.action_mode = action_mode
+        lower, upper = self._pool.limits
+        self.input_lower = np.asarray(lower, dtype=np.float64)
+        self.input_upper = np.asarray(upper, dtype=np.float64)
+        self.worst_episode_cost = self._pool.worst_episode_cost
+        self.threads = self._pool.threads
         self._nu = len(self.scenario.input_names)
         self.single_observation_space = spaces.Box(-np.inf, np.inf, (self._pool.obs_len,),
                                                    np.float64)
@@ -148,6 +185,8 @@ class TrackingVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._any_reset = False
+        self._all = np.ones(self.num_envs, dtype=bool)
 
     def _draw(self) -> int:
         return int(self.np_random.integers(0, 2**63))
@@ -177,20 +216,27 @@ class TrackingVectorEnv(VectorEnv):
             seeds = [int(s) for s in seed]
         obs, _, _, _, info = self._pool.round(np.zeros((self.num_envs, self._nu)), seeds)
         self._autoreset[:] = False
+        self._any_reset = False
         return obs, self._infos(info, seeds)
 
     def step(self, actions):
-        a = _check_actions(actions, (self.num_envs, self._nu))
-        seeds = [self._draw() if r else None for r in self._autoreset]
-        obs, rew, term, trunc, info = self._pool.round(a, seeds)
-        rew = np.asarray(rew, dtype=np.float64)
-        term = np.asarray(term, dtype=bool)
-        trunc = np.asarray(trunc, dtype=bool)
-        rew[self._autoreset] = 0.0
-        term[self._autoreset] = False
-        trunc[self._autoreset] = False
-        self._autoreset = term | trunc
-        return obs, rew, term, trunc, self._infos(info)
+        seeds = None
+        if self._any_reset:
+            seeds = [self._draw() if r else None for r in self._autoreset]
+        obs, rew, term, trunc, t_s, ended = self._pool.step(actions, seeds)
+        info: dict[str, Any] = {"t_s": t_s, "_t_s": self._all}
+        self._any_reset = bool(ended)
+        if ended:
+            self._autoreset = term | trunc
+            outcome = np.full(self.num_envs, None, dtype=object)
+            summary = np.full(self.num_envs, None, dtype=object)
+            mask = np.zeros(self.num_envs, dtype=bool)
+            for i, kind, _message, text in ended:
+                outcome[i] = kind
+                summary[i] = json.loads(text) if text else None
+                mask[i] = True
+            info.update(outcome=outcome, _outcome=mask, summary=summary, _summary=mask)
+        return obs, rew, term, trunc, info
 
     def close_extras(self, **kwargs):
         self._pool.close()

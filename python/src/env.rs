@@ -1,33 +1,25 @@
-//! The environments' engine: N runs stepped from outside ([`agvlab::sim::Stepper`]),
-//! each on its own Rust thread, stepped together with the GIL released. The Python
-//! layer (`agvlab.gym`) gives them Gymnasium's interfaces.
+//! The environments' native side: [`PyEnv`], one run stepped on the calling thread, and
+//! [`EnvPool`], N runs stepped together — a chunk on the calling thread, the others on
+//! worker threads that wait for a round by spinning briefly, then parking. The engine
+//! (observation, reward, actions, termination penalty) is
+//! [`agvlab::sim::env::Env`]; the Python layer (`agvlab.gym`) gives them Gymnasium's
+//! interfaces.
 
-use std::sync::Mutex;
-use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
-use agvlab::math::angle::state_difference;
-use agvlab::model::DynamicModel;
-use agvlab::sim::Stepper;
-use agvlab::sim::scenario::{Scenario, Setup};
-use agvlab::spec::vehicle::VehicleKind;
-use nalgebra::DVector;
+use agvlab::sim::env::{ActionMode, Env, EnvSpec, EnvStep, RewardWeights};
+use agvlab::sim::scenario::Scenario;
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
-/// The reward's weights: `r = −dt (w_position (e_X² + e_Y²) + w_heading e_ψ² +
-/// w_effort ‖a‖²)` with `e` the truth's tracking error after the step and `a` the
-/// action in [−1, 1].
-#[derive(Debug, Clone, Copy)]
-struct Weights {
-    position: f64,
-    heading: f64,
-    effort: f64,
-}
+/// How an ended run is reported: its outcome's kind, message and `summary.json`.
+type Ended = (String, String, Option<String>);
 
-/// What one environment reports after a reset or a step.
+/// One environment's report, owned (what crosses from a worker thread).
 #[derive(Debug, Clone, Default)]
 struct Report {
     obs: Vec<f64>,
@@ -35,159 +27,410 @@ struct Report {
     terminated: bool,
     truncated: bool,
     t_s: f64,
-    outcome: String,
-    message: String,
-    summary: Option<String>,
+    ended: Option<Ended>,
 }
 
-enum Job {
-    Reset(u64),
-    Step(Vec<f64>),
-}
-
-/// One environment's thread: it owns its run.
-struct Worker {
-    jobs: Sender<Job>,
-    reports: Mutex<Receiver<Result<Report, String>>>,
-    handle: Option<JoinHandle<()>>,
-}
-
-/// The fixed shape of every environment of a pool.
-#[derive(Debug, Clone)]
-struct Layout {
-    nx: usize,
-    nu: usize,
-    angles: Vec<usize>,
-    pose: [usize; 3],
-    preview: Vec<usize>,
-    lower: Vec<f64>,
-    upper: Vec<f64>,
-    dt: f64,
-    weights: Weights,
-}
-
-impl Layout {
-    fn obs_len(&self) -> usize {
-        self.nx * (2 + self.preview.len())
-    }
-
-    /// `[x̂ − x_d (angles wrapped), x̂, x_d(k + j) − x_d(k) for each preview offset j]`.
-    fn observe(&self, s: &Stepper) -> (Vec<f64>, f64) {
-        let Some(st) = s.state() else {
-            return (vec![0.0; self.obs_len()], 0.0);
+fn ended_of(s: &EnvStep) -> Option<Ended> {
+    s.outcome.as_ref().map(|o| {
+        let message = match o {
+            agvlab::sim::Outcome::ControllerFailed { message, .. }
+            | agvlab::sim::Outcome::EstimatorFailed { message, .. }
+            | agvlab::sim::Outcome::InternalError { message, .. } => message.clone(),
+            _ => String::new(),
         };
-        let mut obs = Vec::with_capacity(self.obs_len());
-        obs.extend(state_difference(st.x_hat, st.x_d, &self.angles).iter());
-        obs.extend(st.x_hat.iter());
-        for j in &self.preview {
-            let (ahead, _) = st.reference.at(st.k + j);
-            obs.extend((ahead - st.x_d).iter());
-        }
-        let e = st.error;
-        let cost = self.weights.position * (e[self.pose[0]].powi(2) + e[self.pose[1]].powi(2))
-            + self.weights.heading * e[self.pose[2]].powi(2);
-        (obs, cost)
-    }
-
-    fn input(&self, a: &[f64]) -> DVector<f64> {
-        DVector::from_iterator(
-            self.nu,
-            a.iter().enumerate().map(|(i, v)| {
-                let (lo, hi) = (self.lower[i], self.upper[i]);
-                0.5 * (lo + hi) + 0.5 * (hi - lo) * v.clamp(-1.0, 1.0)
-            }),
+        (
+            o.kind().to_owned(),
+            message,
+            s.summary
+                .as_ref()
+                .and_then(|x| serde_json::to_string(x).ok()),
         )
-    }
+    })
 }
 
-fn work(
-    scenario: Scenario,
-    layout: Layout,
-    jobs: Receiver<Job>,
-    reports: Sender<Result<Report, String>>,
-) {
-    let mut run: Option<Stepper> = None;
-    for job in jobs {
-        let report = match job {
-            Job::Reset(seed) => {
-                let mut s = scenario.clone();
-                s.run.seed = seed;
-                Stepper::new(&s).map_err(|e| e.to_string()).map(|stepper| {
-                    let (obs, _) = layout.observe(&stepper);
-                    let t_s = stepper.state().map_or(0.0, |st| st.t_s);
-                    run = Some(stepper);
-                    Report {
-                        obs,
-                        t_s,
-                        ..Report::default()
-                    }
-                })
+fn report_into(s: &EnvStep, r: &mut Report) {
+    r.obs.clear();
+    r.obs.extend_from_slice(&s.obs);
+    r.reward = s.reward;
+    r.terminated = s.terminated;
+    r.truncated = s.truncated;
+    r.t_s = s.t_s;
+    r.ended = ended_of(s);
+}
+
+/// Resets (`seed`) or steps (`action`) one environment into `out`.
+fn advance(
+    env: &mut Env,
+    seed: Option<u64>,
+    action: &[f64],
+    out: &mut Report,
+) -> Result<(), String> {
+    let s = match seed {
+        Some(seed) => env.reset(seed).map_err(|e| e.to_string())?,
+        None => env.step(action).map_err(|e| e.to_string())?,
+    };
+    report_into(s, out);
+    Ok(())
+}
+
+/// The options every environment of a pool shares.
+fn spec_of(
+    preview: Vec<usize>,
+    weights: (f64, f64, f64),
+    action: &str,
+    residual_scale: f64,
+    termination_penalty: Option<f64>,
+) -> PyResult<EnvSpec> {
+    let action = ActionMode::parse(action).ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "unknown action_mode {action:?} (absolute, residual_feedforward, residual_controller)"
+        ))
+    })?;
+    Ok(EnvSpec {
+        preview,
+        weights: RewardWeights {
+            position: weights.0,
+            heading: weights.1,
+            effort: weights.2,
+        },
+        action,
+        residual_scale,
+        termination_penalty,
+    })
+}
+
+/// The action as `f64`s: a float64 or float32 array, or any sequence of numbers.
+fn action_of(action: &Bound<'_, PyAny>, buf: &mut Vec<f64>) -> PyResult<()> {
+    buf.clear();
+    // float32 first: the action space's dtype, what agents pass.
+    if let Ok(a) = action.extract::<PyReadonlyArray1<'_, f32>>() {
+        buf.extend(a.as_array().iter().map(|v| f64::from(*v)));
+    } else if let Ok(a) = action.extract::<PyReadonlyArray1<'_, f64>>() {
+        buf.extend(a.as_array().iter());
+    } else {
+        buf.extend(action.extract::<Vec<f64>>()?);
+    }
+    Ok(())
+}
+
+fn new_env(scenario: &Scenario, spec: EnvSpec) -> PyResult<Env> {
+    Env::new(scenario, spec).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// The Python view of an ended run: `None`, or `(outcome, message, summary_json)`.
+type EndedPy = Option<(String, String, Option<String>)>;
+
+/// One environment, stepped on the calling thread (the GIL held: a step is tens of
+/// microseconds, and the run's blocks stay on the thread that made them).
+#[pyclass(module = "agvlab._agvlab", name = "Env", unsendable)]
+pub struct PyEnv {
+    env: Env,
+    action: Vec<f64>,
+}
+
+#[pymethods]
+impl PyEnv {
+    /// An environment on `scenario` (see `agvlab.gym`).
+    #[new]
+    #[pyo3(signature = (scenario, preview, w_position, w_heading, w_effort, action_mode, residual_scale, termination_penalty))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        scenario: &crate::scenario::PyScenario,
+        preview: Vec<usize>,
+        w_position: f64,
+        w_heading: f64,
+        w_effort: f64,
+        action_mode: &str,
+        residual_scale: f64,
+        termination_penalty: Option<f64>,
+    ) -> PyResult<Self> {
+        let spec = spec_of(
+            preview,
+            (w_position, w_heading, w_effort),
+            action_mode,
+            residual_scale,
+            termination_penalty,
+        )?;
+        Ok(Self {
+            env: new_env(&scenario.loaded, spec)?,
+            action: Vec::new(),
+        })
+    }
+
+    /// Observation length.
+    #[getter]
+    fn obs_len(&self) -> usize {
+        self.env.obs_len()
+    }
+
+    /// `(lower, upper)` input limits in the design model's input order.
+    #[getter]
+    fn limits(&self) -> (Vec<f64>, Vec<f64>) {
+        let (lo, hi) = self.env.input_limits();
+        (lo.to_vec(), hi.to_vec())
+    }
+
+    /// The penalty charged on the last step of a run that ends early at `t_s`.
+    fn termination_penalty(&self, t_s: f64) -> f64 {
+        self.env.termination_penalty(t_s)
+    }
+
+    /// The most a complete episode can cost (`c_max T`).
+    #[getter]
+    fn worst_episode_cost(&self) -> f64 {
+        self.env.worst_episode_cost()
+    }
+
+    /// Starts a run with `seed`: `(obs, t_s)`.
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: u64,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64)> {
+        let s = self
+            .env
+            .reset(seed)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok((PyArray1::from_slice(py, &s.obs), s.t_s))
+    }
+
+    /// One control period: `(obs, reward, terminated, truncated, t_s, ended)` with
+    /// `ended` `None` or `(outcome, message, summary_json)`.
+    #[allow(clippy::type_complexity)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, bool, bool, f64, EndedPy)> {
+        action_of(action, &mut self.action)?;
+        let s = self.env.step(&self.action).map_err(|e| match e {
+            agvlab::sim::env::EnvError::NotRunning => PyRuntimeError::new_err(e.to_string()),
+            agvlab::sim::env::EnvError::BadAction(m) => PyValueError::new_err(m),
+        })?;
+        Ok((
+            PyArray1::from_slice(py, &s.obs),
+            s.reward,
+            s.terminated,
+            s.truncated,
+            s.t_s,
+            ended_of(s),
+        ))
+    }
+
+    /// The raw Rust stepper's cost, the baseline of the Python layer's: from a reset
+    /// with `seed`, the rows of `actions` (steps × inputs) in turn, with no Python
+    /// between them (a run that ends is reset with `seed + k`), timed in Rust; returns
+    /// seconds per step.
+    fn bench_raw(&mut self, seed: u64, actions: PyReadonlyArray2<'_, f64>) -> PyResult<f64> {
+        let a = actions.as_array();
+        let rows: Vec<Vec<f64>> = a.rows().into_iter().map(|r| r.to_vec()).collect();
+        let t0 = std::time::Instant::now();
+        self.env
+            .reset(seed)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        for (k, row) in rows.iter().enumerate() {
+            let ended = {
+                let s = self
+                    .env
+                    .step(row)
+                    .map_err(|e| PyValueError::new_err(e.to_string()))?;
+                s.terminated || s.truncated
+            };
+            if ended {
+                self.env
+                    .reset(seed.wrapping_add(k as u64))
+                    .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
             }
-            Job::Step(a) => match run.as_mut() {
-                None => Err("step before reset".to_owned()),
-                Some(stepper) => {
-                    let ended = stepper.step(&layout.input(&a)).cloned();
-                    let (obs, cost) = layout.observe(stepper);
-                    let effort: f64 = a.iter().map(|v| v * v).sum();
-                    let mut r = Report {
-                        obs,
-                        reward: -layout.dt * (cost + layout.weights.effort * effort),
-                        t_s: stepper.state().map_or(f64::NAN, |st| st.t_s),
-                        ..Report::default()
-                    };
-                    if let Some(o) = ended {
-                        r.outcome = o.kind().to_owned();
-                        r.truncated = matches!(o, agvlab::sim::Outcome::Completed);
-                        r.terminated = !r.truncated;
-                        r.message = match &o {
-                            agvlab::sim::Outcome::ControllerFailed { message, .. }
-                            | agvlab::sim::Outcome::EstimatorFailed { message, .. }
-                            | agvlab::sim::Outcome::InternalError { message, .. } => {
-                                message.clone()
-                            }
-                            _ => String::new(),
-                        };
-                        if let Some(done) = run.take() {
-                            let result = done.finish();
-                            r.t_s = result.summary.sim_s();
-                            r.summary = serde_json::to_string(&result.summary).ok();
-                        }
-                    }
-                    Ok(r)
-                }
-            },
-        };
-        if reports.send(report).is_err() {
-            return;
         }
+        #[allow(clippy::cast_precision_loss)]
+        Ok(t0.elapsed().as_secs_f64() / rows.len().max(1) as f64)
     }
 }
 
-/// N environments on N threads.
-#[pyclass(module = "agvlab._agvlab", name = "EnvPool")]
-pub struct EnvPool {
-    workers: Vec<Worker>,
-    layout: Layout,
+/// A worker's inbox and outbox for one round.
+#[derive(Default)]
+struct Io {
+    actions: Vec<f64>,
+    seeds: Vec<Option<u64>>,
+    out: Vec<Report>,
+    error: Option<String>,
 }
+
+/// What the calling thread and one worker share.
+struct Slot {
+    io: Mutex<Io>,
+    /// The round asked for (`u64::MAX`: stop).
+    go: AtomicU64,
+    /// The round done.
+    done: AtomicU64,
+}
+
+struct Worker {
+    slot: Arc<Slot>,
+    handle: Option<JoinHandle<()>>,
+    /// How many environments this worker owns.
+    count: usize,
+}
+
+/// Spin iterations before a waiting thread parks.
+const SPINS: u32 = 20_000;
+
+fn work(slot: &Slot, mut envs: Vec<Env>, nu: usize) {
+    let mut seen = 0;
+    loop {
+        let mut spins = 0;
+        loop {
+            let g = slot.go.load(Ordering::Acquire);
+            if g == u64::MAX {
+                return;
+            }
+            if g > seen {
+                seen = g;
+                break;
+            }
+            if spins < SPINS {
+                spins += 1;
+                std::hint::spin_loop();
+            } else {
+                std::thread::park_timeout(std::time::Duration::from_millis(1));
+            }
+        }
+        if let Ok(mut io) = slot.io.lock() {
+            let io = &mut *io;
+            io.out.resize_with(envs.len(), Report::default);
+            io.error = None;
+            for (i, env) in envs.iter_mut().enumerate() {
+                let a = io.actions.get(i * nu..(i + 1) * nu).unwrap_or(&[]);
+                let seed = io.seeds.get(i).copied().flatten();
+                if let Err(e) = advance(env, seed, a, &mut io.out[i]) {
+                    io.error = Some(e);
+                }
+            }
+        }
+        slot.done.store(seen, Ordering::Release);
+    }
+}
+
+/// N environments: the first chunk on the calling thread, the others on worker threads.
+#[pyclass(module = "agvlab._agvlab", name = "EnvPool", unsendable)]
+pub struct EnvPool {
+    local: Vec<Env>,
+    local_out: Vec<Report>,
+    workers: Vec<Worker>,
+    round: u64,
+    nu: usize,
+    obs_len: usize,
+    limits: (Vec<f64>, Vec<f64>),
+    penalty: f64,
+}
+
+/// The vector step's arrays and the runs that ended.
+pub(crate) type VectorStep<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<f64>>,
+    Vec<(usize, String, String, Option<String>)>,
+);
 
 impl EnvPool {
-    fn exchange(&self, jobs: Vec<Job>) -> Result<Vec<Report>, String> {
-        for (w, j) in self.workers.iter().zip(jobs) {
-            w.jobs
-                .send(j)
-                .map_err(|_| "an environment's thread has ended".to_owned())?;
-        }
-        self.workers
+    fn num_envs(&self) -> usize {
+        self.local.len() + self.workers.iter().map(|w| w.count).sum::<usize>()
+    }
+
+    /// Every environment's last report, in order.
+    fn reports(&self) -> impl Iterator<Item = Report> + '_ {
+        let worker_reports: Vec<Report> = self
+            .workers
             .iter()
-            .map(|w| {
-                let rx = w
-                    .reports
+            .flat_map(|w| {
+                w.slot
+                    .io
                     .lock()
-                    .map_err(|_| "a poisoned environment".to_owned())?;
-                rx.recv()
-                    .map_err(|_| "an environment's thread has ended".to_owned())?
+                    .map(|io| io.out.clone())
+                    .unwrap_or_default()
             })
-            .collect()
+            .collect();
+        self.local_out.iter().cloned().chain(worker_reports)
+    }
+
+    /// One round: resets where `seeds[i]` is given, steps the others with row `i` of
+    /// `actions` (row-major, `shape` = N × inputs); the workers in parallel with the
+    /// calling thread.
+    fn advance_all(
+        &mut self,
+        actions: &[f64],
+        shape: &[usize],
+        seeds: &[Option<u64>],
+    ) -> PyResult<()> {
+        let n = self.num_envs();
+        let nu = self.nu;
+        if shape != [n, nu] || seeds.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "actions must have shape ({n}, {nu}) and seeds {n} entries, got {shape:?} and {}",
+                seeds.len()
+            )));
+        }
+        if let Some(k) = actions.iter().position(|v| !v.is_finite()) {
+            return Err(PyValueError::new_err(format!(
+                "action[{}, {}] = {} is not finite",
+                k / nu,
+                k % nu,
+                actions[k]
+            )));
+        }
+        self.round += 1;
+        // Hand the workers their chunks, then step the local one.
+        let mut start = self.local.len();
+        for w in &self.workers {
+            if let Ok(mut io) = w.slot.io.lock() {
+                io.actions.clear();
+                io.actions
+                    .extend_from_slice(&actions[start * nu..(start + w.count) * nu]);
+                io.seeds.clear();
+                io.seeds.extend_from_slice(&seeds[start..start + w.count]);
+            }
+            w.slot.go.store(self.round, Ordering::Release);
+            if let Some(h) = &w.handle {
+                h.thread().unpark();
+            }
+            start += w.count;
+        }
+        let mut error = None;
+        for (i, env) in self.local.iter_mut().enumerate() {
+            if let Err(e) = advance(
+                env,
+                seeds[i],
+                &actions[i * nu..(i + 1) * nu],
+                &mut self.local_out[i],
+            ) {
+                error = Some(e);
+            }
+        }
+        for w in &self.workers {
+            let mut spins = 0;
+            while w.slot.done.load(Ordering::Acquire) < self.round {
+                if spins < SPINS {
+                    spins += 1;
+                    std::hint::spin_loop();
+                } else {
+                    std::thread::yield_now();
+                }
+                if w.handle.as_ref().is_some_and(JoinHandle::is_finished) {
+                    return Err(PyRuntimeError::new_err("an environment's thread has ended"));
+                }
+            }
+            if let Ok(io) = w.slot.io.lock()
+                && let Some(e) = &io.error
+            {
+                error = Some(e.clone());
+            }
+        }
+        match error {
+            Some(e) => Err(PyRuntimeError::new_err(e)),
+            None => Ok(()),
+        }
     }
 }
 
@@ -199,28 +442,13 @@ pub(crate) type Round<'py> = (
     Vec<(f64, String, String, Option<String>)>,
 );
 
-fn pack<'py>(py: Python<'py>, n: usize, len: usize, reports: Vec<Report>) -> PyResult<Round<'py>> {
-    let mut obs = Vec::with_capacity(n * len);
-    let (mut rew, mut term, mut trunc, mut info) = (vec![], vec![], vec![], vec![]);
-    for r in reports {
-        obs.extend(r.obs);
-        rew.push(r.reward);
-        term.push(r.terminated);
-        trunc.push(r.truncated);
-        info.push((r.t_s, r.outcome, r.message, r.summary));
-    }
-    let obs = Array2::from_shape_vec((n, len), obs)
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
-        .into_pyarray(py);
-    Ok((obs, rew, term, trunc, info))
-}
-
 #[pymethods]
 impl EnvPool {
-    /// `num_envs` runs of `scenario` (its estimator and plant), the reference preview
-    /// `preview` control steps ahead, the reward's weights.
+    /// `num_envs` runs of `scenario` on `threads` threads (the calling one included;
+    /// default: the machine's cores, at most `num_envs`).
     #[new]
-    #[pyo3(signature = (scenario, num_envs, preview, w_position, w_heading, w_effort))]
+    #[pyo3(signature = (scenario, num_envs, preview, w_position, w_heading, w_effort, action_mode, residual_scale, termination_penalty, threads=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         scenario: &crate::scenario::PyScenario,
         num_envs: usize,
@@ -228,100 +456,209 @@ impl EnvPool {
         w_position: f64,
         w_heading: f64,
         w_effort: f64,
+        action_mode: &str,
+        residual_scale: f64,
+        termination_penalty: Option<f64>,
+        threads: Option<usize>,
     ) -> PyResult<Self> {
         if num_envs == 0 {
             return Err(PyValueError::new_err("num_envs must be at least 1"));
         }
-        let s = scenario.loaded.clone();
-        let setup = Setup::new(&s);
-        let limits = s.limits();
-        let layout = Layout {
-            nx: setup.design.nx(),
-            nu: setup.design.nu(),
-            angles: setup.design.angle_states().to_vec(),
-            pose: match s.vehicle.vehicle.kind {
-                VehicleKind::Car | VehicleKind::Ws4 => [0, 1, 4],
-                VehicleKind::TruckTrailer => [0, 1, 2],
-            },
+        let spec = spec_of(
             preview,
-            lower: limits.lower.iter().copied().collect(),
-            upper: limits.upper.iter().copied().collect(),
-            dt: 1.0 / s.world.rates.control_hz,
-            weights: Weights {
-                position: w_position,
-                heading: w_heading,
-                effort: w_effort,
-            },
+            (w_position, w_heading, w_effort),
+            action_mode,
+            residual_scale,
+            termination_penalty,
+        )?;
+        let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+        let threads = threads.unwrap_or(cores).clamp(1, num_envs);
+        // Chunks as even as they go; the calling thread takes the first.
+        let sizes: Vec<usize> = (0..threads)
+            .map(|t| num_envs / threads + usize::from(t < num_envs % threads))
+            .collect();
+        let s = &scenario.loaded;
+        let first = new_env(s, spec.clone())?;
+        let (nu, obs_len, penalty) = (first.nu(), first.obs_len(), first.worst_episode_cost());
+        let limits = {
+            let (lo, hi) = first.input_limits();
+            (lo.to_vec(), hi.to_vec())
         };
-        let workers = (0..num_envs)
-            .map(|i| {
-                let (jobs, job_rx) = channel();
-                let (report_tx, reports) = channel();
-                let (s, l) = (s.clone(), layout.clone());
-                let handle = std::thread::Builder::new()
-                    .name(format!("agvlab-env-{i}"))
-                    .spawn(move || work(s, l, job_rx, report_tx))
-                    .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-                Ok(Worker {
-                    jobs,
-                    reports: Mutex::new(reports),
-                    handle: Some(handle),
+        let mut local = vec![first];
+        for _ in 1..sizes[0] {
+            local.push(new_env(s, spec.clone())?);
+        }
+        let mut workers = Vec::new();
+        for (t, &count) in sizes.iter().enumerate().skip(1) {
+            let slot = Arc::new(Slot {
+                io: Mutex::new(Io::default()),
+                go: AtomicU64::new(0),
+                done: AtomicU64::new(0),
+            });
+            let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), String>>();
+            let (scenario, spec, shared) = (s.clone(), spec.clone(), slot.clone());
+            let handle = std::thread::Builder::new()
+                .name(format!("agvlab-env-{t}"))
+                .spawn(move || {
+                    let envs: Result<Vec<Env>, String> = (0..count)
+                        .map(|_| Env::new(&scenario, spec.clone()).map_err(|e| e.to_string()))
+                        .collect();
+                    match envs {
+                        Ok(envs) => {
+                            let _ = ready_tx.send(Ok(()));
+                            work(&shared, envs, nu);
+                        }
+                        Err(e) => {
+                            let _ = ready_tx.send(Err(e));
+                        }
+                    }
                 })
-            })
-            .collect::<PyResult<Vec<_>>>()?;
-        Ok(Self { workers, layout })
+                .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+            ready_rx
+                .recv()
+                .map_err(|_| PyRuntimeError::new_err("an environment's thread has ended"))?
+                .map_err(PyValueError::new_err)?;
+            workers.push(Worker {
+                slot,
+                handle: Some(handle),
+                count,
+            });
+        }
+        Ok(Self {
+            local_out: vec![Report::default(); local.len()],
+            local,
+            workers,
+            round: 0,
+            nu,
+            obs_len,
+            limits,
+            penalty,
+        })
     }
 
     /// Observation length.
     #[getter]
     fn obs_len(&self) -> usize {
-        self.layout.obs_len()
+        self.obs_len
     }
 
     /// `(lower, upper)` input limits in the design model's input order.
     #[getter]
     fn limits(&self) -> (Vec<f64>, Vec<f64>) {
-        (self.layout.lower.clone(), self.layout.upper.clone())
+        self.limits.clone()
+    }
+
+    /// The most a complete episode can cost (`c_max T`; a run that ends early is
+    /// charged at least this).
+    #[getter]
+    fn worst_episode_cost(&self) -> f64 {
+        self.penalty
+    }
+
+    /// The threads stepping the pool (the calling one included).
+    #[getter]
+    fn threads(&self) -> usize {
+        1 + self.workers.len()
     }
 
     /// Resets the environments where `seeds[i]` is given (the run's seed), steps the
-    /// others with `actions[i]` (`actions`: N × inputs in [−1, 1]); all in parallel
-    /// with the GIL released. Returns `(obs, rewards, terminated, truncated, infos)`.
+    /// others with `actions[i]` (`actions`: N × inputs in [−1, 1]); the workers' chunks
+    /// in parallel with the calling thread's. Returns `(obs, rewards, terminated,
+    /// truncated, infos)`.
     fn round<'py>(
-        &self,
+        &mut self,
         py: Python<'py>,
         actions: PyReadonlyArray2<'py, f64>,
         seeds: Vec<Option<u64>>,
     ) -> PyResult<Round<'py>> {
-        let n = self.workers.len();
         let a = actions.as_array();
-        if a.shape() != [n, self.layout.nu] || seeds.len() != n {
-            return Err(PyValueError::new_err(format!(
-                "actions must have shape ({n}, {}) and seeds {n} entries, got {:?} and {}",
-                self.layout.nu,
-                a.shape(),
-                seeds.len()
-            )));
+        let flat: Vec<f64> = a.iter().copied().collect();
+        self.advance_all(&flat, a.shape(), &seeds)?;
+        let n = seeds.len();
+        let mut obs = Vec::with_capacity(n * self.obs_len);
+        let (mut rew, mut term, mut trunc, mut info) = (vec![], vec![], vec![], vec![]);
+        for r in self.reports() {
+            obs.extend_from_slice(&r.obs);
+            rew.push(r.reward);
+            term.push(r.terminated);
+            trunc.push(r.truncated);
+            let (kind, message, summary) = r.ended.clone().unwrap_or_default();
+            info.push((r.t_s, kind, message, summary));
         }
-        let jobs: Vec<Job> = seeds
-            .iter()
-            .enumerate()
-            .map(|(i, seed)| match seed {
-                Some(s) => Job::Reset(*s),
-                None => Job::Step(a.row(i).iter().copied().collect()),
-            })
-            .collect();
-        let reports = py
-            .detach(|| self.exchange(jobs))
-            .map_err(PyRuntimeError::new_err)?;
-        pack(py, n, self.layout.obs_len(), reports)
+        let obs = Array2::from_shape_vec((n, self.obs_len), obs)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
+            .into_pyarray(py);
+        Ok((obs, rew, term, trunc, info))
+    }
+
+    /// The vector environment's step: `actions` (N × inputs, float64 or float32),
+    /// `reset_seeds` the seeds of the environments to reset instead (`None`: none).
+    /// Returns arrays `(obs, rewards, terminated, truncated, t_s)` and the list of
+    /// `(i, outcome, message, summary_json)` of the runs that ended; a reset
+    /// environment reports reward 0, not ended.
+    #[pyo3(signature = (actions, reset_seeds=None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+        reset_seeds: Option<Vec<Option<u64>>>,
+    ) -> PyResult<VectorStep<'py>> {
+        let n = self.num_envs();
+        // float32 first: the action space's dtype, what agents pass.
+        let (flat, shape) = if let Ok(a) = actions.extract::<PyReadonlyArray2<'py, f32>>() {
+            let a = a.as_array();
+            (
+                a.iter().map(|v| f64::from(*v)).collect::<Vec<f64>>(),
+                a.shape().to_vec(),
+            )
+        } else if let Ok(a) = actions.extract::<PyReadonlyArray2<'py, f64>>() {
+            let a = a.as_array();
+            (a.iter().copied().collect(), a.shape().to_vec())
+        } else {
+            let rows: Vec<Vec<f64>> = actions.extract()?;
+            let cols = rows.first().map_or(0, Vec::len);
+            (rows.concat(), vec![rows.len(), cols])
+        };
+        let seeds = reset_seeds.unwrap_or_else(|| vec![None; n]);
+        self.advance_all(&flat, &shape, &seeds)?;
+        let mut obs = Vec::with_capacity(n * self.obs_len);
+        let (mut rew, mut term, mut trunc, mut t_s) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        let mut ended = Vec::new();
+        for (i, r) in self.reports().enumerate() {
+            obs.extend_from_slice(&r.obs);
+            let reset = seeds.get(i).is_some_and(Option::is_some);
+            rew.push(if reset { 0.0 } else { r.reward });
+            term.push(r.terminated && !reset);
+            trunc.push(r.truncated && !reset);
+            t_s.push(r.t_s);
+            if let (false, Some((kind, message, summary))) = (reset, &r.ended) {
+                ended.push((i, kind.clone(), message.clone(), summary.clone()));
+            }
+        }
+        let obs = Array2::from_shape_vec((n, self.obs_len), obs)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
+            .into_pyarray(py);
+        Ok((
+            obs,
+            PyArray1::from_vec(py, rew),
+            PyArray1::from_vec(py, term),
+            PyArray1::from_vec(py, trunc),
+            PyArray1::from_vec(py, t_s),
+            ended,
+        ))
     }
 
     /// Ends the threads.
     fn close(&mut self) {
         for mut w in self.workers.drain(..) {
-            drop(w.jobs);
+            w.slot.go.store(u64::MAX, Ordering::Release);
             if let Some(h) = w.handle.take() {
+                h.thread().unpark();
                 let _ = h.join();
             }
         }

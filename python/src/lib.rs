@@ -7,7 +7,7 @@
 //! | `scenario.rs` | `Scenario` and `load`: files, overrides by dotted name, choices |
 //! | `running.rs` | `run`, `linearize`, the CLI's commands, the cost of a Python call |
 //! | `blocks.rs` | a user's Python objects as a `Controller` or an `Estimator` |
-//! | `env.rs` | `EnvPool`: runs stepped from outside on Rust threads (the Gymnasium environments) |
+//! | `env.rs` | `Env` (one run stepped on the calling thread) and `EnvPool` (N runs across threads): the Gymnasium environments |
 //! | `errors.rs` | errors as Python exceptions (`SpecFailure`, `InternalError`) |
 
 mod blocks;
@@ -25,6 +25,7 @@ use scenario::{PyScenario, load};
 #[pymodule]
 fn _agvlab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyScenario>()?;
+    m.add_class::<env::PyEnv>()?;
     m.add_class::<env::EnvPool>()?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;

@@ -132,15 +132,35 @@ impl PyScenario {
             .collect()
     }
     /// This scenario with the run's choices (validated like `agvlab run`'s options).
-    #[pyo3(signature = (controller="hinf", estimator="hinf-kf", plant="rapier", seed=None))]
+    /// `fidelity`: the Rapier plant's (`multibody`, `reduced`; default the world's).
+    #[pyo3(signature = (controller="hinf", estimator="hinf-kf", plant="rapier", seed=None, fidelity=None))]
     fn with_run(
         &self,
         controller: &str,
         estimator: &str,
         plant: &str,
         seed: Option<u64>,
+        fidelity: Option<&str>,
     ) -> PyResult<Self> {
-        let loaded = self.with_choices(controller, estimator, plant_choice(plant)?, seed)?;
+        let plant = plant_choice(plant)?;
+        let mut loaded = self.with_choices(controller, estimator, plant, seed)?;
+        if let Some(f) = fidelity {
+            let f = match f {
+                "multibody" => agvlab::spec::world::Fidelity::Multibody,
+                "reduced" => agvlab::spec::world::Fidelity::Reduced,
+                other => {
+                    return Err(PyValueError::new_err(format!(
+                        "unknown fidelity {other:?} (multibody, reduced)"
+                    )));
+                }
+            };
+            if plant != PlantChoice::Rapier && f == agvlab::spec::world::Fidelity::Reduced {
+                return Err(PyValueError::new_err(
+                    "fidelity = \"reduced\" is the Rapier plant's; plant = \"model\" has none",
+                ));
+            }
+            loaded.world.plant.fidelity = f;
+        }
         Ok(Self {
             loaded,
             ..self.clone()

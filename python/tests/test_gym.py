@@ -131,3 +131,104 @@ def test_the_vector_env_is_the_single_envs_on_threads():
     obs, rew, term, trunc, info = venv.step(np.zeros((n, 2), dtype=np.float32))
     assert (rew == 0).all() and not term.any() and not trunc.any()
     venv.close()
+
+
+def run_to_end(env, seed, action):
+    env.reset(seed=seed)
+    total = 0.0
+    while True:
+        obs, r, term, trunc, info = env.step(action)
+        total += r
+        if term or trunc:
+            return total, term, info
+
+
+def test_the_reduced_plant_is_an_option():
+    env = ag.TrackingEnv("car_path_3", fidelity="reduced", action_mode="residual_controller",
+                         world__world__duration_s=1.0)
+    _, term, info = run_to_end(env, 1, np.zeros(2, dtype=np.float32))
+    assert not term and info["summary"]["plant"] == "rapier-reduced"
+    with pytest.raises(ValueError, match="fidelity"):
+        ag.TrackingEnv("car_path_3", fidelity="coarse")
+
+
+def test_a_zero_residual_over_hinf_is_the_hinf_run():
+    import agvlab
+    scenario = agvlab.load("car_path_3", world__world__duration_s=3.0)
+    ref = agvlab.run(scenario, controller="hinf", seed=5).summary
+    env = ag.TrackingEnv("car_path_3", action_mode="residual_controller", controller="hinf",
+                         world__world__duration_s=3.0)
+    _, term, info = run_to_end(env, 5, np.zeros(2, dtype=np.float32))
+    assert not term
+    assert info["summary"]["controller"] == "residual:hinf"
+    assert info["summary"]["rmse"] == ref["rmse"]
+
+
+def test_a_zero_residual_over_the_feedforward_is_the_feedforward():
+    import agvlab
+    scenario = agvlab.load("car_path_3", world__world__duration_s=1.0)
+    _, _, u_d = scenario.reference()
+    residual = ag.TrackingEnv("car_path_3", action_mode="residual_feedforward",
+                              world__world__duration_s=1.0)
+    absolute = ag.TrackingEnv("car_path_3", world__world__duration_s=1.0)
+    mid = 0.5 * (absolute.input_lower + absolute.input_upper)
+    half = 0.5 * (absolute.input_upper - absolute.input_lower)
+    residual.reset(seed=2)
+    absolute.reset(seed=2)
+    for k in range(len(u_d)):
+        o1, _, t1, d1, _ = residual.step(np.zeros(2))
+        o2, _, t2, d2, _ = absolute.step((u_d[k] - mid) / half)
+        np.testing.assert_allclose(o1, o2, rtol=0, atol=1e-9)
+        if t1 or d1:
+            assert (t1, d1) == (t2, d2)
+            break
+
+
+def test_an_early_end_never_scores_above_a_finished_episode():
+    env = ag.TrackingEnv("car_path_3", fidelity="reduced")
+    # The documented bound: (w_position 25² + w_heading π² + w_effort n_inputs) × 20 s,
+    # and the penalty c_max (2T − t) from twice it at the start to it at the end.
+    bound = (625.0 + np.pi ** 2 + 0.01 * 2) * 20.0
+    assert env.worst_episode_cost == pytest.approx(bound, rel=1e-12)
+    assert env.termination_penalty(0.0) == pytest.approx(2 * bound, rel=1e-12)
+    assert env.termination_penalty(15.0) == pytest.approx(1.25 * bound, rel=1e-12)
+    early, term, info = run_to_end(env, 1, np.array([0.0, 1.0], dtype=np.float32))
+    assert term and info["outcome"] in ("diverged", "stuck")
+    assert early <= -bound
+    hinf = ag.TrackingEnv("car_path_3", fidelity="reduced", action_mode="residual_controller")
+    finished, term, info = run_to_end(hinf, 1, np.zeros(2, dtype=np.float32))
+    assert not term and finished > -bound > early
+    # A penalty of one's own.
+    mild = ag.TrackingEnv("car_path_3", fidelity="reduced", termination_penalty=10.0)
+    assert mild.termination_penalty(3.0) == 10.0
+    with pytest.raises(ValueError, match="action_mode"):
+        ag.TrackingEnv("car_path_3", action_mode="delta")
+
+
+def test_the_vector_env_declares_its_autoreset_and_threads():
+    from gymnasium.vector import AutoresetMode
+    venv = ag.TrackingVectorEnv(3, "car_path_3", fidelity="reduced", threads=2,
+                                world__world__duration_s=0.2)
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    assert venv.threads == 2
+    venv.reset(seed=0)
+    for _ in range(25):
+        obs, rew, term, trunc, info = venv.step(np.zeros((3, 2), dtype=np.float32))
+    venv.close()
+
+
+def test_the_cem_example_learns_a_residual_that_beats_the_feedforward(tmp_path):
+    import importlib.util
+    import pathlib
+    path = pathlib.Path(__file__).resolve().parents[1] / "examples" / "train_cem.py"
+    spec = importlib.util.spec_from_file_location("train_cem", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    result = example.main(["--iterations", "4", "--population", "16", "--out", str(tmp_path)])
+    learned, ff = result["learned"], result["feed-forward only"]
+    assert learned["outcomes"] == ["completed"] and ff["outcomes"] == ["completed"]
+    # Held-out seeds: orders of magnitude below the feed-forward alone.
+    assert learned["cost"] < 0.01 * ff["cost"]
+    assert learned["position_rmse_m"] < 0.1 * ff["position_rmse_m"]
+    assert (tmp_path / "learning_curve.csv").is_file()
+    assert (tmp_path / "learning_curve.svg").read_text().startswith("<svg")

@@ -15,6 +15,9 @@ const STUCK_WINDOW_S: f64 = 3.0;
 const FAILURE_WINDOW_S: f64 = 1.0;
 /// Mean NEES per state above which a filter counts as inconsistent.
 pub const NEES_LIMIT: f64 = 100.0;
+/// A tracking error (distance of the truth from the reference) beyond this, m, is
+/// `diverged`: the loop has lost the vehicle.
+pub const DIVERGED_M: f64 = 25.0;
 
 /// Progress of truth and reference over a sliding window of control steps.
 struct StuckDetector {
@@ -104,10 +107,10 @@ impl Judge {
         }
     }
 
-    /// Tracking error `e` beyond 25 m: the loop has lost the vehicle.
+    /// Tracking error `e` beyond [`DIVERGED_M`]: the loop has lost the vehicle.
     pub(crate) fn lost(&self, t: f64, e: &DVector<f64>) -> Option<Outcome> {
         let error_m = e[0].hypot(e[1]);
-        (self.positions && error_m > 25.0).then_some(Outcome::Diverged { t_s: t, error_m })
+        (self.positions && error_m > DIVERGED_M).then_some(Outcome::Diverged { t_s: t, error_m })
     }
 
     /// Progress of the truth and the reference over the last 3 s: `stuck`.

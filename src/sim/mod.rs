@@ -37,6 +37,7 @@
 pub mod blocks;
 mod closed_loop;
 pub mod cross_track;
+pub mod env;
 pub mod guard;
 pub mod judge;
 pub mod lane;
@@ -60,7 +61,7 @@ pub use observer::{Arrived, NoObserver, Observer};
 pub use outcome::Outcome;
 pub use result::{Columns, Row, RunResult, Summary};
 pub use series::{StreamedSeries, tmp_path as series_tmp_path};
-pub use stepper::{External, StepState, Stepper};
+pub use stepper::{Drive, External, StepState, Stepper};
 
 use closed_loop::{Loop, drive};
 use result::{Trace, finish};

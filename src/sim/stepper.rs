@@ -20,27 +20,104 @@ use crate::control::{Command, ControlContext, Controller, InputLimits};
 use crate::model::DynamicModel;
 use crate::reference::Reference;
 
+/// What the input given to [`Stepper::step`] means.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Drive {
+    /// The input itself.
+    #[default]
+    Absolute,
+    /// A correction added to the reference's feed-forward `u_d(t_k)`.
+    OverFeedForward,
+    /// A correction added to the command of the scenario's own controller (H∞, LQR, …),
+    /// which runs in the loop as in any run: residual learning on a built-in law.
+    OverController,
+}
+
 /// The controller's place in a [`Stepper`]: the input given from outside for one step
-/// (`summary.json` names the controller `external`); without one, the feed-forward.
-#[derive(Debug, Clone, Default)]
+/// (`summary.json` names the controller `external`, or `residual:NAME` over a built-in
+/// controller); without one, the feed-forward (absolute) or no correction (residual).
 pub struct External {
-    input: Option<DVector<f64>>,
+    input: std::rc::Rc<std::cell::RefCell<Option<DVector<f64>>>>,
+    drive: Drive,
+    base: Option<Box<dyn Controller>>,
+    name: String,
 }
 
 impl External {
     /// The controller that commands `u` at its next step.
     #[must_use]
     pub fn holding(u: DVector<f64>) -> Self {
-        Self { input: Some(u) }
+        let e = Self::new(Drive::Absolute, None);
+        *e.input.borrow_mut() = Some(u);
+        e
+    }
+
+    fn new(drive: Drive, base: Option<Box<dyn Controller>>) -> Self {
+        let name = match &base {
+            Some(b) => format!("residual:{}", b.name()),
+            None => "external".to_owned(),
+        };
+        Self {
+            input: std::rc::Rc::default(),
+            drive,
+            base,
+            name,
+        }
+    }
+}
+
+impl std::fmt::Debug for External {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("External")
+            .field("drive", &self.drive)
+            .field("name", &self.name)
+            .finish_non_exhaustive()
     }
 }
 
 impl Controller for External {
     fn name(&self) -> &str {
-        "external"
+        &self.name
     }
     fn step(&mut self, c: &ControlContext<'_>) -> Command {
-        Command::new(self.input.take().unwrap_or_else(|| c.u_d.clone()))
+        let given = self.input.borrow_mut().take();
+        let mut command = match &mut self.base {
+            Some(base) => base.step(c),
+            None => Command::new(c.u_d.clone()),
+        };
+        match (self.drive, given) {
+            (Drive::Absolute, Some(u)) => command.u = u,
+            (Drive::OverFeedForward | Drive::OverController, Some(du)) => {
+                if du.len() == command.u.len() {
+                    command.u += du;
+                } else {
+                    command.u = du;
+                }
+            }
+            (_, None) => {}
+        }
+        command
+    }
+    fn set_applied_input(&mut self, u: &DVector<f64>) {
+        if let Some(b) = &mut self.base {
+            b.set_applied_input(u);
+        }
+    }
+    fn diagnostic_names(&self) -> Vec<String> {
+        self.base
+            .as_ref()
+            .map_or_else(Vec::new, |b| b.diagnostic_names())
+    }
+    fn lyapunov_matrix(&self) -> Option<&DMatrix<f64>> {
+        self.base.as_ref().and_then(|b| b.lyapunov_matrix())
+    }
+    fn riccati_stats(&self) -> Option<crate::control::hinf::RiccatiStats> {
+        self.base.as_ref().and_then(|b| b.riccati_stats())
+    }
+    fn finish(&mut self, outcome: &str) {
+        if let Some(b) = &mut self.base {
+            b.finish(outcome);
+        }
     }
 }
 
@@ -75,6 +152,8 @@ pub struct Stepper {
     scenario: Scenario,
     l: Loop,
     wall: Instant,
+    /// The input the agent slot reads at its next step.
+    input: std::rc::Rc<std::cell::RefCell<Option<DVector<f64>>>>,
 }
 
 impl Stepper {
@@ -84,9 +163,25 @@ impl Stepper {
     /// # Errors
     /// [`ScenarioError::Unavailable`] when the estimator does not fit the path loop.
     pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
+        Self::driving(scenario, Drive::Absolute)
+    }
+
+    /// [`Stepper::new`] with the input meaning `drive`: the input itself, or a
+    /// correction over the feed-forward or over the scenario's own controller (its
+    /// `run.controller`, built as for any run).
+    ///
+    /// # Errors
+    /// As [`Stepper::new`], and when the scenario's controller cannot be built.
+    pub fn driving(scenario: &Scenario, drive: Drive) -> Result<Self, ScenarioError> {
         let setup = Setup::new(scenario);
+        let base = match drive {
+            Drive::OverController => Some(Blocks::of(scenario, &setup)?.controller),
+            Drive::Absolute | Drive::OverFeedForward => None,
+        };
+        let agent = External::new(drive, base);
+        let input = agent.input.clone();
         let blocks = Blocks {
-            controller: Box::new(External::default()),
+            controller: Box::new(agent),
             estimator: Blocks::estimator_of(scenario, &setup)?,
         };
         let mut l = Loop::new(scenario, setup, blocks, None);
@@ -95,6 +190,7 @@ impl Stepper {
             l,
             scenario: scenario.clone(),
             wall: Instant::now(),
+            input,
         })
     }
 
@@ -119,7 +215,9 @@ impl Stepper {
     }
 
     /// Applies `u` (design input order; the actuators rate-limit and saturate it) over
-    /// one control period. Returns the outcome once the run has ended: `completed` when
+    /// one control period; in a residual stepper ([`Stepper::driving`]) `u` is the
+    /// correction added to the feed-forward or to the built-in controller's command.
+    /// Returns the outcome once the run has ended: `completed` when
     /// the world's duration is reached, or the classified failure (diverged, rollover,
     /// stuck, non-finite; a non-finite `u` is `non_finite_state`). Stepping an ended
     /// run does nothing.
@@ -133,7 +231,7 @@ impl Stepper {
                 message: format!("the input has {} entries, the vehicle {nu}", u.len()),
             });
         }
-        l.blocks.controller = Box::new(External::holding(u.clone()));
+        *self.input.borrow_mut() = Some(u.clone());
         l.step(&mut NoObserver)
     }
 

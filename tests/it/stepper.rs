@@ -100,3 +100,94 @@ fn a_runaway_input_is_classified_and_the_end_is_final() {
     let o = stepper.step(&DVector::zeros(3)).cloned();
     assert!(matches!(o, Some(Outcome::ControllerFailed { .. })), "{o:?}");
 }
+
+#[test]
+fn a_zero_correction_over_the_scenarios_controller_is_sim_run() {
+    use agvlab::sim::Drive;
+    for controller in [ControllerChoice::Hinf, ControllerChoice::Lqr] {
+        let mut s = common::scenario(
+            "car_path_3",
+            controller,
+            EstimatorChoice::HinfKf,
+            PlantChoice::Rapier,
+        );
+        s.world.world.duration_s = 4.0;
+        s.world.plant.fidelity = agvlab::spec::world::Fidelity::Reduced;
+        let reference = agvlab::sim::run(&s).expect("runs");
+        let mut stepper = Stepper::driving(&s, Drive::OverController).expect("stepper");
+        let zero = DVector::zeros(2);
+        while stepper.step(&zero).is_none() {}
+        let ours = stepper.finish();
+        assert_eq!(
+            ours.summary.expect_path().controller,
+            format!("residual:{}", controller.as_str())
+        );
+        assert_eq!(ours.rows.len(), reference.rows.len());
+        for (a, b) in ours.rows.iter().zip(&reference.rows) {
+            assert_eq!(a.truth, b.truth, "{controller:?} t = {}", a.t_s);
+            assert_eq!(a.input, b.input, "{controller:?} t = {}", a.t_s);
+            assert_eq!(a.diagnostics, b.diagnostics, "{controller:?} t = {}", a.t_s);
+        }
+        // The Riccati statistics come through the residual slot.
+        assert_eq!(
+            ours.summary.expect_path().riccati,
+            reference.summary.expect_path().riccati
+        );
+    }
+}
+
+#[test]
+fn the_environment_charges_an_early_end_more_than_any_finished_episode_costs() {
+    use agvlab::sim::env::{ActionMode, Env, EnvSpec};
+    let mut s = common::scenario(
+        "car_path_3",
+        ControllerChoice::Hinf,
+        EstimatorChoice::HinfKf,
+        PlantChoice::Rapier,
+    );
+    s.world.plant.fidelity = agvlab::spec::world::Fidelity::Reduced;
+    let spec = EnvSpec {
+        preview: vec![50],
+        ..EnvSpec::default()
+    };
+    let mut env = Env::new(&s, spec.clone()).expect("env");
+    // The bound: (w_p 25² + w_h π² + w_e n_u) per second of the 20 s.
+    let bound = (625.0 + std::f64::consts::PI.powi(2) + 0.01 * 2.0) * 20.0;
+    assert!((env.worst_episode_cost() - bound).abs() < 1e-9);
+    // Charged c_max (2T − t): twice the bound at the start, the bound at the end.
+    assert!((env.termination_penalty(0.0) - 2.0 * bound).abs() < 1e-9);
+    assert!((env.termination_penalty(20.0) - bound).abs() < 1e-9);
+    let episode = |env: &mut Env, a: [f64; 2]| {
+        env.reset(3).expect("reset");
+        let mut total = 0.0;
+        loop {
+            let st = env.step(&a).expect("steps");
+            total += st.reward;
+            if st.terminated || st.truncated {
+                return (total, st.terminated, st.outcome.clone());
+            }
+        }
+    };
+    // Full left steer from the start: diverged or stuck, early.
+    let (early, terminated, outcome) = episode(&mut env, [0.0, 1.0]);
+    assert!(terminated, "{outcome:?}");
+    assert!(early <= -bound, "{early}");
+    // A finished episode: H∞ with no correction.
+    let mut residual = Env::new(
+        &s,
+        EnvSpec {
+            action: ActionMode::ResidualController,
+            ..spec
+        },
+    )
+    .expect("env");
+    let (finished, terminated, outcome) = episode(&mut residual, [0.0, 0.0]);
+    assert!(!terminated && outcome == Some(Outcome::Completed));
+    assert!(
+        finished > -bound && finished > early,
+        "{finished} vs {early}"
+    );
+    // Bad actions are refused with what is wrong.
+    let err = residual.step(&[0.0]).expect_err("length");
+    assert!(err.to_string().contains("shape (1,), not (2,)"), "{err}");
+}
