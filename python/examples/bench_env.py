@@ -68,6 +68,7 @@ def main(steps: int = 4000, repeats: int = 5) -> dict:
         wrapped = med(rate_single(made, steps) for _ in range(repeats))
         v1 = med(rate_vector(fidelity, 2, 1, steps // 2) for _ in range(repeats))
         v2 = med(rate_vector(fidelity, 2, 2, steps // 2) for _ in range(repeats))
+        v8 = med(rate_vector(fidelity, 8, 2, steps // 8) for _ in range(repeats))
         figures[fidelity] = {
             "raw_steps_per_s": 1.0 / raw,
             "env_steps_per_s": direct,
@@ -76,6 +77,8 @@ def main(steps: int = 4000, repeats: int = 5) -> dict:
             "vector_2_envs_1_thread": v1,
             "vector_2_envs_2_threads": v2,
             "vector_speedup_vs_single_env": v2 / direct,
+            "vector_8_envs_2_threads": v8,
+            "vector_8_speedup_vs_single_env": v8 / direct,
         }
         env.close()
         made.close()
