@@ -12,6 +12,7 @@ use agvlab::fmu::package::write_fmu;
 use agvlab::fmu::unit::{Causality, Definition};
 use agvlab::fmu::{Instance, Status};
 use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::spec::world::Fidelity;
 
 use crate::common;
 
@@ -51,7 +52,13 @@ fn vr(def: &Definition, name: &str) -> u32 {
 /// The unit driven by the run's applied inputs (`u_*` at each row, held over the
 /// control period) gives the run's `truth_*` at every row, bit for bit.
 fn replay(world: &str, vehicle: Option<&str>, seconds: f64) {
-    let s = scenario(world, vehicle, seconds);
+    replay_on(world, vehicle, seconds, Fidelity::Multibody);
+}
+
+/// [`replay`] with the world's `[plant] fidelity` set to `fidelity`.
+fn replay_on(world: &str, vehicle: Option<&str>, seconds: f64, fidelity: Fidelity) {
+    let mut s = scenario(world, vehicle, seconds);
+    s.world.plant.fidelity = fidelity;
     let run = agvlab::sim::run(&s).expect("runs");
     let cols = run.columns();
     let def = definition(&s);
@@ -117,6 +124,45 @@ fn replaying_a_runs_inputs_gives_its_truth_bit_for_bit() {
     replay("truck_agv_turn", None, 6.0);
     // A road world: the surface mesh, bank and grade.
     replay("road_car_motorway_ramp", None, 4.0);
+}
+
+#[test]
+fn the_unit_runs_the_worlds_fidelity() {
+    // A world on the reduced plant packs it: the unit replays the reduced run.
+    replay_on("car_path_3", None, 4.0, Fidelity::Reduced);
+    replay_on("truck_agv_turn", None, 4.0, Fidelity::Reduced);
+    // A saved state of the reduced truck (its trailer on the impulse-joint hitch, whose
+    // solver carries impulses from step to step) continues bit for bit.
+    let mut s = scenario("truck_agv_turn", None, 20.0);
+    s.world.plant.fidelity = Fidelity::Reduced;
+    let def = definition(&s);
+    let (v, w) = (vr(&def, "u_v_mps"), vr(&def, "u_omega_radps"));
+    let mut a = started(&def);
+    let drive = |i: &mut Instance, k: usize| {
+        #[allow(clippy::cast_precision_loss)]
+        let t = k as f64 * 0.01;
+        i.set_real(v, 2.0);
+        i.set_real(w, 0.15 * (0.5 * t).sin());
+        assert_eq!(i.do_step(t, 0.01), Status::Ok);
+    };
+    for k in 0..200 {
+        drive(&mut a, k);
+    }
+    let saved = a.clone();
+    for k in 200..400 {
+        drive(&mut a, k);
+    }
+    let first = a.real_outputs().to_vec();
+    assert_eq!(a.restore(&saved), Status::Ok);
+    for k in 200..400 {
+        drive(&mut a, k);
+    }
+    assert!(
+        first
+            .iter()
+            .zip(a.real_outputs())
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+    );
 }
 
 #[test]
