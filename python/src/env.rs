@@ -1,6 +1,7 @@
 //! The environments' native side: [`PyEnv`], one run stepped on the calling thread, and
 //! [`EnvPool`], N runs stepped together — a chunk on the calling thread, the others on
-//! worker threads that wait for a round by spinning briefly, then parking. The engine
+//! worker threads that wait for a round by spinning briefly, then parking. Both release
+//! the GIL while they step. The engine
 //! (observation, reward, actions, termination penalty) is
 //! [`agvlab::sim::env::Env`]; the Python layer (`agvlab.gym`) gives them Gymnasium's
 //! interfaces.
@@ -120,12 +121,32 @@ fn new_env(scenario: &Scenario, spec: EnvSpec) -> PyResult<Env> {
 /// The Python view of an ended run: `None`, or `(outcome, message, summary_json)`.
 type EndedPy = Option<(String, String, Option<String>)>;
 
-/// One environment, stepped on the calling thread (the GIL held: a step is tens of
-/// microseconds, and the run's blocks stay on the thread that made them).
-#[pyclass(module = "agvlab._agvlab", name = "Env", unsendable)]
+/// One environment, stepped on the calling thread with the GIL released (any thread
+/// may call it, one call at a time).
+#[pyclass(module = "agvlab._agvlab", name = "Env")]
 pub struct PyEnv {
-    env: Env,
+    /// Behind a mutex only to be `Sync` as a pyclass must; the methods take `&mut self`
+    /// and reach it without locking.
+    env: Mutex<Env>,
     action: Vec<f64>,
+    obs_len: usize,
+    limits: (Vec<f64>, Vec<f64>),
+    worst: f64,
+}
+
+impl PyEnv {
+    fn env(&mut self) -> &mut Env {
+        self.env
+            .get_mut()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+}
+
+fn step_error(e: agvlab::sim::env::EnvError) -> PyErr {
+    match e {
+        agvlab::sim::env::EnvError::NotRunning => PyRuntimeError::new_err(e.to_string()),
+        agvlab::sim::env::EnvError::BadAction(m) => PyValueError::new_err(m),
+    }
 }
 
 #[pymethods]
@@ -151,8 +172,13 @@ impl PyEnv {
             residual_scale,
             termination_penalty,
         )?;
+        let env = new_env(&scenario.loaded, spec)?;
+        let (lo, hi) = env.input_limits();
         Ok(Self {
-            env: new_env(&scenario.loaded, spec)?,
+            obs_len: env.obs_len(),
+            limits: (lo.to_vec(), hi.to_vec()),
+            worst: env.worst_episode_cost(),
+            env: Mutex::new(env),
             action: Vec::new(),
         })
     }
@@ -160,25 +186,24 @@ impl PyEnv {
     /// Observation length.
     #[getter]
     fn obs_len(&self) -> usize {
-        self.env.obs_len()
+        self.obs_len
     }
 
     /// `(lower, upper)` input limits in the design model's input order.
     #[getter]
     fn limits(&self) -> (Vec<f64>, Vec<f64>) {
-        let (lo, hi) = self.env.input_limits();
-        (lo.to_vec(), hi.to_vec())
+        self.limits.clone()
     }
 
     /// The penalty charged on the last step of a run that ends early at `t_s`.
-    fn termination_penalty(&self, t_s: f64) -> f64 {
-        self.env.termination_penalty(t_s)
+    fn termination_penalty(&mut self, t_s: f64) -> f64 {
+        self.env().termination_penalty(t_s)
     }
 
     /// The most a complete episode can cost (`c_max T`).
     #[getter]
     fn worst_episode_cost(&self) -> f64 {
-        self.env.worst_episode_cost()
+        self.worst
     }
 
     /// Starts a run with `seed`: `(obs, t_s)`.
@@ -187,11 +212,11 @@ impl PyEnv {
         py: Python<'py>,
         seed: u64,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64)> {
-        let s = self
-            .env
-            .reset(seed)
+        let env = self.env();
+        let (obs, t_s) = py
+            .detach(|| env.reset(seed).map(|s| (s.obs.clone(), s.t_s)))
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-        Ok((PyArray1::from_slice(py, &s.obs), s.t_s))
+        Ok((PyArray1::from_vec(py, obs), t_s))
     }
 
     /// One control period: `(obs, reward, terminated, truncated, t_s, ended)` with
@@ -203,17 +228,31 @@ impl PyEnv {
         action: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, bool, bool, f64, EndedPy)> {
         action_of(action, &mut self.action)?;
-        let s = self.env.step(&self.action).map_err(|e| match e {
-            agvlab::sim::env::EnvError::NotRunning => PyRuntimeError::new_err(e.to_string()),
-            agvlab::sim::env::EnvError::BadAction(m) => PyValueError::new_err(m),
-        })?;
+        let Self { env, action, .. } = self;
+        let env = env
+            .get_mut()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let (obs, reward, terminated, truncated, t_s, ended) = py
+            .detach(|| {
+                env.step(action).map(|s| {
+                    (
+                        s.obs.clone(),
+                        s.reward,
+                        s.terminated,
+                        s.truncated,
+                        s.t_s,
+                        ended_of(s),
+                    )
+                })
+            })
+            .map_err(step_error)?;
         Ok((
-            PyArray1::from_slice(py, &s.obs),
-            s.reward,
-            s.terminated,
-            s.truncated,
-            s.t_s,
-            ended_of(s),
+            PyArray1::from_vec(py, obs),
+            reward,
+            terminated,
+            truncated,
+            t_s,
+            ended,
         ))
     }
 
@@ -224,21 +263,19 @@ impl PyEnv {
     fn bench_raw(&mut self, seed: u64, actions: PyReadonlyArray2<'_, f64>) -> PyResult<f64> {
         let a = actions.as_array();
         let rows: Vec<Vec<f64>> = a.rows().into_iter().map(|r| r.to_vec()).collect();
+        let env = self.env();
         let t0 = std::time::Instant::now();
-        self.env
-            .reset(seed)
+        env.reset(seed)
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
         for (k, row) in rows.iter().enumerate() {
             let ended = {
-                let s = self
-                    .env
+                let s = env
                     .step(row)
                     .map_err(|e| PyValueError::new_err(e.to_string()))?;
                 s.terminated || s.truncated
             };
             if ended {
-                self.env
-                    .reset(seed.wrapping_add(k as u64))
+                env.reset(seed.wrapping_add(k as u64))
                     .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
             }
         }
@@ -312,9 +349,11 @@ fn work(slot: &Slot, mut envs: Vec<Env>, nu: usize) {
 }
 
 /// N environments: the first chunk on the calling thread, the others on worker threads.
-#[pyclass(module = "agvlab._agvlab", name = "EnvPool", unsendable)]
+#[pyclass(module = "agvlab._agvlab", name = "EnvPool")]
 pub struct EnvPool {
-    local: Vec<Env>,
+    /// Behind a mutex only to be `Sync` as a pyclass must (reached without locking).
+    local: Mutex<Vec<Env>>,
+    n_local: usize,
     local_out: Vec<Report>,
     workers: Vec<Worker>,
     round: u64,
@@ -336,7 +375,7 @@ pub(crate) type VectorStep<'py> = (
 
 impl EnvPool {
     fn num_envs(&self) -> usize {
-        self.local.len() + self.workers.iter().map(|w| w.count).sum::<usize>()
+        self.n_local + self.workers.iter().map(|w| w.count).sum::<usize>()
     }
 
     /// Every environment's last report, in order.
@@ -382,7 +421,7 @@ impl EnvPool {
         }
         self.round += 1;
         // Hand the workers their chunks, then step the local one.
-        let mut start = self.local.len();
+        let mut start = self.n_local;
         for w in &self.workers {
             if let Ok(mut io) = w.slot.io.lock() {
                 io.actions.clear();
@@ -398,7 +437,11 @@ impl EnvPool {
             start += w.count;
         }
         let mut error = None;
-        for (i, env) in self.local.iter_mut().enumerate() {
+        let local = self
+            .local
+            .get_mut()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        for (i, env) in local.iter_mut().enumerate() {
             if let Err(e) = advance(
                 env,
                 seeds[i],
@@ -526,7 +569,8 @@ impl EnvPool {
         }
         Ok(Self {
             local_out: vec![Report::default(); local.len()],
-            local,
+            n_local: local.len(),
+            local: Mutex::new(local),
             workers,
             round: 0,
             nu,
@@ -573,7 +617,8 @@ impl EnvPool {
     ) -> PyResult<Round<'py>> {
         let a = actions.as_array();
         let flat: Vec<f64> = a.iter().copied().collect();
-        self.advance_all(&flat, a.shape(), &seeds)?;
+        let shape = a.shape().to_vec();
+        py.detach(|| self.advance_all(&flat, &shape, &seeds))?;
         let n = seeds.len();
         let mut obs = Vec::with_capacity(n * self.obs_len);
         let (mut rew, mut term, mut trunc, mut info) = (vec![], vec![], vec![], vec![]);
@@ -620,7 +665,7 @@ impl EnvPool {
             (rows.concat(), vec![rows.len(), cols])
         };
         let seeds = reset_seeds.unwrap_or_else(|| vec![None; n]);
-        self.advance_all(&flat, &shape, &seeds)?;
+        py.detach(|| self.advance_all(&flat, &shape, &seeds))?;
         let mut obs = Vec::with_capacity(n * self.obs_len);
         let (mut rew, mut term, mut trunc, mut t_s) = (
             Vec::with_capacity(n),

@@ -232,3 +232,15 @@ def test_the_cem_example_learns_a_residual_that_beats_the_feedforward(tmp_path):
     assert learned["position_rmse_m"] < 0.1 * ff["position_rmse_m"]
     assert (tmp_path / "learning_curve.csv").is_file()
     assert (tmp_path / "learning_curve.svg").read_text().startswith("<svg")
+
+
+def test_an_environment_steps_from_another_thread_as_from_its_own():
+    import threading
+    actions = np.random.default_rng(3).uniform(-0.05, 0.05, size=(30, 2)).astype(np.float32)
+    here = rollout(ag.TrackingEnv("car_path_3", world__world__duration_s=1.0), 4, actions)
+    env = ag.TrackingEnv("car_path_3", world__world__duration_s=1.0)
+    out = {}
+    t = threading.Thread(target=lambda: out.setdefault("r", rollout(env, 4, actions)))
+    t.start()
+    t.join()
+    np.testing.assert_array_equal(out["r"], here)

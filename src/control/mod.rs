@@ -124,7 +124,7 @@ impl Command {
 /// ```
 ///
 /// `examples/custom_controller.rs` runs a complete one on the Rapier car.
-pub trait Controller {
+pub trait Controller: Send {
     /// A short name for outputs (`hinf`, `stanley`, …).
     fn name(&self) -> &str;
     /// The command at this control instant.

@@ -5,7 +5,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::model::truck_trailer::TruckTrailerParams;
 
 /// A sensor set: `y = h(x)`, `C = ∂h/∂x`.
-pub trait MeasurementModel {
+pub trait MeasurementModel: Send {
     /// Number of outputs.
     fn ny(&self) -> usize;
     /// Output names with units.

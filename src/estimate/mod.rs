@@ -92,7 +92,7 @@ pub struct DisturbanceEstimate<'a> {
 /// advanced one control period it calls [`Estimator::predict`] with the input that was
 /// applied. The estimate is in the design model's state order and units; angle states
 /// are continuous (they count whole turns), like every series agvlab writes.
-pub trait Estimator {
+pub trait Estimator: Send {
     /// A short name for outputs (`hinf-kf`, `ekf`, …).
     fn name(&self) -> &str;
     /// Starts from `x0`, the true initial state in design coordinates (the loop calls

@@ -48,7 +48,7 @@ pub struct Jacobians {
 /// Vectors passed in must have [`nx`](Self::nx) and [`nu`](Self::nu) entries; the
 /// implementations index them directly and panic on shorter vectors (a programming
 /// error, not a user-input error).
-pub trait DynamicModel {
+pub trait DynamicModel: Send + Sync {
     /// State names, in order, with units (e.g. `"vx_mps"`).
     fn state_names(&self) -> &'static [&'static str];
     /// Input names, in order, with units.

@@ -125,7 +125,7 @@ impl BodyMotion {
 }
 
 /// A truth plant.
-pub trait Plant {
+pub trait Plant: Send {
     /// The truth state in the plant's own coordinates.
     fn truth(&self) -> &DVector<f64>;
     /// Advances by `dt_secs` with the applied input held.

@@ -37,7 +37,7 @@ pub enum Drive {
 /// (`summary.json` names the controller `external`, or `residual:NAME` over a built-in
 /// controller); without one, the feed-forward (absolute) or no correction (residual).
 pub struct External {
-    input: std::rc::Rc<std::cell::RefCell<Option<DVector<f64>>>>,
+    input: std::sync::Arc<std::sync::Mutex<Option<DVector<f64>>>>,
     drive: Drive,
     base: Option<Box<dyn Controller>>,
     name: String,
@@ -48,7 +48,9 @@ impl External {
     #[must_use]
     pub fn holding(u: DVector<f64>) -> Self {
         let e = Self::new(Drive::Absolute, None);
-        *e.input.borrow_mut() = Some(u);
+        if let Ok(mut slot) = e.input.lock() {
+            *slot = Some(u);
+        }
         e
     }
 
@@ -58,7 +60,7 @@ impl External {
             None => "external".to_owned(),
         };
         Self {
-            input: std::rc::Rc::default(),
+            input: std::sync::Arc::default(),
             drive,
             base,
             name,
@@ -80,7 +82,7 @@ impl Controller for External {
         &self.name
     }
     fn step(&mut self, c: &ControlContext<'_>) -> Command {
-        let given = self.input.borrow_mut().take();
+        let given = self.input.lock().ok().and_then(|mut slot| slot.take());
         let mut command = match &mut self.base {
             Some(base) => base.step(c),
             None => Command::new(c.u_d.clone()),
@@ -153,7 +155,7 @@ pub struct Stepper {
     l: Loop,
     wall: Instant,
     /// The input the agent slot reads at its next step.
-    input: std::rc::Rc<std::cell::RefCell<Option<DVector<f64>>>>,
+    input: std::sync::Arc<std::sync::Mutex<Option<DVector<f64>>>>,
 }
 
 impl Stepper {
@@ -231,7 +233,9 @@ impl Stepper {
                 message: format!("the input has {} entries, the vehicle {nu}", u.len()),
             });
         }
-        *self.input.borrow_mut() = Some(u.clone());
+        if let Ok(mut slot) = self.input.lock() {
+            *slot = Some(u.clone());
+        }
         l.step(&mut NoObserver)
     }
 

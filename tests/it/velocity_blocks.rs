@@ -6,8 +6,8 @@
 //! the shipped blocks through `velocity::run_blocks` give `velocity::run`'s bytes.
 
 use crate::common::SummaryOf as _;
-use std::cell::Cell;
-use std::rc::Rc;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use agvlab::control::{Command, ControlContext, Controller};
 use agvlab::estimate::FullState;
@@ -32,7 +32,7 @@ struct SpeedAndYaw {
     integral: f64,
     wheelbase_m: f64,
     /// Steps at which a disturbance estimate was offered.
-    offered: Rc<Cell<usize>>,
+    offered: Arc<AtomicUsize>,
 }
 
 impl Controller for SpeedAndYaw {
@@ -41,7 +41,7 @@ impl Controller for SpeedAndYaw {
     }
     fn step(&mut self, c: &ControlContext<'_>) -> Command {
         if c.disturbance.is_some() {
-            self.offered.set(self.offered.get() + 1);
+            self.offered.fetch_add(1, Ordering::Relaxed);
         }
         let (vx, r) = (c.x_hat[0].max(1.0), c.x_hat[2]);
         let e_v = c.x_d[0] - vx;
@@ -52,11 +52,11 @@ impl Controller for SpeedAndYaw {
     }
 }
 
-fn ours(s: &Scenario, offered: &Rc<Cell<usize>>) -> SpeedAndYaw {
+fn ours(s: &Scenario, offered: &Arc<AtomicUsize>) -> SpeedAndYaw {
     SpeedAndYaw {
         integral: 0.0,
         wheelbase_m: s.vehicle.car_params().wheelbase_m(),
-        offered: Rc::clone(offered),
+        offered: Arc::clone(offered),
     }
 }
 
@@ -65,7 +65,7 @@ fn a_user_controller_runs_the_velocity_loop_on_rapier() {
     let s = scenario();
     let setup = Setup::velocity(&s).expect("velocity setup");
     // Perfect feedback: no disturbance estimate offered, no f̂ columns.
-    let offered = Rc::new(Cell::new(0));
+    let offered = Arc::new(AtomicUsize::new(0));
     let blocks = Blocks {
         controller: Box::new(ours(&s, &offered)),
         estimator: Box::new(FullState::new(setup.x0_design())),
@@ -79,12 +79,12 @@ fn a_user_controller_runs_the_velocity_loop_on_rapier() {
     assert_eq!(r.summary.outcome().clone(), Outcome::Completed);
     assert_eq!(r.summary.expect_velocity().controller, "speed-and-yaw");
     assert_eq!(r.summary.expect_velocity().estimator, "truth");
-    assert_eq!(offered.get(), 0);
+    assert_eq!(offered.load(Ordering::Relaxed), 0);
     let f_hat = r.columns().column("f_a_est").expect("the f̂ column");
     assert!(f_hat.iter().all(|v| v.is_nan()));
     assert!(e.vx_mps < 0.12 && e.yaw_rate_radps < 0.025, "{e:?}");
     // With the shipped DFKF as its estimator: offered f̂ at every step, recorded.
-    let offered = Rc::new(Cell::new(0));
+    let offered = Arc::new(AtomicUsize::new(0));
     let mut blocks = Blocks::of(&s, &setup).expect("shipped blocks");
     blocks.controller = Box::new(ours(&s, &offered));
     let r = sim::run_blocks(&s, blocks, &mut NoObserver).expect("runs");
@@ -95,7 +95,7 @@ fn a_user_controller_runs_the_velocity_loop_on_rapier() {
     );
     assert_eq!(r.summary.outcome().clone(), Outcome::Completed);
     assert_eq!(r.summary.expect_velocity().estimator, "dfkf");
-    assert_eq!(offered.get(), r.rows.len());
+    assert_eq!(offered.load(Ordering::Relaxed), r.rows.len());
     let f_hat = r.columns().column("f_a_est").expect("the f̂ column");
     assert!(f_hat.iter().all(|v| v.is_finite()));
     assert!(e.vx_mps < 0.12 && e.yaw_rate_radps < 0.025, "{e:?}");
