@@ -93,6 +93,15 @@ def _options(scenario, preview_s, w_position, w_heading, w_effort, action_mode,
             None if termination_penalty is None else float(termination_penalty))
 
 
+def _built(obj, native_env, action_mode: str) -> None:
+    """What both environment classes read off their native side."""
+    obj.action_mode = action_mode
+    lower, upper = native_env.limits
+    obj.input_lower = np.asarray(lower, dtype=np.float64)
+    obj.input_upper = np.asarray(upper, dtype=np.float64)
+    obj.worst_episode_cost = native_env.worst_episode_cost
+
+
 def _ended_info(t_s: float, ended) -> dict:
     outcome, message, summary = ended
     return {"t_s": t_s, "outcome": outcome, "message": message,
@@ -117,11 +126,7 @@ class TrackingEnv(gymnasium.Env):
         options = _options(self.scenario, preview_s, w_position, w_heading, w_effort,
                            action_mode, residual_scale, termination_penalty)
         self._env = _agvlab.Env(native, *options)
-        self.action_mode = action_mode
-        lower, upper = self._env.limits
-        self.input_lower = np.asarray(lower, dtype=np.float64)
-        self.input_upper = np.asarray(upper, dtype=np.float64)
-        self.worst_episode_cost = self._env.worst_episode_cost
+        _built(self, self._env, action_mode)
         self.state_names = self.scenario.state_names
         self.input_names = self.scenario.input_names
         self.observation_space = spaces.Box(-np.inf, np.inf, (self._env.obs_len,), np.float64)
@@ -172,11 +177,7 @@ class TrackingVectorEnv(VectorEnv):
         options = _options(self.scenario, preview_s, w_position, w_heading, w_effort,
                            action_mode, residual_scale, termination_penalty)
         self._pool = _agvlab.EnvPool(native, self.num_envs, *options, threads)
-        self.action_mode = action_mode
-        lower, upper = self._pool.limits
-        self.input_lower = np.asarray(lower, dtype=np.float64)
-        self.input_upper = np.asarray(upper, dtype=np.float64)
-        self.worst_episode_cost = self._pool.worst_episode_cost
+        _built(self, self._pool, action_mode)
         self.threads = self._pool.threads
         self._nu = len(self.scenario.input_names)
         self.single_observation_space = spaces.Box(-np.inf, np.inf, (self._pool.obs_len,),
@@ -191,21 +192,6 @@ class TrackingVectorEnv(VectorEnv):
     def _draw(self) -> int:
         return int(self.np_random.integers(0, 2**63))
 
-    def _infos(self, info, seeds=None) -> dict:
-        t = np.array([i[0] for i in info])
-        ended = np.array([bool(i[1]) for i in info])
-        out: dict[str, Any] = {"t_s": t, "_t_s": np.ones(self.num_envs, dtype=bool)}
-        if seeds is not None:
-            out["seed"] = np.array([s if s is not None else -1 for s in seeds], dtype=np.int64)
-            out["_seed"] = np.array([s is not None for s in seeds])
-        if ended.any():
-            out["outcome"] = np.array([i[1] for i in info], dtype=object)
-            out["_outcome"] = ended
-            out["summary"] = np.array([json.loads(i[3]) if i[3] else None for i in info],
-                                      dtype=object)
-            out["_summary"] = ended
-        return out
-
     def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None):
         super().reset(seed=seed if isinstance(seed, int) or seed is None else None)
         if seed is None:
@@ -214,10 +200,11 @@ class TrackingVectorEnv(VectorEnv):
             seeds = [seed + i for i in range(self.num_envs)]
         else:
             seeds = [int(s) for s in seed]
-        obs, _, _, _, info = self._pool.round(np.zeros((self.num_envs, self._nu)), seeds)
+        obs, _, _, _, t_s, _ = self._pool.step(np.zeros((self.num_envs, self._nu)), seeds)
         self._autoreset[:] = False
         self._any_reset = False
-        return obs, self._infos(info, seeds)
+        return obs, {"t_s": t_s, "_t_s": self._all, "seed": np.array(seeds, dtype=np.int64),
+                     "_seed": self._all}
 
     def step(self, actions):
         seeds = None

@@ -121,6 +121,28 @@ fn new_env(scenario: &Scenario, spec: EnvSpec) -> PyResult<Env> {
 /// The Python view of an ended run: `None`, or `(outcome, message, summary_json)`.
 type EndedPy = Option<(String, String, Option<String>)>;
 
+/// What every environment of a scenario and spec shares: the action's and the
+/// observation's lengths, the input box and the worst complete episode's cost.
+#[derive(Debug, Clone)]
+struct Shape {
+    nu: usize,
+    obs_len: usize,
+    limits: (Vec<f64>, Vec<f64>),
+    worst: f64,
+}
+
+impl Shape {
+    fn of(env: &Env) -> Self {
+        let (lo, hi) = env.input_limits();
+        Self {
+            nu: env.nu(),
+            obs_len: env.obs_len(),
+            limits: (lo.to_vec(), hi.to_vec()),
+            worst: env.worst_episode_cost(),
+        }
+    }
+}
+
 /// One environment, stepped on the calling thread with the GIL released (any thread
 /// may call it, one call at a time).
 #[pyclass(module = "agvlab._agvlab", name = "Env")]
@@ -129,9 +151,7 @@ pub struct PyEnv {
     /// and reach it without locking.
     env: Mutex<Env>,
     action: Vec<f64>,
-    obs_len: usize,
-    limits: (Vec<f64>, Vec<f64>),
-    worst: f64,
+    shape: Shape,
 }
 
 impl PyEnv {
@@ -173,11 +193,8 @@ impl PyEnv {
             termination_penalty,
         )?;
         let env = new_env(&scenario.loaded, spec)?;
-        let (lo, hi) = env.input_limits();
         Ok(Self {
-            obs_len: env.obs_len(),
-            limits: (lo.to_vec(), hi.to_vec()),
-            worst: env.worst_episode_cost(),
+            shape: Shape::of(&env),
             env: Mutex::new(env),
             action: Vec::new(),
         })
@@ -186,13 +203,13 @@ impl PyEnv {
     /// Observation length.
     #[getter]
     fn obs_len(&self) -> usize {
-        self.obs_len
+        self.shape.obs_len
     }
 
     /// `(lower, upper)` input limits in the design model's input order.
     #[getter]
     fn limits(&self) -> (Vec<f64>, Vec<f64>) {
-        self.limits.clone()
+        self.shape.limits.clone()
     }
 
     /// The penalty charged on the last step of a run that ends early at `t_s`.
@@ -203,7 +220,7 @@ impl PyEnv {
     /// The most a complete episode can cost (`c_max T`).
     #[getter]
     fn worst_episode_cost(&self) -> f64 {
-        self.worst
+        self.shape.worst
     }
 
     /// Starts a run with `seed`: `(obs, t_s)`.
@@ -357,10 +374,7 @@ pub struct EnvPool {
     local_out: Vec<Report>,
     workers: Vec<Worker>,
     round: u64,
-    nu: usize,
-    obs_len: usize,
-    limits: (Vec<f64>, Vec<f64>),
-    penalty: f64,
+    shape: Shape,
 }
 
 /// The vector step's arrays and the runs that ended.
@@ -378,20 +392,22 @@ impl EnvPool {
         self.n_local + self.workers.iter().map(|w| w.count).sum::<usize>()
     }
 
-    /// Every environment's last report, in order.
-    fn reports(&self) -> impl Iterator<Item = Report> + '_ {
-        let worker_reports: Vec<Report> = self
-            .workers
-            .iter()
-            .flat_map(|w| {
-                w.slot
-                    .io
-                    .lock()
-                    .map(|io| io.out.clone())
-                    .unwrap_or_default()
-            })
-            .collect();
-        self.local_out.iter().cloned().chain(worker_reports)
+    /// Calls `f` with every environment's last report, in order (the workers' read
+    /// under their locks, not copied).
+    fn for_each_report(&self, mut f: impl FnMut(usize, &Report)) {
+        let mut i = 0;
+        for r in &self.local_out {
+            f(i, r);
+            i += 1;
+        }
+        for w in &self.workers {
+            if let Ok(io) = w.slot.io.lock() {
+                for r in &io.out {
+                    f(i, r);
+                    i += 1;
+                }
+            }
+        }
     }
 
     /// One round: resets where `seeds[i]` is given, steps the others with row `i` of
@@ -404,7 +420,7 @@ impl EnvPool {
         seeds: &[Option<u64>],
     ) -> PyResult<()> {
         let n = self.num_envs();
-        let nu = self.nu;
+        let nu = self.shape.nu;
         if shape != [n, nu] || seeds.len() != n {
             return Err(PyValueError::new_err(format!(
                 "actions must have shape ({n}, {nu}) and seeds {n} entries, got {shape:?} and {}",
@@ -477,14 +493,6 @@ impl EnvPool {
     }
 }
 
-pub(crate) type Round<'py> = (
-    Bound<'py, PyArray2<f64>>,
-    Vec<f64>,
-    Vec<bool>,
-    Vec<bool>,
-    Vec<(f64, String, String, Option<String>)>,
-);
-
 #[pymethods]
 impl EnvPool {
     /// `num_envs` runs of `scenario` on `threads` threads (the calling one included;
@@ -520,47 +528,27 @@ impl EnvPool {
         let sizes: Vec<usize> = (0..threads)
             .map(|t| num_envs / threads + usize::from(t < num_envs % threads))
             .collect();
-        let s = &scenario.loaded;
-        let first = new_env(s, spec.clone())?;
-        let (nu, obs_len, penalty) = (first.nu(), first.obs_len(), first.worst_episode_cost());
-        let limits = {
-            let (lo, hi) = first.input_limits();
-            (lo.to_vec(), hi.to_vec())
-        };
-        let mut local = vec![first];
-        for _ in 1..sizes[0] {
-            local.push(new_env(s, spec.clone())?);
-        }
+        // Made here (a bad scenario is this call's error), then moved to their threads.
+        let mut envs = (0..num_envs)
+            .map(|_| new_env(&scenario.loaded, spec.clone()))
+            .collect::<PyResult<Vec<Env>>>()?;
+        let shape = Shape::of(&envs[0]);
+        let rest = envs.split_off(sizes[0]);
+        let local = envs;
         let mut workers = Vec::new();
+        let mut rest = rest.into_iter();
         for (t, &count) in sizes.iter().enumerate().skip(1) {
             let slot = Arc::new(Slot {
                 io: Mutex::new(Io::default()),
                 go: AtomicU64::new(0),
                 done: AtomicU64::new(0),
             });
-            let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), String>>();
-            let (scenario, spec, shared) = (s.clone(), spec.clone(), slot.clone());
+            let chunk: Vec<Env> = rest.by_ref().take(count).collect();
+            let (shared, nu) = (slot.clone(), shape.nu);
             let handle = std::thread::Builder::new()
                 .name(format!("agvlab-env-{t}"))
-                .spawn(move || {
-                    let envs: Result<Vec<Env>, String> = (0..count)
-                        .map(|_| Env::new(&scenario, spec.clone()).map_err(|e| e.to_string()))
-                        .collect();
-                    match envs {
-                        Ok(envs) => {
-                            let _ = ready_tx.send(Ok(()));
-                            work(&shared, envs, nu);
-                        }
-                        Err(e) => {
-                            let _ = ready_tx.send(Err(e));
-                        }
-                    }
-                })
+                .spawn(move || work(&shared, chunk, nu))
                 .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-            ready_rx
-                .recv()
-                .map_err(|_| PyRuntimeError::new_err("an environment's thread has ended"))?
-                .map_err(PyValueError::new_err)?;
             workers.push(Worker {
                 slot,
                 handle: Some(handle),
@@ -573,30 +561,27 @@ impl EnvPool {
             local: Mutex::new(local),
             workers,
             round: 0,
-            nu,
-            obs_len,
-            limits,
-            penalty,
+            shape,
         })
     }
 
     /// Observation length.
     #[getter]
     fn obs_len(&self) -> usize {
-        self.obs_len
+        self.shape.obs_len
     }
 
     /// `(lower, upper)` input limits in the design model's input order.
     #[getter]
     fn limits(&self) -> (Vec<f64>, Vec<f64>) {
-        self.limits.clone()
+        self.shape.limits.clone()
     }
 
     /// The most a complete episode can cost (`c_max T`; a run that ends early is
     /// charged at least this).
     #[getter]
     fn worst_episode_cost(&self) -> f64 {
-        self.penalty
+        self.shape.worst
     }
 
     /// The threads stepping the pool (the calling one included).
@@ -605,41 +590,11 @@ impl EnvPool {
         1 + self.workers.len()
     }
 
-    /// Resets the environments where `seeds[i]` is given (the run's seed), steps the
-    /// others with `actions[i]` (`actions`: N × inputs in [−1, 1]); the workers' chunks
-    /// in parallel with the calling thread's. Returns `(obs, rewards, terminated,
-    /// truncated, infos)`.
-    fn round<'py>(
-        &mut self,
-        py: Python<'py>,
-        actions: PyReadonlyArray2<'py, f64>,
-        seeds: Vec<Option<u64>>,
-    ) -> PyResult<Round<'py>> {
-        let a = actions.as_array();
-        let flat: Vec<f64> = a.iter().copied().collect();
-        let shape = a.shape().to_vec();
-        py.detach(|| self.advance_all(&flat, &shape, &seeds))?;
-        let n = seeds.len();
-        let mut obs = Vec::with_capacity(n * self.obs_len);
-        let (mut rew, mut term, mut trunc, mut info) = (vec![], vec![], vec![], vec![]);
-        for r in self.reports() {
-            obs.extend_from_slice(&r.obs);
-            rew.push(r.reward);
-            term.push(r.terminated);
-            trunc.push(r.truncated);
-            let (kind, message, summary) = r.ended.clone().unwrap_or_default();
-            info.push((r.t_s, kind, message, summary));
-        }
-        let obs = Array2::from_shape_vec((n, self.obs_len), obs)
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
-            .into_pyarray(py);
-        Ok((obs, rew, term, trunc, info))
-    }
-
-    /// The vector environment's step: `actions` (N × inputs, float64 or float32),
-    /// `reset_seeds` the seeds of the environments to reset instead (`None`: none).
-    /// Returns arrays `(obs, rewards, terminated, truncated, t_s)` and the list of
-    /// `(i, outcome, message, summary_json)` of the runs that ended; a reset
+    /// One step of every environment, the workers' chunks in parallel with the calling
+    /// thread's: `actions` (N × inputs in [−1, 1], float64 or float32), `reset_seeds`
+    /// the seeds of the environments to reset instead (`None`: none; `reset` gives
+    /// every one). Returns arrays `(obs, rewards, terminated, truncated, t_s)` and the
+    /// list of `(i, outcome, message, summary_json)` of the runs that ended; a reset
     /// environment reports reward 0, not ended.
     #[pyo3(signature = (actions, reset_seeds=None))]
     fn step<'py>(
@@ -666,7 +621,8 @@ impl EnvPool {
         };
         let seeds = reset_seeds.unwrap_or_else(|| vec![None; n]);
         py.detach(|| self.advance_all(&flat, &shape, &seeds))?;
-        let mut obs = Vec::with_capacity(n * self.obs_len);
+        let obs_len = self.shape.obs_len;
+        let mut obs = Vec::with_capacity(n * obs_len);
         let (mut rew, mut term, mut trunc, mut t_s) = (
             Vec::with_capacity(n),
             Vec::with_capacity(n),
@@ -674,7 +630,7 @@ impl EnvPool {
             Vec::with_capacity(n),
         );
         let mut ended = Vec::new();
-        for (i, r) in self.reports().enumerate() {
+        self.for_each_report(|i, r| {
             obs.extend_from_slice(&r.obs);
             let reset = seeds.get(i).is_some_and(Option::is_some);
             rew.push(if reset { 0.0 } else { r.reward });
@@ -684,8 +640,8 @@ impl EnvPool {
             if let (false, Some((kind, message, summary))) = (reset, &r.ended) {
                 ended.push((i, kind.clone(), message.clone(), summary.clone()));
             }
-        }
-        let obs = Array2::from_shape_vec((n, self.obs_len), obs)
+        });
+        let obs = Array2::from_shape_vec((n, obs_len), obs)
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
             .into_pyarray(py);
         Ok((

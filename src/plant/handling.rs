@@ -22,11 +22,7 @@ use crate::spec::world::Fidelity;
 
 /// The plant of `fidelity` on flat ground at `x0`, at [`DT`].
 fn plant(spec: &VehicleSpec, fidelity: Fidelity, x0: &DVector<f64>) -> RapierPlant {
-    let world = super::rapier::PlantWorld {
-        fidelity,
-        ..super::rapier::PlantWorld::default()
-    };
-    RapierPlant::with_world(spec, &world, x0, 0.0, DT)
+    super::validate::Rig { dt: DT, fidelity }.plant(spec, x0)
 }
 
 /// One sample of the circular test.

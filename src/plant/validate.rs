@@ -42,7 +42,7 @@ impl Rig {
     };
 
     /// The plant of the rig on flat ground, at `x0`.
-    fn plant(&self, spec: &VehicleSpec, x0: &DVector<f64>) -> RapierPlant {
+    pub(super) fn plant(&self, spec: &VehicleSpec, x0: &DVector<f64>) -> RapierPlant {
         self.plant_in(spec, super::rapier::PlantWorld::default(), x0, 0.0)
     }
 

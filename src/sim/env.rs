@@ -302,7 +302,6 @@ impl Env {
         self.last.truncated = false;
         self.last.outcome = None;
         self.last.summary = None;
-        self.last.t_s = stepper.state().map_or(0.0, |st| st.t_s);
         self.run = Some(stepper);
         self.observe();
         Ok(&self.last)
@@ -350,11 +349,6 @@ impl Env {
         let ended = stepper.step(&self.u).cloned();
         let cost = self.observe();
         let mut reward = -self.dt * (cost + self.spec.weights.effort * effort);
-        self.last.t_s = self
-            .run
-            .as_ref()
-            .and_then(Stepper::state)
-            .map_or(f64::NAN, |st| st.t_s);
         if let Some(o) = ended {
             let completed = matches!(o, Outcome::Completed);
             self.last.truncated = completed;
@@ -373,15 +367,17 @@ impl Env {
         Ok(&self.last)
     }
 
-    /// Fills the observation from the run's current instant and returns the cost rate
-    /// of its truth error (zeros and 0 once the run has ended).
+    /// Fills the observation and the time from the run's current instant and returns
+    /// the cost rate of its truth error (zeros, NaN and 0 once the run has ended).
     fn observe(&mut self) -> f64 {
         let obs = &mut self.last.obs;
         obs.clear();
         let Some(st) = self.run.as_ref().and_then(Stepper::state) else {
             obs.resize(self.nx * (2 + self.spec.preview.len()), 0.0);
+            self.last.t_s = f64::NAN;
             return 0.0;
         };
+        self.last.t_s = st.t_s;
         obs.extend(state_difference(st.x_hat, st.x_d, &self.angles).iter());
         obs.extend(st.x_hat.iter());
         for j in &self.spec.preview {
