@@ -24,7 +24,7 @@ use agvlab::plant::rapier::assembly::HitchJoint;
 use agvlab::plant::rapier::{PlantWorld, RapierPlant};
 use agvlab::presets;
 use agvlab::sim;
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::spec::vehicle::VehicleSpec;
 use agvlab::spec::world::Fidelity;
 use agvlab::telemetry::{self, RerunRecorder};
@@ -233,7 +233,10 @@ fn truth_plant(c: &mut Criterion) {
         b.iter(|| {
             let rec = telemetry::open(&telemetry::Sink::Save(rrd.clone()), "bench").expect("sink");
             let mut recorder = RerunRecorder::new(rec, &scenario, 30.0).expect("recorder");
-            let r = sim::run_observed(black_box(&scenario), &mut recorder).expect("runs");
+            let r = sim::Run::new(black_box(&scenario))
+                .observer(&mut recorder)
+                .go()
+                .expect("runs");
             recorder.finish(&r).expect("finish");
             r
         })

@@ -27,9 +27,9 @@ use agvlab::control::{Command, ControlContext, Controller};
 use agvlab::estimate::{Estimator, Measurement, Source};
 use agvlab::math::angle::wrap_pi;
 use agvlab::model::car::CarParams;
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
-use agvlab::sim::{Blocks, NoObserver, RunResult};
-use agvlab::spec::world::SensorKind;
+use agvlab::sensors::SensorKind;
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::{Blocks, RunResult};
 use nalgebra::{DMatrix, DVector};
 
 /// The lateral single-track model at speed `v` (m/s): `A` on `[V_y, r]` and `B` on `δ`.
@@ -310,9 +310,12 @@ pub fn run_on(world: &Path, out: &Path) -> Result<RunResult, Box<dyn std::error:
         controller: Box::new(LqrIntegral::new(params, dt)),
         estimator: Box::new(LinearKf::new(params)),
     };
-    let result = agvlab::sim::run_blocks(&scenario, blocks, &mut NoObserver)?;
-    agvlab::sim::output::write_run(out, &scenario, &result)?;
-    Ok(result)
+    // The front door: the scenario's plant, sensors and reference, these blocks, the
+    // run directory of `agvlab run`.
+    Ok(agvlab::sim::Run::new(&scenario)
+        .blocks(blocks)
+        .out(out)
+        .go()?)
 }
 
 #[allow(dead_code)]

@@ -5,7 +5,7 @@
 //! cargo run --release --example quickstart
 //! ```
 
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::{ControllerChoice, EstimatorChoice, PlantChoice, Run, Scenario};
 use std::path::Path;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -17,9 +17,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         PlantChoice::Rapier,
         None,
     )?;
-    let result = agvlab::sim::run(&scenario)?; // the loop of `agvlab run`
+    // The front door of every run: here the scenario's own blocks and plant, its run
+    // directory written (.controller(..), .estimator(..), .plant(..), .observer(..),
+    // .rerun(..) and .paced(..) replace or watch its parts).
+    let result = Run::new(&scenario).out("out/mine").go()?;
     let s = result.summary.path().ok_or("H∞ runs the path loop")?; // Tables 8.1–8.4's figures
     println!("{}: RMSE Y {:.4} m", s.outcome.kind(), s.rmse.y_m);
-    agvlab::sim::output::write_run(Path::new("out/mine"), &scenario, &result)?; // its run directory
     Ok(())
 }

@@ -20,7 +20,7 @@
 //!
 //! | module | what it holds |
 //! |---|---|
-//! | [`sim`] | the closed loop ([`sim::run`], [`sim::run_blocks`], [`sim::Stepper`]): the step, the block factory, the recorders (metrics, judge, rows, cross-track, telemetry tap), outcomes and results, scenarios |
+//! | [`sim`] | runs: the front door ([`sim::Run`]), setting a run up ([`sim::setup`]: scenarios, choices, blocks), the loop ([`sim::closed_loop`]: the step, the stepper), what a run reports ([`sim::report`]: recorders, outcomes, results, output files) |
 //! | [`plant`] | truth plants: the [`plant::Plant`] trait, the Rapier multibody ([`plant::rapier`]), tires, the design-model plant, validation against vehicle-dynamics theory |
 //! | [`model`] | design models (what the controllers know): car, truck–trailer, 4WS, the 3-DOF velocity model with its flat outputs; `f(x,u)` and analytic Jacobians |
 //! | [`control`] | controllers: the [`control::Controller`] trait; nonlinear H∞ and LQR, flatness, pure pursuit and Stanley, external processes |

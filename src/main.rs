@@ -6,8 +6,8 @@ fn main() {
     let cli = agvlab::cli::Cli::parse();
     // Panics (bugs) are caught at the run's boundary and reported in one line; the
     // backtrace goes to the run directory (`internal_error.txt`), not the terminal.
-    agvlab::sim::guard::install_hook();
-    let result = match agvlab::sim::guard::catch(|| agvlab::cli::run(&cli)) {
+    agvlab::sim::closed_loop::guard::install_hook();
+    let result = match agvlab::sim::closed_loop::guard::catch(|| agvlab::cli::run(&cli)) {
         Ok(r) => r,
         Err(caught) => {
             // Outside any run (e.g. while printing a table): no run directory to write.

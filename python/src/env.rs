@@ -11,7 +11,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 use agvlab::sim::env::{ActionMode, Env, EnvSpec, EnvStep, RewardWeights};
-use agvlab::sim::scenario::Scenario;
+use agvlab::sim::setup::Scenario;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};

@@ -52,9 +52,9 @@ pub(crate) fn spec_failure(e: &SpecError) -> PyErr {
     }
 }
 
-pub(crate) fn scenario_error(e: &agvlab::sim::scenario::ScenarioError) -> PyErr {
+pub(crate) fn scenario_error(e: &agvlab::sim::setup::ScenarioError) -> PyErr {
     match e {
-        agvlab::sim::scenario::ScenarioError::Spec(s) => spec_failure(s),
+        agvlab::sim::setup::ScenarioError::Spec(s) => spec_failure(s),
         other => SpecFailure::new_err((
             other.to_string(),
             String::new(),

@@ -8,9 +8,9 @@ use crate::errors::{InternalError, cli_error};
 use crate::scenario::{PyScenario, plant_choice};
 use agvlab::control::{ControlContext, Controller};
 use agvlab::model::DynamicModel;
-use agvlab::sim::scenario::{Scenario, Setup};
-use agvlab::sim::{self, Blocks, Columns, NoObserver, Observer, output};
-use agvlab::telemetry::{self, RerunRecorder, Sink};
+use agvlab::sim::setup::{Scenario, Setup};
+use agvlab::sim::{self, Columns};
+use agvlab::telemetry::Sink;
 use nalgebra::{DMatrix, DVector};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1};
@@ -29,41 +29,35 @@ pub(crate) fn run_inner(
     out: Option<&Path>,
     rerun_save: Option<&Path>,
 ) -> Result<Ran, String> {
-    let name = out.and_then(|d| d.file_name()).map_or_else(
-        || scenario.world.world.name.clone(),
-        |n| n.to_string_lossy().into_owned(),
-    );
-    let mut recorder = match rerun_save {
-        Some(p) => {
-            let rec =
-                telemetry::open(&Sink::Save(p.to_owned()), &name).map_err(|e| e.to_string())?;
-            Some(RerunRecorder::new(rec, scenario, 30.0).map_err(|e| e.to_string())?)
-        }
-        None => None,
-    };
-    let observer: &mut dyn Observer = match recorder.as_mut() {
-        Some(r) => r,
-        None => &mut NoObserver,
-    };
     let setup = Setup::of(scenario).map_err(|e| e.to_string())?;
-    let mut blocks = Blocks::of(scenario, &setup).map_err(|e| e.to_string())?;
-    Python::attach(|py| -> PyResult<()> {
-        if let Some(c) = controller {
-            blocks.controller = Box::new(PyController::new(py, c, setup.design.nu())?);
-        }
-        if let Some(e) = estimator {
-            blocks.estimator = Box::new(PyEstimator::new(py, e, setup.design.nx())?);
-        }
-        Ok(())
+    let (controller, estimator) = Python::attach(|py| -> PyResult<_> {
+        let c = controller
+            .map(|c| PyController::new(py, c, setup.design.nu()))
+            .transpose()?;
+        let e = estimator
+            .map(|e| PyEstimator::new(py, e, setup.design.nx()))
+            .transpose()?;
+        Ok((c, e))
     })
     .map_err(|e| Python::attach(|py| traceback(py, &e)))?;
-    let r = sim::run_blocks(scenario, blocks, observer).map_err(|e| e.to_string())?;
+    let mut run = sim::Run::new(scenario);
+    if let Some(c) = controller {
+        run = run.controller(Box::new(c));
+    }
+    if let Some(e) = estimator {
+        run = run.estimator(Box::new(e));
+    }
     if let Some(dir) = out {
-        output::write_run(dir, scenario, &r).map_err(|e| e.to_string())?;
+        run = run.out(dir);
     }
-    if let Some(rec) = recorder {
-        rec.finish(&r).map_err(|e| e.to_string())?;
+    if let Some(p) = rerun_save {
+        run = run.rerun(sim::Rerun {
+            sink: Sink::Save(p.to_owned()),
+            poses_hz: 30.0,
+            name: None,
+        });
     }
+    let r = run.go().map_err(|e| e.to_string())?;
     let Columns { names, data, rows } = r.columns();
     let json = serde_json::to_string_pretty(&r.summary).map_err(|e| e.to_string())?;
     Ok((
@@ -104,7 +98,7 @@ pub(crate) fn run<'py>(
     s.run.compensate = compensate;
     s.run.exec_timeout_s = exec_timeout_s;
     let ran = py.detach(|| {
-        agvlab::sim::guard::catch(|| {
+        agvlab::sim::closed_loop::guard::catch(|| {
             run_inner(
                 &s,
                 controller_obj,
@@ -119,7 +113,7 @@ pub(crate) fn run<'py>(
         Ok(Err(e)) => return Err(PyValueError::new_err(e)),
         Err(caught) => {
             if let Some(dir) = &out {
-                let _ = output::write_internal_error(dir, &s, &caught);
+                let _ = sim::report::output::write_internal_error(dir, &s, &caught);
             }
             return Err(InternalError::new_err(caught.report()));
         }
@@ -174,7 +168,7 @@ pub(crate) fn cli(py: Python<'_>, args: Vec<String>) -> PyResult<String> {
     use clap::Parser as _;
     let cli = agvlab::cli::Cli::try_parse_from(std::iter::once("agvlab".to_owned()).chain(args))
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
-    py.detach(|| agvlab::sim::guard::catch(|| agvlab::cli::run(&cli)))
+    py.detach(|| agvlab::sim::closed_loop::guard::catch(|| agvlab::cli::run(&cli)))
         .map_err(|c| InternalError::new_err(c.report()))?
         .map_err(|e| cli_error(&e))
 }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use crate::errors::scenario_error;
 use agvlab::model::DynamicModel;
-use agvlab::sim::scenario::{ControllerChoice, Overrides, PlantChoice, Scenario, Setup};
+use agvlab::sim::setup::{ControllerChoice, Overrides, PlantChoice, Scenario, Setup};
 use agvlab::spec::overrides::Override;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
@@ -107,7 +107,7 @@ impl PyScenario {
     /// Whether the world gives velocity setpoints (§8.5; flatness runs there).
     #[getter]
     fn velocity_setpoints(&self) -> bool {
-        self.loaded.world.reference.path == agvlab::spec::world::PathKind::Velocity
+        self.loaded.world.reference.path == agvlab::reference::PathKind::Velocity
     }
     /// Design state names (the path loop's design model).
     #[getter]
@@ -231,7 +231,7 @@ pub(crate) fn load(
                 &world,
                 vehicle.as_deref(),
                 ControllerChoice::Hinf,
-                agvlab::sim::scenario::EstimatorChoice::HinfKf,
+                agvlab::sim::setup::EstimatorChoice::HinfKf,
                 PlantChoice::Rapier,
                 None,
                 &overrides,

@@ -156,7 +156,7 @@ fn compare_scenarios(
     rerun: &RerunArgs,
 ) -> Result<String, CliError> {
     for s in scenarios {
-        if s.world.reference.path == crate::spec::world::PathKind::Velocity {
+        if s.world.reference.path == crate::reference::PathKind::Velocity {
             return Err(CliError::Scenario(ScenarioError::Unavailable(format!(
                 "{}: compare runs path worlds (a velocity world's flatness loop has its own report: agvlab run)",
                 s.world.world.name
@@ -176,11 +176,7 @@ fn compare_scenarios(
     for (i, (s, label)) in scenarios.iter().zip(&labels).enumerate() {
         let dir = out.join(label);
         let r = match &rec {
-            None => {
-                let r = sim::run_streamed(s, &dir)?;
-                output::write_run(&dir, s, &r)?;
-                r
-            }
+            None => sim::Run::new(s).out(&dir).stream_series().go()?,
             Some(rec) => {
                 let (cr, cg, cb) = RUN_COLOURS[i % RUN_COLOURS.len()];
                 let recorder = RerunRecorder::in_comparison(
@@ -194,8 +190,7 @@ fn compare_scenarios(
                     Some(Sink::Spawn | Sink::Connect(_)) => recorder.live(rerun.realtime),
                     _ => recorder,
                 };
-                let r = sim::run_observed(s, &mut recorder)?;
-                output::write_run(&dir, s, &r)?;
+                let r = sim::Run::new(s).observer(&mut recorder).out(&dir).go()?;
                 recorder.finish(&r)?;
                 r
             }

@@ -14,10 +14,9 @@ use crate::model::truck_trailer::{TrailerAxleModel, TruckTrailerParams};
 use crate::model::ws4::{Ws4Model, Ws4Params};
 use crate::model::{DynamicModel, ModelForm};
 use crate::presets;
-use crate::sim::scenario::{
-    ControllerChoice, EstimatorChoice, PlantChoice, Scenario, ScenarioError,
-};
-use crate::sim::{self, Outcome, output, output::OutputError};
+use crate::sim::report::output::{self, OutputError};
+use crate::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario, ScenarioError};
+use crate::sim::{self, Outcome};
 use crate::spec::vehicle::TuningName;
 use crate::spec::world::Fidelity;
 use crate::spec::{self, vehicle::VehicleSpec, world::WorldSpec};
@@ -359,6 +358,16 @@ pub enum CliError {
     },
 }
 
+impl From<sim::RunError> for CliError {
+    fn from(e: sim::RunError) -> Self {
+        match e {
+            sim::RunError::Scenario(e) => Self::Scenario(e),
+            sim::RunError::Output(e) => Self::Output(e),
+            sim::RunError::Telemetry(e) => Self::Telemetry(e),
+        }
+    }
+}
+
 impl From<crate::sweep::SweepError> for CliError {
     fn from(e: crate::sweep::SweepError) -> Self {
         Self::Sweep(Box::new(e))
@@ -507,7 +516,7 @@ pub use rollover::RolloverArgs;
 use rollover::rollover;
 pub use ros2::Ros2Args;
 use run::path_summary;
-pub use run::{RunArgs, execute, execute_paced, run_one, run_one_with};
+pub use run::{RunArgs, execute};
 use run::{incomplete, load_resolved};
 pub use sweep::{SweepAction, SweepArgs, run_sweep};
 pub use tire_curves::TireCurvesArgs;

@@ -169,7 +169,7 @@ pub fn reproduce_tables_with(
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let result = execute(&s, &dir, rerun.sink(Some(&case)), rerun.rerun_hz, plots)?;
+        let result = execute(&s, &dir, rerun, Some(&case), plots)?;
         let summary = path_summary(&result, "reproduce")?;
         if summary.outcome != Outcome::Completed {
             return Err(incomplete(&s, &summary.outcome, &dir));

@@ -8,7 +8,7 @@ use super::*;
 use crate::ros2::bridge::{BridgeConfig, Pacing, Ros2Controller, Ros2Tap, sensor_topics};
 use crate::ros2::graph::Graph;
 use crate::sim::Blocks;
-use crate::sim::scenario::Setup;
+use crate::sim::setup::Setup;
 
 /// The arguments of `agvlab ros2`.
 #[derive(Debug, clap::Args)]
@@ -149,24 +149,15 @@ pub(super) fn command(a: &Ros2Args) -> Result<String, CliError> {
             "lockstep"
         }
     );
-    let result = match &a.rerun_save {
-        Some(file) => {
-            let rec = telemetry::open(
-                &Sink::Save(file.clone()),
-                &format!("{}-ros2", scenario.world.world.name),
-            )?;
-            let mut recorder = RerunRecorder::new(rec, &scenario, 30.0)?;
-            let r = sim::run_blocks(&scenario, blocks, &mut recorder)?;
-            output::write_run(&dir, &scenario, &r)?;
-            recorder.finish(&r)?;
-            r
-        }
-        None => {
-            let r = sim::run_blocks(&scenario, blocks, &mut sim::NoObserver)?;
-            output::write_run(&dir, &scenario, &r)?;
-            r
-        }
-    };
+    let mut run = sim::Run::new(&scenario).blocks(blocks).out(&dir);
+    if let Some(file) = &a.rerun_save {
+        run = run.rerun(sim::Rerun {
+            sink: Sink::Save(file.clone()),
+            poses_hz: 30.0,
+            name: Some(format!("{}-ros2", scenario.world.world.name)),
+        });
+    }
+    let result = run.go()?;
     let outcome = result.summary.outcome();
     if *outcome != Outcome::Completed {
         return Err(incomplete(&scenario, outcome, &dir));

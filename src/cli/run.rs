@@ -1,8 +1,8 @@
 //! `agvlab run`: one scenario, its outputs and report, behind the panic boundary.
 
 use super::*;
-use crate::sim::metrics::PathSummary;
-use crate::sim::velocity::VelocitySummary;
+use crate::sim::report::velocity::VelocitySummary;
+use crate::sim::{PathSummary, Rerun, Run};
 
 /// The arguments of `agvlab run`.
 #[derive(Debug, clap::Args)]
@@ -65,7 +65,7 @@ pub(super) fn command(a: &RunArgs) -> Result<String, CliError> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&scenario.world.world.name));
     guarded(&scenario, &dir, || {
-        run_one_with(&scenario, &dir, &a.rerun, a.plots)
+        run_one(&scenario, &dir, &a.rerun, a.plots)
     })
 }
 
@@ -95,107 +95,49 @@ fn scenario_of(a: &RunArgs) -> Result<Scenario, CliError> {
     Ok(scenario)
 }
 
-/// Runs a scenario, writes its outputs, returns the printed report.
-///
-/// # Errors
-/// [`CliError`].
-pub fn run_one(scenario: &Scenario, dir: &Path) -> Result<String, CliError> {
-    run_one_with(scenario, dir, &RerunArgs::default(), false)
-}
-
-/// Runs `scenario`, recording it to the rerun sink if one is given; writes its outputs
-/// into `dir` (then the recording, then the figures if `plots`).
+/// A run as `agvlab run` and `reproduce` make it, through the front door: the run
+/// directory `dir` with the series streamed as the loop goes, the rerun sink if one is
+/// asked (`case`: the file of one case inside a `--rerun-save` directory; paced to
+/// `--realtime` when live), then the static figures when `plots`.
 ///
 /// # Errors
 /// [`CliError`]: bad scenario, unwritable outputs, a sink that cannot be opened.
 pub fn execute(
     scenario: &Scenario,
     dir: &Path,
-    sink: Option<Sink>,
-    poses_hz: f64,
+    rerun: &RerunArgs,
+    case: Option<&str>,
     plots: bool,
 ) -> Result<sim::RunResult, CliError> {
-    execute_paced(scenario, dir, sink, poses_hz, plots, None)
-}
-
-/// A recorder on `sink`: streaming live to a viewer (paced to `realtime` if given),
-/// batched into a file.
-fn recorder(
-    sink: &Sink,
-    scenario: &Scenario,
-    dir: &Path,
-    poses_hz: f64,
-    realtime: Option<f64>,
-) -> Result<RerunRecorder, CliError> {
-    let rec = telemetry::open(sink, &recording_name(scenario, dir))?;
-    let recorder = RerunRecorder::new(rec, scenario, poses_hz)?;
-    Ok(match sink {
-        Sink::Save(_) => recorder,
-        Sink::Spawn | Sink::Connect(_) => recorder.live(realtime),
-    })
-}
-
-/// [`execute`], paced to `realtime` simulated seconds per wall second when streaming
-/// live.
-///
-/// # Errors
-/// [`CliError`].
-pub fn execute_paced(
-    scenario: &Scenario,
-    dir: &Path,
-    sink: Option<Sink>,
-    poses_hz: f64,
-    plots: bool,
-    realtime: Option<f64>,
-) -> Result<sim::RunResult, CliError> {
-    let result = match sink {
-        // Headless: the series goes to disk as the loop runs (memory independent of
-        // the duration).
-        None => {
-            let r = sim::run_streamed(scenario, dir)?;
-            output::write_run(dir, scenario, &r)?;
-            r
+    let mut run = Run::new(scenario).out(dir).stream_series();
+    if let Some(sink) = rerun.sink(case) {
+        run = run.rerun(Rerun {
+            sink,
+            poses_hz: rerun.rerun_hz,
+            name: None,
+        });
+        if let Some(factor) = rerun.realtime {
+            run = run.paced(factor);
         }
-        Some(sink) => {
-            let mut recorder = recorder(&sink, scenario, dir, poses_hz, realtime)?;
-            let r = sim::run_observed(scenario, &mut recorder)?;
-            output::write_run(dir, scenario, &r)?;
-            recorder.finish(&r)?;
-            r
-        }
-    };
+    }
+    let result = run.go()?;
     if plots {
         telemetry::plots::plot_run(dir)?;
     }
     Ok(result)
 }
 
-/// The recording's name: the output directory's, else the world's.
-pub(super) fn recording_name(scenario: &Scenario, dir: &Path) -> String {
-    dir.file_name().map_or_else(
-        || scenario.world.world.name.clone(),
-        |n| n.to_string_lossy().into_owned(),
-    )
-}
-
-/// [`run_one`] with rerun sinks and figures.
+/// Runs `scenario` into `dir` ([`execute`]) and returns what `agvlab run` prints of it.
 ///
 /// # Errors
-/// As [`run_one`], and [`CliError::Telemetry`].
-pub fn run_one_with(
+/// As [`execute`], and [`CliError::Incomplete`] for a run that did not complete.
+fn run_one(
     scenario: &Scenario,
     dir: &Path,
     rerun: &RerunArgs,
     plots: bool,
 ) -> Result<String, CliError> {
-    let result = execute_paced(
-        scenario,
-        dir,
-        rerun.sink(None),
-        rerun.rerun_hz,
-        plots,
-        rerun.realtime,
-    )?;
+    let result = execute(scenario, dir, rerun, None, plots)?;
     let outcome = result.summary.outcome();
     if *outcome != Outcome::Completed {
         return Err(incomplete(scenario, outcome, dir));
@@ -235,8 +177,8 @@ impl Default for DisturbancePairView {
     }
 }
 
-impl From<sim::velocity::DisturbancePair> for DisturbancePairView {
-    fn from(p: sim::velocity::DisturbancePair) -> Self {
+impl From<sim::report::velocity::DisturbancePair> for DisturbancePairView {
+    fn from(p: sim::report::velocity::DisturbancePair) -> Self {
         Self {
             f_a: p.f_a,
             f_b: p.f_b,
@@ -367,7 +309,7 @@ pub(super) fn guarded(
     for w in scenario.warnings() {
         eprintln!("agvlab: warning: {w}");
     }
-    match sim::guard::catch(f) {
+    match sim::closed_loop::guard::catch(f) {
         Ok(r) => r,
         Err(caught) => {
             let _ = output::write_internal_error(dir, scenario, &caught);

@@ -168,15 +168,45 @@ impl Platform {
     }
 }
 
+/// The drive-by-wire speed loop of the geometric baselines (and of a ROS 2 stack's
+/// `/ackermann_cmd`): the reference's feed-forward plus PI on the speed error,
+/// `feedforward + scale (k_p e_v + k_i ∫e_v)` with `k_p = 1/s`, `k_i = 0.2/s²` and
+/// `scale` the mass times the wheel radius (a torque: the car) or the mass (a force:
+/// the 4WS vehicle).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedLoop {
+    kp: f64,
+    ki: f64,
+    integral: f64,
+}
+
+impl Default for SpeedLoop {
+    fn default() -> Self {
+        Self {
+            kp: 1.0,
+            ki: 0.2,
+            integral: 0.0,
+        }
+    }
+}
+
+impl SpeedLoop {
+    /// The longitudinal input that brings the speed `v` to `v_target` over one control
+    /// period `dt_s` (the error's integral advances by it).
+    pub fn input(&mut self, v_target: f64, v: f64, feedforward: f64, scale: f64, dt_s: f64) -> f64 {
+        let ev = v_target - v;
+        self.integral += ev * dt_s;
+        feedforward + scale * (self.kp * ev + self.ki * self.integral)
+    }
+}
+
 /// A geometric controller with a speed loop.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GeometricController {
     platform: Platform,
     law: LateralLaw,
     limits: Option<InputLimits>,
-    speed_kp: f64,
-    speed_ki: f64,
-    integral: f64,
+    speed: SpeedLoop,
     /// On an actuator-aware design model: steer angles become rates that take the
     /// command state there in one control period.
     steer_rates: Option<ActuatedModel>,
@@ -190,9 +220,7 @@ impl GeometricController {
             platform,
             law,
             limits,
-            speed_kp: 1.0,
-            speed_ki: 0.2,
-            integral: 0.0,
+            speed: SpeedLoop::default(),
             steer_rates: None,
         }
     }
@@ -260,18 +288,12 @@ impl GeometricController {
                 wheel_radius_m,
                 ..
             } => {
-                let ev = xd[2] - x_hat[2];
-                self.integral += ev * dt_secs;
-                let torque = ud[0]
-                    + mass_kg
-                        * wheel_radius_m
-                        * (self.speed_kp * ev + self.speed_ki * self.integral);
+                let scale = mass_kg * wheel_radius_m;
+                let torque = self.speed.input(xd[2], x_hat[2], ud[0], scale, dt_secs);
                 DVector::from_column_slice(&[torque, steer])
             }
             Platform::Ws4 { mass_kg, .. } => {
-                let ev = xd[2] - x_hat[2];
-                self.integral += ev * dt_secs;
-                let force = ud[0] + mass_kg * (self.speed_kp * ev + self.speed_ki * self.integral);
+                let force = self.speed.input(xd[2], x_hat[2], ud[0], mass_kg, dt_secs);
                 DVector::from_column_slice(&[force, steer, 0.0])
             }
             Platform::Truck { .. } => DVector::from_column_slice(&[speed, speed * steer.tan() / l]),

@@ -11,7 +11,7 @@
 //!   PI speed loop.
 //!
 //! Every controller implements [`Controller`], the block the loop
-//! ([`crate::sim::run_blocks`]) holds: bring your own by implementing it.
+//! ([`crate::sim::Run`]) holds: bring your own by implementing it.
 
 pub mod exec;
 pub mod flatness;

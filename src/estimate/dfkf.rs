@@ -21,7 +21,7 @@ use nalgebra::{DMatrix, DVector, Vector2};
 
 use crate::math::discretize::discretize_with_noise;
 use crate::model::velocity3::Velocity3Model;
-use crate::spec::world::SensorKind;
+use crate::sensors::SensorKind;
 
 /// State dimension.
 pub const NZ: usize = 7;

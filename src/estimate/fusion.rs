@@ -386,8 +386,8 @@ mod tests {
     use crate::estimate::hinf_kf::FilterConfig;
     use crate::model::ModelForm;
     use crate::model::car::{CarModel, CarParams};
+    use crate::sensors::SensorKind;
     use crate::sensors::{Coordinates, SensorModel};
-    use crate::spec::world::SensorKind;
 
     fn filter() -> HinfKalmanFilter<CarModel> {
         let model = CarModel::new(CarParams::mid_size_car(), ModelForm::Full);

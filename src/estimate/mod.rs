@@ -16,7 +16,7 @@
 //! - [`observability`]: rank tests that show which sensor sets can estimate what.
 //!
 //! Every estimator implements [`Estimator`], the block the loop
-//! ([`crate::sim::run_blocks`]) holds: bring your own by implementing it.
+//! ([`crate::sim::Run`]) holds: bring your own by implementing it.
 
 pub mod dfkf;
 pub mod exec;
@@ -29,7 +29,7 @@ use nalgebra::{DMatrix, DVector};
 
 pub use measurement::MeasurementModel;
 
-use crate::spec::world::SensorKind;
+use crate::sensors::SensorKind;
 
 /// Where a measurement comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

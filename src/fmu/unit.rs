@@ -27,10 +27,8 @@ use crate::model::truck_trailer::TrailerAxleModel;
 use crate::model::ws4::Ws4Model;
 use crate::plant::rapier::{PlantWorld, RapierPlant};
 use crate::plant::{Plant, PlantFault};
-use crate::sim::blocks::plant_world;
-use crate::sim::scenario::{
-    Choices, ControllerChoice, EstimatorChoice, PlantChoice, Scenario, Setup,
-};
+use crate::sim::setup::plant_world;
+use crate::sim::setup::{Choices, ControllerChoice, EstimatorChoice, PlantChoice, Scenario, Setup};
 use crate::spec::vehicle::{VehicleKind, VehicleSpec};
 use crate::spec::world::WorldSpec;
 
@@ -378,7 +376,7 @@ impl Definition {
         let mut map_source = None;
         if let (Some(s), Some(road)) = (scenario, world_spec.as_mut().and_then(|w| w.road.as_mut()))
         {
-            let source = crate::sim::scenario::road_file(Path::new(&s.world_file), &road.opendrive);
+            let source = crate::sim::setup::road_file(Path::new(&s.world_file), &road.opendrive);
             let name = source
                 .file_name()
                 .map_or_else(|| "map.xodr".into(), |n| n.to_string_lossy().into_owned());
@@ -462,7 +460,7 @@ impl Definition {
             .filter(|_| self.file.fmu.sensors)?;
         let mut s = b.0.clone();
         s.run.seed = u64::try_from(seed).unwrap_or(0);
-        Some(crate::sim::sensor_suite(&s, &b.1, true))
+        Some(crate::sim::setup::sensor_suite(&s, &b.1, true))
     }
 
     /// The definition of a unit file read from an FMU's `resources/` folder (a road
@@ -895,28 +893,15 @@ pub fn unit_scenario(
     world: WorldSpec,
     world_file: PathBuf,
 ) -> Result<Scenario, DefinitionError> {
-    let mut s = Scenario {
-        run: Choices {
-            controller: ControllerChoice::Hinf,
-            estimator: EstimatorChoice::HinfKf,
-            plant: PlantChoice::Rapier,
-            seed: world.world.seed,
-            compensate: true,
-            controller_exec: None,
-            controller_lib: None,
-            estimator_exec: None,
-            exec_timeout_s: 10.0,
-        },
-        vehicle_file: String::new(),
-        world_file: world_file.display().to_string(),
-        vehicle: vehicle.clone(),
-        world,
-        road: None,
-        road_duration_asked_s: None,
-    };
-    s.attach_road()
-        .map_err(|e| DefinitionError(e.to_string()))?;
-    Ok(s)
+    let run = Choices::new(
+        ControllerChoice::Hinf,
+        EstimatorChoice::HinfKf,
+        PlantChoice::Rapier,
+        world.world.seed,
+    );
+    let world_file = world_file.display().to_string();
+    Scenario::of_specs(run, vehicle.clone(), String::new(), world, world_file)
+        .map_err(|e| DefinitionError(e.to_string()))
 }
 
 /// Where an instance is in FMI 2.0's co-simulation state machine.
@@ -968,6 +953,19 @@ struct SensorRun {
     every: u64,
 }
 
+impl SensorRun {
+    /// The sensors due at physics step `steps`, a control instant: they read `plant`
+    /// with the input `u` held over the last period, as the loop's do
+    /// ([`crate::sensors::SensorSuite::sample_plant`]); times from `start_time`.
+    fn sample(&mut self, steps: u64, plant: &dyn Plant, u: &DVector<f64>, start_time: f64) {
+        let k = usize::try_from(steps / self.every).unwrap_or(usize::MAX);
+        for r in self.suite.sample_plant(k, plant, u) {
+            self.latest[r.sensor] = (r.y.iter().copied().collect(), start_time + r.t_valid_s);
+            self.count[r.sensor] += 1;
+        }
+    }
+}
+
 /// Clamping warnings logged per input; the rest are counted.
 const CLAMP_WARNINGS: u32 = 5;
 
@@ -995,7 +993,7 @@ impl Instance {
             sensors: None,
             ended: None,
             messages: Vec::new(),
-            inject_panic_at: crate::sim::guard::injected_panic_time(),
+            inject_panic_at: crate::sim::closed_loop::guard::injected_panic_time(),
             def,
         }
     }
@@ -1101,7 +1099,10 @@ impl Instance {
                     every,
                 }
             });
-            self.sample_sensors();
+            if let (Some(run), Some(plant)) = (self.sensors.as_mut(), self.plant.as_ref()) {
+                let u = DVector::from_column_slice(&self.inputs);
+                run.sample(self.steps, plant, &u, self.start_time);
+            }
             self.refresh_outputs();
         }
     }
@@ -1337,76 +1338,44 @@ impl Instance {
         let u = DVector::from_column_slice(&self.inputs);
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let n = n as u64;
-        if self.plant.is_none() {
+        let (Some(plant), start) = (self.plant.as_mut(), self.steps) else {
             return self.fail(
                 Status::Error,
                 "fmi2DoStep: no plant (initialization did not complete)".into(),
             );
-        }
-        for _ in 0..n {
-            let Some(plant) = self.plant.as_mut() else {
-                break;
-            };
-            match plant.step(&u, h) {
-                Ok(()) => {
-                    self.steps += 1;
-                    if self
-                        .sensors
-                        .as_ref()
-                        .is_some_and(|s| self.steps.is_multiple_of(s.every))
-                    {
-                        self.sample_sensors();
-                    }
-                }
-                Err(fault) => {
-                    if fault == PlantFault::Rollover {
-                        self.steps += 1;
-                    }
-                    self.refresh_outputs();
-                    let why = match fault {
-                        PlantFault::Rollover => format!("rollover at t = {} s", self.time()),
-                        PlantFault::NonFinite => format!(
-                            "the plant's state stopped being finite at t = {} s",
-                            self.time() + h
-                        ),
-                    };
-                    self.phase = Phase::Ended;
-                    self.ended = Some(why.clone());
-                    return self.fail(
-                        Status::Discard,
-                        format!("fmi2DoStep: {why}; the plant has ended (fmi2Terminated)"),
-                    );
-                }
+        };
+        let (sensors, t0) = (&mut self.sensors, self.start_time);
+        let advanced = crate::plant::advance(plant, &u, h, n, |plant, done| {
+            if let Some(run) = sensors.as_mut()
+                && (start + done).is_multiple_of(run.every)
+            {
+                run.sample(start + done, plant, &u, t0);
+            }
+        });
+        match advanced {
+            Ok(()) => self.steps = start + n,
+            Err((fault, done)) => {
+                // A rollover is a step taken (the chassis tipped during it); a
+                // non-finite state is not.
+                self.steps = start + done + u64::from(fault == PlantFault::Rollover);
+                self.refresh_outputs();
+                let why = match fault {
+                    PlantFault::Rollover => format!("rollover at t = {} s", self.time()),
+                    PlantFault::NonFinite => format!(
+                        "the plant's state stopped being finite at t = {} s",
+                        self.time() + h
+                    ),
+                };
+                self.phase = Phase::Ended;
+                self.ended = Some(why.clone());
+                return self.fail(
+                    Status::Discard,
+                    format!("fmi2DoStep: {why}; the plant has ended (fmi2Terminated)"),
+                );
             }
         }
         self.refresh_outputs();
         Status::Ok
-    }
-
-    /// The sensors due at the current physics step, a control instant `k`: they read
-    /// the plant with the input held over the last period, as the loop's do.
-    fn sample_sensors(&mut self) {
-        let u = DVector::from_column_slice(&self.inputs);
-        let start = self.start_time;
-        let (Some(run), Some(plant)) = (self.sensors.as_mut(), self.plant.as_ref()) else {
-            return;
-        };
-        let k = usize::try_from(self.steps / run.every).unwrap_or(usize::MAX);
-        let motion = run.suite.needs_motion().then(|| plant.motion()).flatten();
-        let steer = plant.steer_servos().map(|(a, _)| (a[0], a[1]));
-        let readings = run.suite.sample_body(
-            k,
-            &crate::sensors::Body {
-                truth: plant.truth(),
-                motion: motion.as_ref(),
-                input: &u,
-                steer,
-            },
-        );
-        for r in readings {
-            run.latest[r.sensor] = (r.y.iter().copied().collect(), start + r.t_valid_s);
-            run.count[r.sensor] += 1;
-        }
     }
 
     fn refresh_outputs(&mut self) {

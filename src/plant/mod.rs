@@ -124,6 +124,27 @@ impl BodyMotion {
     }
 }
 
+/// Advances `plant` over `n` physics steps of `h` s with the input `u` held — a control
+/// period of the loop, a communication step of the FMU — calling `after` with the plant
+/// and the number of steps done after each step. `Err`: the fault of the step that
+/// failed, and the number of steps done before it.
+///
+/// # Errors
+/// The first step's [`PlantFault`].
+pub fn advance(
+    plant: &mut dyn Plant,
+    u: &DVector<f64>,
+    h: f64,
+    n: u64,
+    mut after: impl FnMut(&dyn Plant, u64),
+) -> Result<(), (PlantFault, u64)> {
+    for i in 0..n {
+        plant.step(u, h).map_err(|fault| (fault, i))?;
+        after(plant, i + 1);
+    }
+    Ok(())
+}
+
 /// A truth plant.
 pub trait Plant: Send {
     /// The truth state in the plant's own coordinates.

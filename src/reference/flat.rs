@@ -10,9 +10,9 @@
 
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
+use super::ReferenceSpec;
 use crate::math::discretize::expm;
 use crate::model::velocity3::{FlatOutputs, FlatnessError, Velocity3Model};
-use crate::spec::world::ReferenceSpec;
 
 /// The flat-output reference at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

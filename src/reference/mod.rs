@@ -10,6 +10,7 @@
 //! consistent by construction, not just a geometric curve.
 
 pub mod flat;
+pub mod manoeuvre;
 pub mod road;
 
 use std::f64::consts::PI;
@@ -20,7 +21,7 @@ use crate::math::integrate::rk4;
 use crate::model::DynamicModel;
 use crate::model::car::CarParams;
 use crate::model::ws4::Ws4Params;
-use crate::spec::world::{PathKind, ReferenceSpec};
+pub use manoeuvre::{PathKind, ReferenceSpec};
 
 /// The sampled reference of a run.
 #[derive(Debug, Clone, PartialEq)]

@@ -18,11 +18,11 @@
 
 use nalgebra::DVector;
 
+use super::ReferenceSpec;
 use super::{ProfileSample, Reference};
 use crate::model::car::CarParams;
 use crate::model::ws4::Ws4Params;
 use crate::road::{Pose, RoadTrack, SpeedLimits, SpeedProfile};
-use crate::spec::world::{ReferenceSpec, RoadSpec};
 
 /// Grid step of the speed profile, m.
 const PROFILE_STEP_M: f64 = 0.5;
@@ -47,15 +47,16 @@ pub struct RoadSample {
 pub fn speed_profile(
     track: &RoadTrack,
     reference: &ReferenceSpec,
-    road: &RoadSpec,
+    lateral_accel_mps2: f64,
+    decel_mps2: f64,
 ) -> SpeedProfile {
     SpeedProfile::of(
         &track.route,
         &SpeedLimits {
             speed_mps: reference.speed_mps,
-            lateral_mps2: road.lateral_accel_mps2,
+            lateral_mps2: lateral_accel_mps2,
             accel_mps2: reference.max_accel_mps2,
-            decel_mps2: road.decel_mps2,
+            decel_mps2,
         },
         PROFILE_STEP_M,
     )

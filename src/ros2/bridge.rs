@@ -14,11 +14,12 @@ use super::msg::{
     PoseStamped, PoseWithCovariance, PoseWithCovarianceStamped, Quaternion, TfMessage, Time,
     Transform, TransformStamped, Twist, TwistWithCovariance, Vector3,
 };
+use crate::control::geometric::SpeedLoop;
 use crate::control::{Command, ControlContext, Controller, InputLimits};
 use crate::estimate::{DisturbanceEstimate, Estimator, Measurement, Source};
 use crate::model::GRAVITY_MPS2;
+use crate::sensors::SensorKind;
 use crate::spec::vehicle::{VehicleKind, VehicleSpec};
-use crate::spec::world::SensorKind;
 
 /// How simulated time advances.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -106,10 +107,11 @@ impl Frames {
     /// The indices of `(x, y, yaw)` and of `(v_x, v_y, r)` in the design state (the
     /// truck's has no velocities).
     fn indices(&self) -> ([usize; 3], Option<[usize; 3]>) {
-        match self.kind {
-            VehicleKind::TruckTrailer => ([0, 1, 2], None),
-            VehicleKind::Car | VehicleKind::Ws4 => ([0, 1, 4], Some([2, 3, 5])),
-        }
+        let velocities = match self.kind {
+            VehicleKind::TruckTrailer => None,
+            VehicleKind::Car | VehicleKind::Ws4 => Some([2, 3, 5]),
+        };
+        (self.kind.pose_states(), velocities)
     }
 }
 
@@ -214,7 +216,7 @@ pub struct Ros2Controller {
     max_steer_rad: f64,
     mass_kg: f64,
     wheel_radius_m: f64,
-    integral: f64,
+    speed_loop: SpeedLoop,
     applied: DVector<f64>,
     path_sent: bool,
     wall_start: Option<Instant>,
@@ -241,7 +243,7 @@ impl Ros2Controller {
             max_steer_rad: vehicle.steering.max_steer_deg.to_radians(),
             mass_kg: vehicle.chassis.mass_kg,
             wheel_radius_m: vehicle.wheels.radius_m,
-            integral: 0.0,
+            speed_loop: SpeedLoop::default(),
             path_sent: false,
             wall_start: None,
             held: None,
@@ -376,31 +378,17 @@ impl Ros2Controller {
                     ));
                 }
                 let delta = delta.clamp(-max, max);
-                let (xd, ud) = (c.x_d, c.u_d);
-                // The drive-by-wire speed loop (the geometric baselines'): the
-                // reference's feed-forward plus PI on the speed error.
-                let (kp, ki) = (1.0, 0.2);
+                // The drive-by-wire speed loop (the geometric baselines').
+                let (v, ff) = (c.x_hat[2], c.u_d[0]);
                 Ok(match self.frames.kind {
                     VehicleKind::Car => {
-                        let ev = speed - c.x_hat[2];
-                        self.integral += ev * c.dt_s;
-                        let _ = xd;
-                        DVector::from_column_slice(&[
-                            ud[0]
-                                + self.mass_kg
-                                    * self.wheel_radius_m
-                                    * (kp * ev + ki * self.integral),
-                            delta,
-                        ])
+                        let scale = self.mass_kg * self.wheel_radius_m;
+                        let torque = self.speed_loop.input(speed, v, ff, scale, c.dt_s);
+                        DVector::from_column_slice(&[torque, delta])
                     }
                     VehicleKind::Ws4 => {
-                        let ev = speed - c.x_hat[2];
-                        self.integral += ev * c.dt_s;
-                        DVector::from_column_slice(&[
-                            ud[0] + self.mass_kg * (kp * ev + ki * self.integral),
-                            delta,
-                            0.0,
-                        ])
+                        let force = self.speed_loop.input(speed, v, ff, self.mass_kg, c.dt_s);
+                        DVector::from_column_slice(&[force, delta, 0.0])
                     }
                     VehicleKind::TruckTrailer => DVector::from_column_slice(&[
                         speed,

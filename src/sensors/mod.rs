@@ -16,6 +16,7 @@
 //! and turning a process on does not change the others' draws.
 
 pub mod errors;
+pub mod kind;
 pub mod model;
 pub mod truth;
 
@@ -26,9 +27,10 @@ use rand_distr::StandardNormal;
 
 use crate::estimate::MeasurementModel;
 use crate::model::any::AnyModel;
-use crate::plant::BodyMotion;
-use crate::spec::world::{SensorKind, SensorSpec};
+use crate::plant::{BodyMotion, Plant};
+use crate::spec::world::SensorSpec;
 use errors::{Delay, GaussMarkov, Outages, Outliers};
+pub use kind::SensorKind;
 pub use model::{Coordinates, Geometry, SensorModel, Tilt};
 
 /// One sensor with its schedule, noise and error processes.
@@ -113,6 +115,7 @@ pub struct SensorSuite {
     sensors: Vec<Sensor>,
     control_hz: f64,
     queue: Vec<Pending>,
+    coords: Coordinates,
 }
 
 /// The floor of a declared noise (a zero `noise_std` would make `R` singular).
@@ -258,6 +261,7 @@ impl SensorSuite {
             sensors,
             control_hz,
             queue: Vec::new(),
+            coords,
         }
     }
 
@@ -296,6 +300,32 @@ impl SensorSuite {
                 motion: None,
                 input: &none,
                 steer: None,
+            },
+        )
+    }
+
+    /// The readings that arrive at control step `k` of `plant`, driven by `u` (the
+    /// input held over the last period): its truth, its chassis as a body (for a plant
+    /// without one, the design-model plant or a user's, the truth and its derivative on
+    /// the ground plane) and its steering servos, as [`Self::sample_body`] reads them.
+    /// The loop's sensors and the FMU's sensor outputs are sampled here.
+    pub fn sample_plant(&mut self, k: usize, plant: &dyn Plant, u: &DVector<f64>) -> Vec<Reading> {
+        let truth = plant.truth();
+        let motion = self.needs_motion().then(|| {
+            plant
+                .motion()
+                .unwrap_or_else(|| planar_motion(self.coords, truth, &plant.derivative(u)))
+        });
+        let steer = plant
+            .steer_servos()
+            .map(|(angles, _)| (angles[0], angles[1]));
+        self.sample_body(
+            k,
+            &Body {
+                truth,
+                motion: motion.as_ref(),
+                input: u,
+                steer,
             },
         )
     }
@@ -440,6 +470,23 @@ fn clean_reading(s: &mut Sensor, body: &Body<'_>) -> Option<DVector<f64>> {
             )))
         }
         _ => Some(s.model.of_truth(body.truth)),
+    }
+}
+
+/// The chassis' motion of a plant without a body (the design-model plant, a user's
+/// plant): its truth state and derivative on the ground plane.
+fn planar_motion(coords: Coordinates, x: &DVector<f64>, dx: &DVector<f64>) -> BodyMotion {
+    match coords {
+        Coordinates::Planar => {
+            BodyMotion::planar(x[0], x[1], x[4], x[2], x[3], x[5], dx[2], dx[3], dx[5])
+        }
+        // The truck's tractor: rear-axle centre and heading θ, its velocity from the
+        // derivative (the kinematic model has no accelerations to speak of).
+        Coordinates::Truck { .. } => {
+            let (s, c) = x[2].sin_cos();
+            let (vx, vy) = (c * dx[0] + s * dx[1], -s * dx[0] + c * dx[1]);
+            BodyMotion::planar(x[0], x[1], x[2], vx, vy, dx[2], 0.0, 0.0, 0.0)
+        }
     }
 }
 

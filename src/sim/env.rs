@@ -19,52 +19,14 @@
 
 use nalgebra::DVector;
 
-use super::judge::DIVERGED_M;
-use super::outcome::Outcome;
-use super::result::Summary;
-use super::scenario::{Scenario, ScenarioError, Setup};
-use super::stepper::{Drive, Stepper};
+pub use super::closed_loop::action::ActionMode;
+use super::closed_loop::stepper::Stepper;
+use super::report::outcome::{DIVERGED_M, Outcome};
+use super::report::result::Summary;
+use super::run::Run;
+use super::setup::{Scenario, ScenarioError, Setup};
 use crate::math::angle::state_difference;
 use crate::model::DynamicModel;
-use crate::spec::vehicle::VehicleKind;
-
-/// What the agent's action means.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum ActionMode {
-    /// The vehicle's inputs, `u = mid + half · a` over their box.
-    #[default]
-    Absolute,
-    /// A correction over the reference's feed-forward: `u = u_d + s · half · a`.
-    ResidualFeedForward,
-    /// A correction over the scenario's controller (its `run.controller`: H∞, LQR,
-    /// pure pursuit, …): `u = u_ctrl + s · half · a`.
-    ResidualController,
-}
-
-impl ActionMode {
-    /// Name in the Python options (`absolute`, `residual_feedforward`,
-    /// `residual_controller`).
-    #[must_use]
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Absolute => "absolute",
-            Self::ResidualFeedForward => "residual_feedforward",
-            Self::ResidualController => "residual_controller",
-        }
-    }
-
-    /// The mode of a name ([`Self::as_str`]).
-    #[must_use]
-    pub fn parse(name: &str) -> Option<Self> {
-        [
-            Self::Absolute,
-            Self::ResidualFeedForward,
-            Self::ResidualController,
-        ]
-        .into_iter()
-        .find(|m| m.as_str() == name)
-    }
-}
 
 /// The reward's weights.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -198,7 +160,7 @@ impl Env {
     /// [`ScenarioError::Unavailable`] for a velocity world (the environments track
     /// paths) or a bad residual scale or penalty.
     pub fn new(scenario: &Scenario, spec: EnvSpec) -> Result<Self, ScenarioError> {
-        if scenario.world.reference.path == crate::spec::world::PathKind::Velocity {
+        if scenario.world.reference.path == crate::reference::PathKind::Velocity {
             return Err(ScenarioError::Unavailable(format!(
                 "{}: the environments track paths; this world gives velocity setpoints",
                 scenario.world.world.name
@@ -226,10 +188,7 @@ impl Env {
             nx: setup.design.nx(),
             nu,
             angles: setup.design.angle_states().to_vec(),
-            pose: match scenario.vehicle.vehicle.kind {
-                VehicleKind::Car | VehicleKind::Ws4 => [0, 1, 4],
-                VehicleKind::TruckTrailer => [0, 1, 2],
-            },
+            pose: scenario.vehicle.vehicle.kind.pose_states(),
             lower: limits.lower.iter().copied().collect(),
             upper: limits.upper.iter().copied().collect(),
             dt: 1.0 / scenario.world.rates.control_hz,
@@ -291,12 +250,7 @@ impl Env {
     pub fn reset(&mut self, seed: u64) -> Result<&EnvStep, ScenarioError> {
         let mut s = self.scenario.clone();
         s.run.seed = seed;
-        let drive = match self.spec.action {
-            ActionMode::Absolute => Drive::Absolute,
-            ActionMode::ResidualFeedForward => Drive::OverFeedForward,
-            ActionMode::ResidualController => Drive::OverController,
-        };
-        let stepper = Stepper::driving(&s, drive)?;
+        let stepper = Run::new(&s).stepper(self.spec.action)?;
         self.last.reward = 0.0;
         self.last.terminated = false;
         self.last.truncated = false;

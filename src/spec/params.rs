@@ -7,7 +7,7 @@
 //! 10⁹ kg, a wheelbase of 10⁹ m), and is rejected with the range in the message.
 //! Values inside a range can still make a run meaningless in combination (an H∞ filter
 //! θ above the filter's bound, a physics rate too slow for the tire); those are
-//! *warnings* ([`crate::sim::scenario::Scenario::warnings`]), on stderr and in
+//! *warnings* ([`crate::sim::setup::Scenario::warnings`]), on stderr and in
 //! `summary.json`.
 
 use std::fmt::Write as _;

@@ -8,8 +8,8 @@ use super::load::Sweep;
 use super::manifest::case_dir;
 use super::spec;
 use super::{Case, CaseRecord, SeriesPolicy};
-use crate::sim::output::{Files, OutputError, write_atomic};
-use crate::sim::scenario::Scenario;
+use crate::sim::report::output::{Files, OutputError, write_atomic};
+use crate::sim::setup::Scenario;
 use crate::sim::{self, Outcome};
 
 fn finite(v: f64) -> Option<f64> {
@@ -56,7 +56,7 @@ pub fn run_case(
     write_atomic(&dir, "scenario.resolved.toml", resolved.as_bytes())?;
     // A panic is a bug: catch it so the sweep goes on, and classify it (the loops
     // catch panics in a step themselves; this catches the rest).
-    let ran = crate::sim::guard::catch(|| sim::run(&scenario));
+    let ran = crate::sim::closed_loop::guard::catch(|| sim::run(&scenario));
     let keep_series = |broken: bool| match series {
         SeriesPolicy::All => true,
         SeriesPolicy::Failed => broken,
@@ -116,7 +116,7 @@ pub fn run_case(
                 series: keep_series(record.broken),
                 timing: false,
             };
-            crate::sim::output::write_run_with(&dir, &scenario, &r, files)?;
+            crate::sim::report::output::write_run_with(&dir, &scenario, &r, files)?;
         }
         Ok(Err(e)) => {
             record.outcome = "unavailable".to_owned();
@@ -163,15 +163,15 @@ pub fn recording_name(case: &Case, scenario: &Scenario) -> String {
 
 /// Runs `scenario` again with a recorder saving to `dir` (poses at 30 Hz).
 fn record_case(scenario: &Scenario, case: &Case, dir: &Path) -> Result<(), String> {
-    use crate::telemetry::{self, RerunRecorder, Sink};
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let file = dir.join(recording_name(case, scenario));
-    let rec = telemetry::open(&Sink::Save(file.clone()), &recording_name(case, scenario))
-        .map_err(|e| e.to_string())?;
-    let mut recorder = RerunRecorder::new(rec, scenario, 30.0).map_err(|e| e.to_string())?;
-    let done = crate::sim::guard::catch(|| sim::run_observed(scenario, &mut recorder));
-    match done {
-        Ok(Ok(r)) => recorder.finish(&r).map_err(|e| e.to_string()),
+    let name = recording_name(case, scenario);
+    let rerun = sim::Rerun {
+        sink: crate::telemetry::Sink::Save(dir.join(&name)),
+        poses_hz: 30.0,
+        name: Some(name),
+    };
+    match crate::sim::closed_loop::guard::catch(|| sim::Run::new(scenario).rerun(rerun).go()) {
+        Ok(Ok(_)) => Ok(()),
         Ok(Err(e)) => Err(e.to_string()),
         Err(caught) => Err(caught.report()),
     }

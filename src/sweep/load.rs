@@ -11,8 +11,8 @@ use rand_chacha::ChaCha8Rng;
 
 use super::spec::{self, Distribution, Parameter, SweepSpec};
 use super::{Case, SweepError};
-use crate::sim::scenario::{ControllerChoice, EstimatorChoice, Scenario};
-use crate::spec::world::PathKind;
+use crate::reference::PathKind;
+use crate::sim::setup::{ControllerChoice, EstimatorChoice, Scenario};
 
 /// FNV-1a, 64 bit, as hex.
 fn fnv1a(bytes: &[u8]) -> String {
@@ -71,17 +71,17 @@ impl Sweep {
         // Library controllers must be registered by the program running the sweep.
         for c in &spec.sweep.controllers {
             if let Some(name) = c.library()
-                && crate::sim::registry::lookup(name).is_none()
+                && crate::sim::setup::registry::lookup(name).is_none()
             {
                 let text = crate::spec::read(path).map_err(Box::new)?;
                 let mut check = crate::spec::Check::new(path, &text);
-                let registered = crate::sim::registry::names();
+                let registered = crate::sim::setup::registry::names();
                 check.fail(
                     "sweep",
                     "controllers",
                     c.name(),
                     format!(
-                        "no controller is registered as {name:?} (registered: {}; lib: names are registered with agvlab::sim::registry by the program that runs the sweep)",
+                        "no controller is registered as {name:?} (registered: {}; lib: names are registered with agvlab::sim::setup::registry by the program that runs the sweep)",
                         if registered.is_empty() {
                             "none".to_owned()
                         } else {
@@ -173,7 +173,7 @@ impl Sweep {
                         Some("steering_model = 1 is for the car and the 4WS vehicle")
                     }
                     spec::Parameter::Fidelity
-                        if spec.sweep.plant != crate::sim::scenario::PlantChoice::Rapier =>
+                        if spec.sweep.plant != crate::sim::setup::PlantChoice::Rapier =>
                     {
                         Some("fidelity = 1 is the Rapier plant's; the sweep runs plant = \"model\"")
                     }
@@ -321,7 +321,7 @@ impl Sweep {
 /// Centres the heightfield on the reference path and sizes it to cover it (a rough
 /// road is only rough where the vehicle drives).
 fn cover_path_with_ground(s: &mut Scenario) {
-    let setup = crate::sim::scenario::Setup::new(s);
+    let setup = crate::sim::setup::Setup::new(s);
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for x in &setup.reference.x {
         for i in 0..2 {

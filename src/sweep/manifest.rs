@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::load::Sweep;
 use super::spec;
 use super::{Case, CaseRecord, SweepError};
-use crate::sim::output::OutputError;
+use crate::sim::report::output::OutputError;
 
 /// The sweep's manifest (`sweep.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

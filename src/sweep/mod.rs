@@ -45,8 +45,8 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::sim::output::{OutputError, write_atomic, write_atomic_with};
-use crate::sim::scenario::ScenarioError;
+use crate::sim::report::output::{OutputError, write_atomic, write_atomic_with};
+use crate::sim::setup::ScenarioError;
 use crate::spec::SpecError;
 use spec::Parameter;
 
@@ -129,7 +129,7 @@ pub struct Case {
     /// The controller.
     pub controller: spec::SweepController,
     /// The estimator it runs with.
-    pub estimator: crate::sim::scenario::EstimatorChoice,
+    pub estimator: crate::sim::setup::EstimatorChoice,
     /// Index of the parameter point within the world (axis points, then samples).
     pub point: usize,
     /// The parameters set (empty: the world as is).

@@ -7,11 +7,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::sim::scenario::Scenario;
+use crate::sensors::SensorKind;
+use crate::sim::setup::Scenario;
 use crate::spec::vehicle::{SteeringName, TireModelName, TuningName};
-use crate::spec::world::{
-    DisturbanceChannel, DisturbanceKind, DisturbanceSpec, PlantEvent, SensorKind,
-};
+use crate::spec::world::{DisturbanceChannel, DisturbanceKind, DisturbanceSpec, PlantEvent};
 
 /// A parameter a sweep varies (its [`Row`] says what it does). Parameters a design
 /// model lacks (the truck has no `I_z`) leave its design unchanged; `plant only` ones
@@ -642,7 +641,7 @@ pub fn parameters_markdown() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::scenario::{ControllerChoice, PlantChoice};
+    use crate::sim::setup::{ControllerChoice, PlantChoice};
     use std::path::Path;
 
     #[test]
@@ -672,7 +671,7 @@ mod tests {
                 &root.join("worlds").join(world),
                 None,
                 ControllerChoice::Hinf,
-                crate::sim::scenario::EstimatorChoice::HinfKf,
+                crate::sim::setup::EstimatorChoice::HinfKf,
                 PlantChoice::Rapier,
                 None,
             )

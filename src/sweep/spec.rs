@@ -34,7 +34,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice};
+use crate::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice};
 use crate::spec::{Check, SpecError};
 
 pub use super::parameter::{Parameter, parameters_markdown};
@@ -47,7 +47,7 @@ pub enum SweepController {
     Builtin(ControllerChoice),
     /// `exec:CMD`.
     Exec(String),
-    /// `lib:NAME`: a controller registered with `sim::registry` by the program that
+    /// `lib:NAME`: a controller registered with `sim::setup::registry` by the program that
     /// runs the sweep.
     Library(String),
 }

@@ -12,7 +12,7 @@ use plotters::prelude::*;
 
 use super::TelemetryError;
 use crate::math::angle::wrap_pi;
-use crate::sim::output::write_atomic;
+use crate::sim::report::output::write_atomic;
 
 /// The figures of a velocity run (flatness control, §8.5): states, inputs, the
 /// disturbance estimates against their truth (Figs. 8.36–8.43 kind), estimation errors.
@@ -700,7 +700,7 @@ pub fn plot_compare(dirs: &[std::path::PathBuf], out: &Path) -> Result<String, T
     let svg = xy_figure(&format!("Comparison: {}", names.join(", ")), &panels, 2)
         .map_err(|m| fail(&out.join("compare.svg"), m))?;
     std::fs::create_dir_all(out).map_err(|e| fail(out, e.to_string()))?;
-    crate::sim::output::write_atomic(out, "compare.svg", svg.as_bytes())
+    crate::sim::report::output::write_atomic(out, "compare.svg", svg.as_bytes())
         .map_err(|e| fail(&out.join("compare.svg"), e.to_string()))?;
     Ok("compare.svg".to_owned())
 }

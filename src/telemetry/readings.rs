@@ -19,8 +19,8 @@ use super::recorder::f32s;
 use super::sink::{Out, TelemetryError, rr};
 use crate::estimate::MeasurementModel as _;
 use crate::estimate::fusion::Verdict;
+use crate::sensors::SensorKind;
 use crate::sim::Arrived;
-use crate::spec::world::SensorKind;
 
 /// One sensor's readings over the run.
 #[derive(Debug, Default)]

@@ -15,7 +15,7 @@ use nalgebra::DVector;
 
 use crate::math::angle::wrap_pi;
 use crate::plant::{BodyPose, Plant};
-use crate::sim::scenario::Scenario;
+use crate::sim::setup::Scenario;
 use crate::sim::{Arrived, Observer, Row, RunResult, Summary};
 
 /// The velocity loop's state names (entity paths under `plots/state`).
@@ -176,6 +176,12 @@ impl RerunRecorder {
         Ok(me)
     }
 
+    /// Whether the recording streams live to a viewer ([`Self::live`]).
+    #[must_use]
+    pub fn is_live(&self) -> bool {
+        self.live.is_some()
+    }
+
     /// Sends the whole run: series, sampled poses, trajectories, and the blueprint —
     /// the panels of the run's mode.
     ///
@@ -211,7 +217,7 @@ impl RerunRecorder {
                 "lyapunov_v" => "plots/lyapunov_v".to_owned(),
                 "riccati_residual" => "plots/riccati/residual".to_owned(),
                 "roll_rad" | "pitch_rad" | "wheels_lifted" => format!("plots/plant/{name}"),
-                n if crate::sim::lane::COLUMNS.contains(&n) => format!("plots/lane/{n}"),
+                n if crate::sim::report::lane::COLUMNS.contains(&n) => format!("plots/lane/{n}"),
                 other => format!("plots/controller/{other}"),
             };
             let value = |r: &Row| r.diagnostics.get(i).copied().unwrap_or(f64::NAN);

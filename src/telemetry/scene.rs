@@ -4,7 +4,7 @@
 use super::recorder::{RerunRecorder, f32s, to_f64};
 use super::sink::{TelemetryError, rr};
 use crate::plant::rapier::ground::Roughness;
-use crate::sim::scenario::Scenario;
+use crate::sim::setup::Scenario;
 use crate::spec::vehicle::VehicleKind;
 
 /// Names of the wheels in corner order.

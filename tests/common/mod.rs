@@ -113,11 +113,11 @@ pub fn vehicle(stem: &str) -> agvlab::spec::vehicle::VehicleSpec {
 /// A shipped world, `worlds/<stem>.toml`, with its default vehicle and these choices.
 pub fn scenario(
     world: &str,
-    controller: agvlab::sim::scenario::ControllerChoice,
-    estimator: agvlab::sim::scenario::EstimatorChoice,
-    plant: agvlab::sim::scenario::PlantChoice,
-) -> agvlab::sim::scenario::Scenario {
-    agvlab::sim::scenario::Scenario::load(
+    controller: agvlab::sim::setup::ControllerChoice,
+    estimator: agvlab::sim::setup::EstimatorChoice,
+    plant: agvlab::sim::setup::PlantChoice,
+) -> agvlab::sim::setup::Scenario {
+    agvlab::sim::setup::Scenario::load(
         &root().join("worlds").join(format!("{world}.toml")),
         None,
         controller,
@@ -146,29 +146,29 @@ pub fn assert_checks_pass(checks: &[agvlab::plant::validate::CheckResult]) {
 /// was of the other mode).
 pub trait SummaryOf {
     /// The path run's summary.
-    fn expect_path(&self) -> &agvlab::sim::metrics::PathSummary;
+    fn expect_path(&self) -> &agvlab::sim::report::metrics::PathSummary;
     /// The velocity run's summary.
-    fn expect_velocity(&self) -> &agvlab::sim::velocity::VelocitySummary;
+    fn expect_velocity(&self) -> &agvlab::sim::report::velocity::VelocitySummary;
     /// The path run's summary, owned.
-    fn into_path(self) -> agvlab::sim::metrics::PathSummary;
+    fn into_path(self) -> agvlab::sim::report::metrics::PathSummary;
     /// The velocity run's summary, owned.
-    fn into_velocity(self) -> agvlab::sim::velocity::VelocitySummary;
+    fn into_velocity(self) -> agvlab::sim::report::velocity::VelocitySummary;
 }
 
 impl SummaryOf for agvlab::sim::Summary {
-    fn expect_path(&self) -> &agvlab::sim::metrics::PathSummary {
+    fn expect_path(&self) -> &agvlab::sim::report::metrics::PathSummary {
         self.path().expect("a path run")
     }
-    fn expect_velocity(&self) -> &agvlab::sim::velocity::VelocitySummary {
+    fn expect_velocity(&self) -> &agvlab::sim::report::velocity::VelocitySummary {
         self.velocity().expect("a velocity run")
     }
-    fn into_path(self) -> agvlab::sim::metrics::PathSummary {
+    fn into_path(self) -> agvlab::sim::report::metrics::PathSummary {
         match self {
             Self::Path(s) => *s,
             Self::Velocity(_) => panic!("a path run"),
         }
     }
-    fn into_velocity(self) -> agvlab::sim::velocity::VelocitySummary {
+    fn into_velocity(self) -> agvlab::sim::report::velocity::VelocitySummary {
         match self {
             Self::Velocity(s) => *s,
             Self::Path(_) => panic!("a velocity run"),

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use crate::common::root;
 use agvlab::math::angle::wrap_pi;
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 
 /// A shipped world with a longer duration, written to a temporary file.
 fn long_world(world: &str, duration_s: f64, tag: &str) -> PathBuf {
@@ -93,7 +93,11 @@ fn check(world: &str, duration_s: f64, plant: PlantChoice) {
     )
     .expect("loads");
     let dir = path.with_extension("out");
-    let result = agvlab::cli::execute(&scenario, &dir, None, 30.0, false).expect("runs");
+    let result = agvlab::sim::Run::new(&scenario)
+        .out(&dir)
+        .stream_series()
+        .go()
+        .expect("runs");
     let s = result.summary.expect_path();
     assert_eq!(s.outcome, agvlab::sim::Outcome::Completed, "{tag}");
     let cols = read_series(&dir);

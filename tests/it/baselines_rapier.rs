@@ -5,7 +5,7 @@
 //! tracks tighter.
 
 use crate::common::SummaryOf as _;
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice};
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice};
 use agvlab::sim::{self, Outcome};
 
 use crate::common;

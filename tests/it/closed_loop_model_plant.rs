@@ -10,7 +10,7 @@ use crate::common::SummaryOf as _;
 use std::path::Path;
 
 use agvlab::cli::{TableChoice, reproduce_tables};
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::sim::{self, Outcome};
 
 fn run(world: &str, controller: ControllerChoice, estimator: EstimatorChoice) -> sim::RunResult {

@@ -8,8 +8,9 @@
 use crate::common::SummaryOf as _;
 use std::path::Path;
 
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
-use agvlab::sim::{self, Outcome, output};
+use agvlab::sim::report::output;
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::{self, Outcome};
 
 use crate::common;
 

@@ -10,8 +10,8 @@ use agvlab::model::DynamicModel;
 use agvlab::model::ModelForm;
 use agvlab::model::car::CarModel;
 use agvlab::plant::{BodyPose, Plant, PlantFault, PlantVisual};
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario, Setup};
-use agvlab::sim::{Blocks, NoObserver, Outcome};
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario, Setup};
+use agvlab::sim::{Blocks, Outcome};
 use nalgebra::DVector;
 
 use crate::common;
@@ -96,7 +96,11 @@ fn windy(s: &Scenario, servo_s: f64) -> agvlab::sim::RunResult {
         servo_s,
     };
     let blocks = Blocks::of(s, &setup).expect("shipped blocks");
-    agvlab::sim::run_on_plant(s, blocks, Box::new(plant), &mut NoObserver).expect("runs")
+    agvlab::sim::Run::new(s)
+        .blocks(blocks)
+        .plant(Box::new(plant))
+        .go()
+        .expect("runs")
 }
 
 #[test]
@@ -106,7 +110,7 @@ fn the_loop_runs_on_a_users_plant() {
     // Wind only (a servo of 1 µs follows the command within each physics step): the
     // gap the loop measures on V̇_y is the wind.
     let wind = windy(&s, 1e-6).summary.into_path();
-    let gap = |r: &agvlab::sim::metrics::PathSummary| r.model_plant_gap_rms["vy_mps"];
+    let gap = |r: &agvlab::sim::report::metrics::PathSummary| r.model_plant_gap_rms["vy_mps"];
     // Wind and a 50 ms steering servo.
     let both = windy(&s, 0.05).summary.into_path();
     eprintln!(

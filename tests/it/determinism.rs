@@ -78,8 +78,9 @@ fn truck_runs_are_deterministic_too() {
 /// directory that cannot be written is an error that names it.
 #[test]
 fn streamed_series_is_the_held_series() {
-    use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
-    use agvlab::sim::{self, output};
+    use agvlab::sim::report::output;
+    use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+    use agvlab::sim::{self};
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     for (world, controller, lag) in [
         ("car_path_3", ControllerChoice::Hinf, 0.0),
@@ -103,14 +104,17 @@ fn streamed_series_is_the_held_series() {
         );
         let r = sim::run(&s).expect("runs");
         output::write_run(&held, &s, &r).expect("writes");
-        let q = sim::run_streamed(&s, &streamed).expect("runs");
+        let q = sim::Run::new(&s)
+            .out(&streamed)
+            .stream_series()
+            .go()
+            .expect("runs");
         assert!(q.rows.len() <= 1, "streamed rows are not held");
         assert_eq!(r.summary.outcome().clone(), q.summary.outcome().clone());
-        output::write_run(&streamed, &s, &q).expect("writes");
         for f in ["series.csv", "summary.json"] {
             assert_eq!(read(&held, f), read(&streamed, f), "{world} lag {lag}: {f}");
         }
-        assert!(!sim::series_tmp_path(&streamed).exists());
+        assert!(!sim::report::series::tmp_path(&streamed).exists());
         if lag > 0.0 {
             assert_ne!(r.summary.outcome().clone(), sim::Outcome::Completed);
         }
@@ -128,7 +132,10 @@ fn streamed_series_is_the_held_series() {
     )
     .expect("scenario");
     let dir = file.join("run");
-    let q = sim::run_streamed(&s, &dir).expect("runs");
-    let e = output::write_run(&dir, &s, &q).expect_err("cannot write");
+    let e = sim::Run::new(&s)
+        .out(&dir)
+        .stream_series()
+        .go()
+        .expect_err("cannot write");
     assert!(e.to_string().contains(&*file.to_string_lossy()), "{e}");
 }

@@ -11,7 +11,7 @@ use agvlab::plant::handling::{ROLLOVER_TEST_SPEED_MPS, fishhook, steer_at_latera
 use agvlab::plant::rapier::assembly::HitchJoint;
 use agvlab::plant::rapier::{PlantWorld, RapierPlant};
 use agvlab::plant::validate::{self, CheckResult, Rig};
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice};
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice};
 use agvlab::spec::vehicle::VehicleKind;
 use agvlab::spec::world::Fidelity;
 use nalgebra::DVector;

@@ -17,8 +17,9 @@ use crate::common::SummaryOf as _;
 use std::path::PathBuf;
 
 use agvlab::sim::Outcome;
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
-use agvlab::sim::{self, output};
+use agvlab::sim::report::output;
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::{self};
 
 use crate::common;
 

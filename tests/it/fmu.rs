@@ -11,7 +11,7 @@ use std::sync::Arc;
 use agvlab::fmu::package::write_fmu;
 use agvlab::fmu::unit::{Causality, Definition};
 use agvlab::fmu::{Instance, Status};
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::spec::world::Fidelity;
 
 use crate::common;
@@ -428,7 +428,10 @@ fn with_sensors_the_unit_reads_as_the_run_does() {
 fn sensors_as_in_the_run(world: &str) {
     let s = scenario(world, None, 8.0);
     let mut seen = Readings::default();
-    let run = agvlab::sim::run_observed(&s, &mut seen).expect("runs");
+    let run = agvlab::sim::Run::new(&s)
+        .observer(&mut seen)
+        .go()
+        .expect("runs");
     let cols = run.columns();
     let def = Arc::new(
         Definition::new(&s.vehicle, Some(&s), "test")
@@ -463,7 +466,7 @@ fn sensors_as_in_the_run(world: &str) {
     let mut fmu = Instance::new(Arc::clone(&def));
     fmu.enter_initialization();
     // The loop's first reading sees the actuators' initial input, the reference's u_d(0).
-    let setup = agvlab::sim::scenario::Setup::new(&s);
+    let setup = agvlab::sim::setup::Setup::new(&s);
     let u0 = setup.reference.at(0).1.clone();
     for (j, (r, _)) in inputs.iter().enumerate() {
         fmu.set_real(*r, u0[j]);

@@ -18,9 +18,9 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use crate::common::root;
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::reference::PathKind;
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::spec::SpecError;
-use agvlab::spec::world::PathKind;
 use toml::Value;
 
 /// Simulated seconds of each run (the design-model plant).
@@ -615,8 +615,8 @@ fn scenario_for_world(world: &Path, vehicle: Option<&Path>) -> Result<Scenario, 
         (ControllerChoice::Hinf, EstimatorChoice::HinfKf)
     };
     Scenario::load(world, vehicle, c, e, PlantChoice::Model, None).map_err(|e| match e {
-        agvlab::sim::scenario::ScenarioError::Spec(s) => s,
-        agvlab::sim::scenario::ScenarioError::Unavailable(m) => SpecError::Io {
+        agvlab::sim::setup::ScenarioError::Spec(s) => s,
+        agvlab::sim::setup::ScenarioError::Unavailable(m) => SpecError::Io {
             file: world.to_owned(),
             reason: format!("unavailable: {m}"),
         },

@@ -7,7 +7,7 @@
 //! servo angle the plant's servo really holds.
 
 use crate::common::SummaryOf as _;
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::sim::{self, Outcome};
 use agvlab::spec::vehicle::{SteeringName, TuningName};
 
@@ -24,7 +24,7 @@ fn at_speed(world: &str, v: f64) -> Scenario {
     s
 }
 
-fn position_rmse(s: &agvlab::sim::metrics::PathSummary) -> f64 {
+fn position_rmse(s: &agvlab::sim::report::metrics::PathSummary) -> f64 {
     s.rmse.x_m.hypot(s.rmse.y_m)
 }
 

@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use agvlab::sim::scenario::{
+use agvlab::sim::setup::{
     ControllerChoice, EstimatorChoice, Overrides, PlantChoice, Scenario, ScenarioError,
 };
 use agvlab::spec::SpecError;

@@ -12,7 +12,7 @@ use crate::common::root;
 use agvlab::model::GRAVITY_MPS2;
 use agvlab::plant::rapier::{PlantWorld, RapierPlant};
 use agvlab::plant::{Plant, PlantFault};
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::sim::{self, Outcome};
 use agvlab::spec::vehicle::VehicleSpec;
 use agvlab::spec::world::{ActuatorSpec, GroundSpec, SurfacePatch};
@@ -356,7 +356,7 @@ fn payload_and_stiffness_events_change_the_plant_as_the_physics_says() {
 /// consistent; a GNSS dropout alone is not an inconsistency.
 #[test]
 fn an_unknown_gnss_bias_is_classified_as_an_inconsistent_estimator() {
-    use agvlab::spec::world::SensorKind;
+    use agvlab::sensors::SensorKind;
     let base = || {
         let mut s = Scenario::load(
             &root().join("worlds/truck_setpoint_1.toml"),
@@ -395,7 +395,7 @@ fn an_unknown_gnss_bias_is_classified_as_an_inconsistent_estimator() {
     match r.summary.outcome().clone() {
         Outcome::EstimatorInconsistent { t_s, mean_nees } => {
             eprintln!("GNSS bias 2 m: inconsistent at {t_s} s, mean NEES {mean_nees:.0}");
-            assert!(mean_nees > sim::NEES_LIMIT * 4.0);
+            assert!(mean_nees > sim::report::outcome::NEES_LIMIT * 4.0);
             // It ran to the end: the classification does not stop the run.
             assert!((r.summary.sim_s() - 20.0).abs() < 1e-9);
         }

@@ -9,7 +9,7 @@ use crate::common;
 use crate::common::SummaryOf as _;
 
 use agvlab::plant::validate;
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice};
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice};
 use agvlab::sim::{self, Outcome};
 
 #[test]

@@ -11,7 +11,7 @@ use std::path::Path;
 
 use agvlab::math::integrate::rk4;
 use agvlab::reference::Profiles;
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario, Setup};
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario, Setup};
 
 fn setup(world: &str) -> (Scenario, Setup) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))

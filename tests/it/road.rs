@@ -13,7 +13,7 @@ use agvlab::model::GRAVITY_MPS2;
 use agvlab::plant::Plant;
 use agvlab::plant::rapier::{PlantWorld, RapierPlant};
 use agvlab::road::{Leg, RoadTrack};
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::sim::{self, Outcome, Summary};
 use agvlab::spec::vehicle::VehicleSpec;
 use nalgebra::DVector;
@@ -377,7 +377,7 @@ fn shipped_road_worlds_run_inside_their_lanes() {
         assert!(lane.route_driven_m > 200.0, "{}", w.display());
         assert!(res.diagnostic_names.iter().any(|n| n == "lane_offset_m"));
         let dir = std::env::temp_dir().join(format!("agvlab-road-out-{}", std::process::id()));
-        sim::output::write_run(&dir, &s, &res).expect("write");
+        sim::report::output::write_run(&dir, &s, &res).expect("write");
         let lanes = std::fs::read_to_string(dir.join("lanes.csv")).expect("lanes.csv");
         assert!(lanes.starts_with("line,x_m,y_m\n") && lanes.lines().count() > 400);
         let _ = std::fs::remove_dir_all(&dir);
@@ -415,9 +415,9 @@ fn the_shipped_maps_are_the_generators_and_read_cleanly() {
 #[test]
 fn the_imu_and_the_antenna_read_the_roads_grade_and_bank() {
     use agvlab::estimate::MeasurementModel as _;
+    use agvlab::sensors::SensorKind;
     use agvlab::sensors::truth;
     use agvlab::sensors::{Coordinates, SensorModel, Tilt};
-    use agvlab::spec::world::SensorKind;
     let spec = VehicleSpec::load(&root().join("vehicles/car.toml")).expect("car");
     // A long left arc of R = 100 m banked 8 % (left side down) on a +3 % grade.
     let geometry =

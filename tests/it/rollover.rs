@@ -80,12 +80,12 @@ fn a_car_whose_stability_factor_is_below_the_friction_tips_up() {
 fn the_roll_angle_is_in_the_series() {
     let s = common::scenario(
         "car_path_3",
-        agvlab::sim::scenario::ControllerChoice::Hinf,
-        agvlab::sim::scenario::EstimatorChoice::HinfKf,
-        agvlab::sim::scenario::PlantChoice::Rapier,
+        agvlab::sim::setup::ControllerChoice::Hinf,
+        agvlab::sim::setup::EstimatorChoice::HinfKf,
+        agvlab::sim::setup::PlantChoice::Rapier,
     );
     let r = agvlab::sim::run(&s).expect("runs");
-    let csv = agvlab::sim::output::series_csv(&r);
+    let csv = agvlab::sim::report::output::series_csv(&r);
     let header: Vec<&str> = csv.lines().next().expect("header").split(',').collect();
     let col = header
         .iter()

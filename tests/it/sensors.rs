@@ -9,7 +9,7 @@
 //! where the model is right.
 
 use agvlab::estimate::MeasurementModel;
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::sim::{self, RunResult};
 use nalgebra::DVector;
 
@@ -47,7 +47,7 @@ fn gnss(s: &mut Scenario) -> &mut agvlab::spec::world::SensorSpec {
     s.world
         .sensors
         .iter_mut()
-        .find(|s| s.kind == agvlab::spec::world::SensorKind::Gnss)
+        .find(|s| s.kind == agvlab::sensors::SensorKind::Gnss)
         .expect("a gnss sensor")
 }
 
@@ -150,8 +150,8 @@ fn the_imu_model_is_the_design_model_s_acceleration_and_its_jacobian_its_derivat
     use agvlab::model::ModelForm;
     use agvlab::model::any::AnyModel;
     use agvlab::model::car::{CarModel, CarParams};
+    use agvlab::sensors::SensorKind;
     use agvlab::sensors::{Coordinates, SensorModel};
-    use agvlab::spec::world::SensorKind;
     let design = AnyModel::Car(CarModel::new(CarParams::mid_size_car(), ModelForm::Full));
     let u = DVector::from_column_slice(&[300.0, 0.05]);
     let m = SensorModel::mounted(
@@ -173,10 +173,10 @@ fn the_imu_model_is_the_design_model_s_acceleration_and_its_jacobian_its_derivat
 fn the_rapier_imu_reads_what_the_design_model_predicts_in_a_steady_turn() {
     use agvlab::plant::Plant;
     use agvlab::plant::rapier::RapierPlant;
+    use agvlab::sensors::SensorKind;
     use agvlab::sensors::truth;
     use agvlab::sensors::{Coordinates, SensorModel};
     use agvlab::spec::vehicle::VehicleSpec;
-    use agvlab::spec::world::SensorKind;
     let spec = VehicleSpec::load(&common::root().join("vehicles/car.toml")).expect("car");
     let x0 = DVector::from_column_slice(&[0.0, 0.0, 12.0, 0.0, 0.0, 0.0]);
     let mut plant = RapierPlant::new(&spec, &x0, 0.001);
@@ -227,14 +227,14 @@ fn the_rapier_imu_reads_what_the_design_model_predicts_in_a_steady_turn() {
 /// accelerometers (`accel_std`: the accelerations' `filter_std`), encoders without
 /// quantization. The design form is the truth's (full), no parameter error.
 fn consistent_world(base: &str, seed: u64, accel_std: f64) -> Scenario {
-    use agvlab::sim::scenario::Overrides;
+    use agvlab::sim::setup::Overrides;
     use agvlab::spec::overrides::Override;
     let set = |key: &str, value: &str| Override {
         key: key.to_owned(),
         value: value.to_owned(),
     };
     let filter_std = format!("[0.001, {accel_std}, {accel_std}]");
-    agvlab::sim::scenario::Scenario::load_with(
+    agvlab::sim::setup::Scenario::load_with(
         &common::root().join("worlds").join(format!("{base}.toml")),
         None,
         ControllerChoice::Hinf,

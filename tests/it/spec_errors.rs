@@ -8,9 +8,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use agvlab::sim::scenario::{
-    ControllerChoice, EstimatorChoice, PlantChoice, Scenario, ScenarioError,
-};
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario, ScenarioError};
 use agvlab::spec::vehicle::VehicleSpec;
 use agvlab::spec::world::WorldSpec;
 use agvlab::sweep::spec::SweepSpec;
@@ -227,7 +225,7 @@ fn every_shipped_file_loads_and_meets_the_sensor_noise_floor() {
             None,
         )
         .unwrap_or_else(|e| panic!("{e}"));
-        use agvlab::spec::world::SensorKind;
+        use agvlab::sensors::SensorKind;
         for s in &world.sensors {
             let floor = match s.kind {
                 SensorKind::Velocity => 0.02,

@@ -6,8 +6,8 @@
 use crate::common::SummaryOf as _;
 use agvlab::control::hinf::HinfController;
 use agvlab::control::{ControlContext, Controller};
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Setup};
-use agvlab::sim::{Outcome, Stepper};
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Setup};
+use agvlab::sim::{ActionMode, Outcome, Run};
 use nalgebra::DVector;
 
 use crate::common;
@@ -25,7 +25,7 @@ fn stepping_hinf_from_outside_is_sim_run() {
     let setup = Setup::new(&s);
     let mut ctl = HinfController::new(setup.design, s.tuning(), Some(s.limits())).expect("tuning");
     ctl.reset(setup.reference.at(0).1.clone());
-    let mut stepper = Stepper::new(&s).expect("stepper");
+    let mut stepper = Run::new(&s).stepper(ActionMode::Absolute).expect("stepper");
     let mut k = 0;
     let outcome = loop {
         let st = stepper.state().expect("running");
@@ -75,7 +75,7 @@ fn a_runaway_input_is_classified_and_the_end_is_final() {
         EstimatorChoice::HinfKf,
         PlantChoice::Model,
     );
-    let mut stepper = Stepper::new(&s).expect("stepper");
+    let mut stepper = Run::new(&s).stepper(ActionMode::Absolute).expect("stepper");
     let limits = stepper.input_limits();
     // Full steering to the left: the vehicle leaves the lane change's path.
     let u = DVector::from_column_slice(&[0.0, limits.upper[1]]);
@@ -96,14 +96,13 @@ fn a_runaway_input_is_classified_and_the_end_is_final() {
     let r = stepper.finish();
     assert_eq!(r.summary.outcome().clone(), outcome);
     // A wrong-sized input is refused as the caller's failure.
-    let mut stepper = Stepper::new(&s).expect("stepper");
+    let mut stepper = Run::new(&s).stepper(ActionMode::Absolute).expect("stepper");
     let o = stepper.step(&DVector::zeros(3)).cloned();
     assert!(matches!(o, Some(Outcome::ControllerFailed { .. })), "{o:?}");
 }
 
 #[test]
 fn a_zero_correction_over_the_scenarios_controller_is_sim_run() {
-    use agvlab::sim::Drive;
     for controller in [ControllerChoice::Hinf, ControllerChoice::Lqr] {
         let mut s = common::scenario(
             "car_path_3",
@@ -114,7 +113,9 @@ fn a_zero_correction_over_the_scenarios_controller_is_sim_run() {
         s.world.world.duration_s = 4.0;
         s.world.plant.fidelity = agvlab::spec::world::Fidelity::Reduced;
         let reference = agvlab::sim::run(&s).expect("runs");
-        let mut stepper = Stepper::driving(&s, Drive::OverController).expect("stepper");
+        let mut stepper = Run::new(&s)
+            .stepper(ActionMode::ResidualController)
+            .expect("stepper");
         let zero = DVector::zeros(2);
         while stepper.step(&zero).is_none() {}
         let ours = stepper.finish();
@@ -138,7 +139,7 @@ fn a_zero_correction_over_the_scenarios_controller_is_sim_run() {
 
 #[test]
 fn the_environment_charges_an_early_end_more_than_any_finished_episode_costs() {
-    use agvlab::sim::env::{ActionMode, Env, EnvSpec};
+    use agvlab::sim::env::{Env, EnvSpec};
     let mut s = common::scenario(
         "car_path_3",
         ControllerChoice::Hinf,

@@ -1,10 +1,10 @@
-//! Contract: a controller registered by name (`sim::registry`) runs in a sweep as
+//! Contract: a controller registered by name (`sim::setup::registry`) runs in a sweep as
 //! `lib:NAME` beside the built-in ones, and an unregistered name is a located error.
 
 use crate::example;
 
 use crate::common::root;
-use agvlab::sim::registry;
+use agvlab::sim::setup::registry;
 use agvlab::sweep::{SeriesPolicy, Sweep, SweepOptions};
 
 #[test]

@@ -9,8 +9,9 @@ use std::path::{Path, PathBuf};
 
 use crate::common::SummaryOf as _;
 use crate::common::root;
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
-use agvlab::sim::{self, output};
+use agvlab::sim::report::output;
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::{self};
 use agvlab::telemetry::{self, RerunRecorder, plots};
 
 fn scenario(world: &str, secs: f64) -> Scenario {
@@ -67,7 +68,10 @@ fn telemetry_is_a_read_only_observer_and_logs_the_documented_tree() {
         .memory()
         .expect("memory sink");
     let mut recorder = RerunRecorder::new(rec, &s, 20.0).expect("recorder");
-    let observed = sim::run_observed(&s, &mut recorder).expect("runs");
+    let observed = sim::Run::new(&s)
+        .observer(&mut recorder)
+        .go()
+        .expect("runs");
     recorder.finish(&observed).expect("finish");
     // Same numbers with and without a sink.
     assert_eq!(output::series_csv(&plain), output::series_csv(&observed));
@@ -137,7 +141,10 @@ fn a_saved_recording_is_non_empty_and_verifies() {
     let s = scenario("truck_setpoint_2", 2.0);
     let rec = telemetry::open(&telemetry::Sink::Save(file.clone()), "truck").expect("save sink");
     let mut recorder = RerunRecorder::new(rec, &s, 30.0).expect("recorder");
-    let r = sim::run_observed(&s, &mut recorder).expect("runs");
+    let r = sim::Run::new(&s)
+        .observer(&mut recorder)
+        .go()
+        .expect("runs");
     recorder.finish(&r).expect("finish");
     let size = std::fs::metadata(&file).expect("written").len();
     assert!(size > 10_000, "{size} bytes");
@@ -208,7 +215,10 @@ fn the_truck_recording_has_its_trailer_hitch_and_six_wheels() {
         .memory()
         .expect("memory sink");
     let mut recorder = RerunRecorder::new(rec, &s, 100.0).expect("recorder");
-    let r = sim::run_observed(&s, &mut recorder).expect("runs");
+    let r = sim::Run::new(&s)
+        .observer(&mut recorder)
+        .go()
+        .expect("runs");
     recorder.finish(&r).expect("finish");
     let rows = rows_per_entity(&storage.take());
     let frames = r.rows.len(); // poses at the control rate
@@ -239,7 +249,10 @@ fn velocity_runs_record_velocities_and_the_disturbance_estimate() {
         .memory()
         .expect("memory sink");
     let mut recorder = RerunRecorder::new(rec, &s, 25.0).expect("recorder");
-    let observed = sim::run_observed(&s, &mut recorder).expect("runs");
+    let observed = sim::Run::new(&s)
+        .observer(&mut recorder)
+        .go()
+        .expect("runs");
     recorder.finish(&observed).expect("finish");
     assert_eq!(output::series_csv(&plain), output::series_csv(&observed));
 
@@ -302,7 +315,10 @@ fn live_streaming_sends_the_run_in_chunks_and_changes_no_number() {
     let mut recorder = RerunRecorder::new(rec, &s, 20.0)
         .expect("recorder")
         .live_every(None, 0.0);
-    let observed = sim::run_observed(&s, &mut recorder).expect("runs");
+    let observed = sim::Run::new(&s)
+        .observer(&mut recorder)
+        .go()
+        .expect("runs");
     recorder.finish(&observed).expect("finish");
     assert_eq!(output::series_csv(&plain), output::series_csv(&observed));
     assert_eq!(
@@ -437,7 +453,10 @@ fn readings_are_recorded_at_validity_and_arrival_with_the_rejected_marked() {
         .memory()
         .expect("memory sink");
     let mut recorder = RerunRecorder::new(rec, &s, 10.0).expect("recorder");
-    let r = sim::run_observed(&s, &mut recorder).expect("runs");
+    let r = sim::Run::new(&s)
+        .observer(&mut recorder)
+        .go()
+        .expect("runs");
     recorder.finish(&r).expect("finish");
     let rows = rows_per_entity(&storage.take());
     let c = r

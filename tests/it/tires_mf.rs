@@ -12,7 +12,7 @@ use std::path::PathBuf;
 use crate::common::root;
 use agvlab::plant::tire::tir;
 use agvlab::plant::validate;
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::spec::vehicle::{TireModelName, VehicleSpec};
 
 #[test]

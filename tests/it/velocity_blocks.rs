@@ -11,8 +11,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use agvlab::control::{Command, ControlContext, Controller};
 use agvlab::estimate::FullState;
-use agvlab::sim::scenario::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario, Setup};
-use agvlab::sim::{self, Blocks, NoObserver, Outcome, output};
+use agvlab::sim::report::output;
+use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario, Setup};
+use agvlab::sim::{self, Blocks, Outcome};
 use nalgebra::DVector;
 
 use crate::common;
@@ -70,7 +71,7 @@ fn a_user_controller_runs_the_velocity_loop_on_rapier() {
         controller: Box::new(ours(&s, &offered)),
         estimator: Box::new(FullState::new(setup.x0_design())),
     };
-    let r = sim::run_blocks(&s, blocks, &mut NoObserver).expect("runs");
+    let r = sim::Run::new(&s).blocks(blocks).go().expect("runs");
     let e = &r.summary.expect_velocity().rmse;
     eprintln!(
         "truth feedback: RMSE V_x {:.4} m/s, V_y {:.4} m/s, r {:.4} rad/s",
@@ -87,7 +88,7 @@ fn a_user_controller_runs_the_velocity_loop_on_rapier() {
     let offered = Arc::new(AtomicUsize::new(0));
     let mut blocks = Blocks::of(&s, &setup).expect("shipped blocks");
     blocks.controller = Box::new(ours(&s, &offered));
-    let r = sim::run_blocks(&s, blocks, &mut NoObserver).expect("runs");
+    let r = sim::Run::new(&s).blocks(blocks).go().expect("runs");
     let e = &r.summary.expect_velocity().rmse;
     eprintln!(
         "dfkf: RMSE V_x {:.4} m/s, V_y {:.4} m/s, r {:.4} rad/s",
@@ -113,7 +114,7 @@ fn the_shipped_blocks_through_run_blocks_are_velocity_run() {
     s.world.world.duration_s = 4.0;
     let setup = Setup::velocity(&s).expect("velocity setup");
     let blocks = Blocks::of(&s, &setup).expect("shipped blocks");
-    let a = sim::run_blocks(&s, blocks, &mut NoObserver).expect("runs");
+    let a = sim::Run::new(&s).blocks(blocks).go().expect("runs");
     let b = sim::run(&s).expect("runs");
     assert_eq!(output::series_csv(&a), output::series_csv(&b));
     assert_eq!(a.summary, b.summary);

@@ -14,33 +14,10 @@
 
 use std::cell::RefCell;
 
+pub use crate::sim::report::outcome::Caught;
+
 thread_local! {
     static LAST_PANIC: RefCell<Option<(String, String)>> = const { RefCell::new(None) };
-}
-
-/// A caught panic.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Caught {
-    /// The panic message, with its source location when the hook recorded it.
-    pub message: String,
-    /// The backtrace, when the hook recorded it.
-    pub backtrace: Option<String>,
-}
-
-impl Caught {
-    /// The text of `internal_error.txt`.
-    #[must_use]
-    pub fn report(&self) -> String {
-        format!(
-            "internal error (a bug in agvlab {}; please report it with this file and \
-             scenario.resolved.toml)\n\n{}\n\nbacktrace:\n{}\n",
-            env!("CARGO_PKG_VERSION"),
-            self.message,
-            self.backtrace.as_deref().unwrap_or(
-                "(not captured: the panic hook of agvlab::sim::guard was not installed)"
-            )
-        )
-    }
 }
 
 /// Installs the process-wide panic hook that records each panic's location and

@@ -11,19 +11,9 @@ use std::time::Instant;
 
 use nalgebra::DVector;
 
-use super::blocks::{Blocks, build_plant};
-use super::cross_track::CrossTrack;
+use super::action::ActionMode;
 use super::guard;
-use super::judge::Judge;
-use super::lane::Lanes;
 use super::measurements::Measurements;
-use super::metrics::Metrics;
-use super::observer::Observer;
-use super::outcome::Outcome;
-use super::record::{ControlStats, StepRecord};
-use super::result::Trace;
-use super::scenario::{Scenario, Setup};
-use super::series::Rows;
 use crate::actuators::Actuators;
 use crate::control::{Command, ControlContext};
 use crate::math::angle::state_difference;
@@ -31,22 +21,16 @@ use crate::model::DynamicModel;
 use crate::model::any::AnyModel;
 use crate::plant::actuated::RateSteered;
 use crate::plant::{Plant, PlantFault};
-
-/// One control instant's truth, estimate and errors (design coordinates, angles
-/// wrapped in the errors).
-pub(crate) struct Sensed {
-    /// The true design state.
-    pub(crate) truth: DVector<f64>,
-    /// The estimate `x̂`.
-    pub(crate) x_hat: DVector<f64>,
-    /// `x̂ − x`.
-    pub(crate) est_err: DVector<f64>,
-    /// `x − x_d`.
-    pub(crate) e: DVector<f64>,
-    /// The NEES `eᵀP⁻¹e` of the estimation error (`None`: no covariance; infinite:
-    /// `P` not positive definite).
-    pub(crate) nees: Option<f64>,
-}
+use crate::sim::report::cross_track::CrossTrack;
+use crate::sim::report::judge::Judge;
+use crate::sim::report::lane::{self, Lanes};
+use crate::sim::report::metrics::Metrics;
+use crate::sim::report::observer::Observer;
+use crate::sim::report::outcome::Outcome;
+use crate::sim::report::record::{ControlStats, Sensed, StepRecord};
+use crate::sim::report::series::Rows;
+use crate::sim::report::trace::Trace;
+use crate::sim::setup::{Blocks, Scenario, Setup, build_plant};
 
 /// The loop's blocks, recorders and state between two control instants.
 pub(crate) struct Loop {
@@ -69,6 +53,8 @@ pub(crate) struct Loop {
     pub(crate) outcome: Option<Outcome>,
     /// A panic injected at this time (the panic boundary's test; `drive` only).
     pub(crate) inject: Option<f64>,
+    /// How an action given to [`Self::step`] combines with the controller's command.
+    pub(crate) action_mode: ActionMode,
     // The recorders.
     judge: Judge,
     metrics: Metrics,
@@ -132,7 +118,7 @@ impl Loop {
                 Lanes::new(track.clone(), spec.start_m, front, ch.track_m, truck, dt)
             });
         if lanes.is_some() {
-            diagnostic_names.extend(super::lane::COLUMNS.iter().map(|c| (*c).to_owned()));
+            diagnostic_names.extend(lane::COLUMNS.iter().map(|c| (*c).to_owned()));
         }
         Self {
             lanes,
@@ -153,6 +139,7 @@ impl Loop {
             sensed: None,
             outcome: None,
             inject: None,
+            action_mode: ActionMode::Absolute,
             stats: ControlStats::with_capacity(steps),
             rows: Rows::Held(Vec::with_capacity(steps + 1)),
             rigid: Vec::new(),
@@ -168,22 +155,33 @@ impl Loop {
         }
     }
 
-    /// One control period: the closed loop. Returns the outcome once the run has
-    /// ended (stepping an ended run does nothing).
-    pub(crate) fn step(&mut self, observer: &mut dyn Observer) -> Option<&Outcome> {
+    /// One control period: the closed loop. `action`: the step's input port, an
+    /// input given from outside (an agent's), combined with the controller's command
+    /// as [`Self::action_mode`] says. Returns the outcome once the run has ended
+    /// (stepping an ended run does nothing).
+    pub(crate) fn step(
+        &mut self,
+        action: Option<&DVector<f64>>,
+        observer: &mut dyn Observer,
+    ) -> Option<&Outcome> {
         if self.outcome.is_none()
             && let Some(sensed) = self.sensed.take()
         {
-            self.outcome = self.period(sensed, observer).err();
+            self.outcome = self.period(sensed, action, observer).err();
         }
         self.outcome.as_ref()
     }
 
     /// The control period that starts at the instant `sensed`; `Err`: the run ends.
-    fn period(&mut self, sensed: Sensed, observer: &mut dyn Observer) -> Result<(), Outcome> {
-        // Reference → controller → actuators.
+    fn period(
+        &mut self,
+        sensed: Sensed,
+        action: Option<&DVector<f64>>,
+        observer: &mut dyn Observer,
+    ) -> Result<(), Outcome> {
+        // Reference → controller (and the action port) → actuators.
         let held = self.actuators.applied().clone();
-        let (command, ended) = self.control(&sensed, &held);
+        let (command, ended) = self.control(&sensed, &held, action);
         // The recorders tap the step (the step that ends a run is still a row, so
         // every run has its first row and every metric a sample).
         self.record(&sensed, &held, command, observer);
@@ -248,8 +246,14 @@ impl Loop {
 
     /// Reference → controller → actuators: the command as applied (`held`, the input
     /// of the last period, when the step fails), and the outcome when the run ends
-    /// with this step.
-    fn control(&mut self, s: &Sensed, held: &DVector<f64>) -> (Command, Option<Outcome>) {
+    /// with this step. A given `action` enters after the controller, before the
+    /// actuators.
+    fn control(
+        &mut self,
+        s: &Sensed,
+        held: &DVector<f64>,
+        action: Option<&DVector<f64>>,
+    ) -> (Command, Option<Outcome>) {
         let t = self.t;
         let controller = self.blocks.controller.as_mut();
         if let Some(lost) = self.judge.lost(t, &s.e) {
@@ -259,7 +263,7 @@ impl Loop {
             return (command, Some(lost));
         }
         let (x_d, u_d) = self.setup.reference.at(self.k);
-        let command = controller.step(&ControlContext {
+        let mut command = controller.step(&ControlContext {
             t_s: t,
             k: self.k,
             dt_s: self.dt,
@@ -270,6 +274,9 @@ impl Loop {
             reference: &self.setup.reference,
             disturbance: self.blocks.estimator.disturbance(),
         });
+        if let Some(a) = action {
+            self.action_mode.combine(&mut command.u, a);
+        }
         // A controller that cannot go on, or a law that cannot be evaluated: the input
         // stays as it was.
         let failed = match &command.failure {
@@ -404,7 +411,7 @@ pub(crate) fn drive(mut l: Loop, observer: &mut dyn Observer) -> Trace {
     observer.start(design.state_names(), design.input_names(), reference);
     let looped = guard::catch(|| {
         l.start();
-        while l.step(observer).is_none() {}
+        while l.step(None, observer).is_none() {}
     });
     l.finish(looped, wall)
 }
@@ -418,11 +425,8 @@ pub(crate) fn advance_plant(
     sub: usize,
     t_next: f64,
 ) -> Result<(), Outcome> {
-    for _ in 0..sub {
-        plant.step(u, h).map_err(|e| match e {
-            PlantFault::NonFinite => Outcome::NonFiniteState { t_s: t_next },
-            PlantFault::Rollover => Outcome::Rollover { t_s: t_next },
-        })?;
-    }
-    Ok(())
+    crate::plant::advance(plant, u, h, sub as u64, |_, _| {}).map_err(|(fault, _)| match fault {
+        PlantFault::NonFinite => Outcome::NonFiniteState { t_s: t_next },
+        PlantFault::Rollover => Outcome::Rollover { t_s: t_next },
+    })
 }

@@ -1,104 +1,63 @@
 //! The loop one control period at a time, with the input given from outside: a
 //! reinforcement-learning agent, a Gymnasium environment, a controller that lives in
 //! another program's event loop. It is the same loop and the same step as every run's
-//! (`closed_loop::Loop::step`), with the given input in the controller's place ([`External`]):
-//! at each instant the sensors and the scenario's estimator run, the given input goes
-//! through the actuators, the recorders tap the step, the plant advances one control
-//! period, the estimator predicts; the failure checks classify the run.
+//! (`period::Loop::step`), with the given input on the step's action port
+//! ([`ActionMode`](super::action::ActionMode)): at each instant the sensors and the scenario's estimator run, the
+//! controller block gives its command (the feed-forward, or the scenario's controller
+//! under residual learning) and the action replaces or corrects it, the actuators
+//! limit it, the recorders tap the step, the plant advances one control period, the
+//! estimator predicts; the failure checks classify the run. A stepper is made by the
+//! front door, [`crate::sim::Run::stepper`].
 
 use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector};
 
-use super::blocks::Blocks;
-use super::closed_loop::Loop;
-use super::observer::NoObserver;
-use super::outcome::Outcome;
-use super::result::{RunResult, finish};
-use super::scenario::{Scenario, ScenarioError, Setup};
+use super::period::Loop;
 use crate::control::{Command, ControlContext, Controller, InputLimits};
 use crate::model::DynamicModel;
 use crate::reference::Reference;
+use crate::sim::report::observer::NoObserver;
+use crate::sim::report::outcome::Outcome;
+use crate::sim::report::result::{RunResult, finish};
+use crate::sim::setup::Scenario;
 
-/// What the input given to [`Stepper::step`] means.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Drive {
-    /// The input itself.
-    #[default]
-    Absolute,
-    /// A correction added to the reference's feed-forward `u_d(t_k)`.
-    OverFeedForward,
-    /// A correction added to the command of the scenario's own controller (H∞, LQR, …),
-    /// which runs in the loop as in any run: residual learning on a built-in law.
-    OverController,
-}
-
-/// The controller's place in a [`Stepper`]: the input given from outside for one step
-/// (`summary.json` names the controller `external`, or `residual:NAME` over a built-in
-/// controller); without one, the feed-forward (absolute) or no correction (residual).
-pub struct External {
-    input: std::sync::Arc<std::sync::Mutex<Option<DVector<f64>>>>,
-    drive: Drive,
+/// The controller block of a stepped run: the reference's feed-forward `u_d` (named
+/// `external`), or under [`ActionMode::ResidualController`](super::action::ActionMode::ResidualController) the scenario's controller
+/// (named `residual:NAME`); the action is the loop's, on its port.
+pub(crate) struct Driven {
     base: Option<Box<dyn Controller>>,
     name: String,
 }
 
-impl External {
-    /// The controller that commands `u` at its next step.
-    #[must_use]
-    pub fn holding(u: DVector<f64>) -> Self {
-        let e = Self::new(Drive::Absolute, None);
-        if let Ok(mut slot) = e.input.lock() {
-            *slot = Some(u);
-        }
-        e
-    }
-
-    fn new(drive: Drive, base: Option<Box<dyn Controller>>) -> Self {
+impl Driven {
+    /// The block over `base` (`None`: the feed-forward).
+    pub(crate) fn new(base: Option<Box<dyn Controller>>) -> Self {
         let name = match &base {
             Some(b) => format!("residual:{}", b.name()),
             None => "external".to_owned(),
         };
-        Self {
-            input: std::sync::Arc::default(),
-            drive,
-            base,
-            name,
-        }
+        Self { base, name }
     }
 }
 
-impl std::fmt::Debug for External {
+impl std::fmt::Debug for Driven {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("External")
-            .field("drive", &self.drive)
+        f.debug_struct("Driven")
             .field("name", &self.name)
             .finish_non_exhaustive()
     }
 }
 
-impl Controller for External {
+impl Controller for Driven {
     fn name(&self) -> &str {
         &self.name
     }
     fn step(&mut self, c: &ControlContext<'_>) -> Command {
-        let given = self.input.lock().ok().and_then(|mut slot| slot.take());
-        let mut command = match &mut self.base {
+        match &mut self.base {
             Some(base) => base.step(c),
             None => Command::new(c.u_d.clone()),
-        };
-        match (self.drive, given) {
-            (Drive::Absolute, Some(u)) => command.u = u,
-            (Drive::OverFeedForward | Drive::OverController, Some(du)) => {
-                if du.len() == command.u.len() {
-                    command.u += du;
-                } else {
-                    command.u = du;
-                }
-            }
-            (_, None) => {}
         }
-        command
     }
     fn set_applied_input(&mut self, u: &DVector<f64>) {
         if let Some(b) = &mut self.base {
@@ -148,52 +107,24 @@ pub struct StepState<'a> {
     /// The input applied over the last period (after the actuators' limits).
     pub applied: &'a DVector<f64>,
 }
-
-/// A run stepped from outside ([`Stepper::step`] once per control period).
+/// A run stepped from outside, one control period per [`Stepper::step`]; made by
+/// [`crate::sim::Run::stepper`].
 pub struct Stepper {
     scenario: Scenario,
     l: Loop,
     wall: Instant,
-    /// The input the agent slot reads at its next step.
-    input: std::sync::Arc<std::sync::Mutex<Option<DVector<f64>>>>,
 }
 
 impl Stepper {
-    /// The scenario's plant, sensors, actuators, reference and estimator, at its first
-    /// control instant.
-    ///
-    /// # Errors
-    /// [`ScenarioError::Unavailable`] when the estimator does not fit the path loop.
-    pub fn new(scenario: &Scenario) -> Result<Self, ScenarioError> {
-        Self::driving(scenario, Drive::Absolute)
-    }
-
-    /// [`Stepper::new`] with the input meaning `drive`: the input itself, or a
-    /// correction over the feed-forward or over the scenario's own controller (its
-    /// `run.controller`, built as for any run).
-    ///
-    /// # Errors
-    /// As [`Stepper::new`], and when the scenario's controller cannot be built.
-    pub fn driving(scenario: &Scenario, drive: Drive) -> Result<Self, ScenarioError> {
-        let setup = Setup::new(scenario);
-        let base = match drive {
-            Drive::OverController => Some(Blocks::of(scenario, &setup)?.controller),
-            Drive::Absolute | Drive::OverFeedForward => None,
-        };
-        let agent = External::new(drive, base);
-        let input = agent.input.clone();
-        let blocks = Blocks {
-            controller: Box::new(agent),
-            estimator: Blocks::estimator_of(scenario, &setup)?,
-        };
-        let mut l = Loop::new(scenario, setup, blocks, None);
+    /// The stepper of the loop `l` (its controller a [`Driven`] block), sensed at its
+    /// first instant.
+    pub(crate) fn start(scenario: &Scenario, mut l: Loop) -> Self {
         l.start();
-        Ok(Self {
+        Self {
             l,
             scenario: scenario.clone(),
             wall: Instant::now(),
-            input,
-        })
+        }
     }
 
     /// The current instant (`None` once the run has ended).
@@ -217,7 +148,7 @@ impl Stepper {
     }
 
     /// Applies `u` (design input order; the actuators rate-limit and saturate it) over
-    /// one control period; in a residual stepper ([`Stepper::driving`]) `u` is the
+    /// one control period; in a residual stepper ([`ActionMode`](super::action::ActionMode)) `u` is the
     /// correction added to the feed-forward or to the built-in controller's command.
     /// Returns the outcome once the run has ended: `completed` when
     /// the world's duration is reached, or the classified failure (diverged, rollover,
@@ -233,10 +164,7 @@ impl Stepper {
                 message: format!("the input has {} entries, the vehicle {nu}", u.len()),
             });
         }
-        if let Ok(mut slot) = self.input.lock() {
-            *slot = Some(u.clone());
-        }
-        l.step(&mut NoObserver)
+        l.step(Some(u), &mut NoObserver)
     }
 
     /// The outcome, once the run has ended.
@@ -257,7 +185,7 @@ impl Stepper {
         self.scenario.world.control_steps()
     }
 
-    /// The run so far as [`super::run`] reports it: summary, series, timing.
+    /// The run so far as [`crate::sim::run`] reports it: summary, series, timing.
     #[must_use]
     pub fn finish(self) -> RunResult {
         let trace = self.l.finish(Ok(()), self.wall);

@@ -3,7 +3,7 @@
 
 use super::metrics::Rms;
 use super::record::StepRecord;
-use super::scenario::Setup;
+use crate::sim::setup::Setup;
 
 /// Each path-loop step's distance of the truth from the reference path within ±10 s
 /// of reference around its instant, accumulated as an RMS (not tracked in the velocity

@@ -6,18 +6,13 @@ use std::collections::VecDeque;
 
 use nalgebra::DVector;
 
-use super::outcome::Outcome;
+use super::outcome::{DIVERGED_M, NEES_LIMIT, Outcome};
 use super::record::StepRecord;
 
 /// Window of the stuck check, s.
 const STUCK_WINDOW_S: f64 = 3.0;
 /// Window of the Riccati-infeasibility and estimator-consistency checks, s.
 const FAILURE_WINDOW_S: f64 = 1.0;
-/// Mean NEES per state above which a filter counts as inconsistent.
-pub const NEES_LIMIT: f64 = 100.0;
-/// A tracking error (distance of the truth from the reference) beyond this, m, is
-/// `diverged`: the loop has lost the vehicle.
-pub const DIVERGED_M: f64 = 25.0;
 
 /// Progress of truth and reference over a sliding window of control steps.
 struct StuckDetector {

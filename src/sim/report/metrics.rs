@@ -8,10 +8,10 @@ use serde::Serialize;
 
 use super::outcome::Outcome;
 use super::record::StepRecord;
-use super::scenario::Scenario;
 use crate::control::hinf::RiccatiStats;
 use crate::model::DynamicModel;
 use crate::model::any::AnyModel;
+use crate::sim::setup::Scenario;
 use crate::spec::vehicle::VehicleKind;
 
 /// Errors of the table metrics: position, heading (and the truck's hitch angle).
@@ -445,10 +445,7 @@ impl Metrics {
             .find(|(n, _)| *n == "theta_bound_violations")
             .map_or(0, |(_, v)| *v);
         let rms = |i: usize| self.err[i].rms();
-        let pose_idx: [usize; 3] = match s.vehicle.vehicle.kind {
-            VehicleKind::Car | VehicleKind::Ws4 => [0, 1, 4],
-            VehicleKind::TruckTrailer => [0, 1, 2],
-        };
+        let pose_idx = s.vehicle.vehicle.kind.pose_states();
         let hitch = self.hitch;
         let rmse = PoseErrors {
             x_m: rms(pose_idx[0]),

@@ -4,7 +4,7 @@
 
 use nalgebra::DVector;
 
-use super::result::Row;
+use super::rows::Row;
 use crate::estimate::fusion::Verdict;
 use crate::plant::Plant;
 use crate::sensors::Reading;
@@ -46,4 +46,33 @@ pub struct NoObserver;
 
 impl Observer for NoObserver {
     fn step(&mut self, _t_s: f64, _plant: &dyn Plant) {}
+}
+
+/// Several observers watching one run, each called in turn (in the order given).
+pub struct Observers<'a>(pub Vec<&'a mut dyn Observer>);
+
+impl Observer for Observers<'_> {
+    fn start(&mut self, states: &[&str], inputs: &[&str], reference: Option<&[DVector<f64>]>) {
+        for o in &mut self.0 {
+            o.start(states, inputs, reference);
+        }
+    }
+
+    fn row(&mut self, row: &Row) {
+        for o in &mut self.0 {
+            o.row(row);
+        }
+    }
+
+    fn readings(&mut self, arrived: &Arrived<'_>) {
+        for o in &mut self.0 {
+            o.readings(arrived);
+        }
+    }
+
+    fn step(&mut self, t_s: f64, plant: &dyn Plant) {
+        for o in &mut self.0 {
+            o.step(t_s, plant);
+        }
+    }
 }

@@ -5,6 +5,13 @@ use std::fmt;
 
 use serde::Serialize;
 
+/// Mean NEES per state above which a filter counts as inconsistent
+/// ([`Outcome::EstimatorInconsistent`]).
+pub const NEES_LIMIT: f64 = 100.0;
+/// A tracking error (distance of the truth from the reference) beyond this, m, is
+/// [`Outcome::Diverged`]: the loop has lost the vehicle.
+pub const DIVERGED_M: f64 = 25.0;
+
 /// How a run ended.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -45,7 +52,7 @@ pub enum Outcome {
     },
     /// The filter's estimation error was inconsistent with its own covariance for a
     /// whole second: the mean normalized estimation error squared `eᵀP⁻¹e` over the
-    /// window exceeded [`super::judge::NEES_LIMIT`] per state (errors beyond about ten
+    /// window exceeded [`NEES_LIMIT`] per state (errors beyond about ten
     /// standard deviations: the filter is lost, e.g. after a sensor bias or dropout).
     EstimatorInconsistent {
         /// Simulated time of the event, s.
@@ -167,12 +174,12 @@ impl Outcome {
                 "estimator inconsistent",
                 format!(
                     " (mean NEES {mean_nees:.3e} over 1 s, limit {:.0} per state)",
-                    super::judge::NEES_LIMIT
+                    NEES_LIMIT
                 ),
             ),
             Self::Diverged { error_m, .. } => (
                 "diverged",
-                format!(" (position error {error_m:.1} m, limit 25 m)"),
+                format!(" (position error {error_m:.1} m, limit {DIVERGED_M:.0} m)"),
             ),
             Self::ControllerFailed { message, .. } => ("controller failed", format!(": {message}")),
             Self::EstimatorFailed { message, .. } => ("estimator failed", format!(": {message}")),
@@ -193,6 +200,31 @@ impl fmt::Display for Outcome {
             Some(t) => write!(f, "{name} at t = {t:.2} s{detail}"),
             None => f.write_str(name),
         }
+    }
+}
+
+/// A caught panic.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Caught {
+    /// The panic message, with its source location when the hook recorded it.
+    pub message: String,
+    /// The backtrace, when the hook recorded it.
+    pub backtrace: Option<String>,
+}
+
+impl Caught {
+    /// The text of `internal_error.txt`.
+    #[must_use]
+    pub fn report(&self) -> String {
+        format!(
+            "internal error (a bug in agvlab {}; please report it with this file and \
+             scenario.resolved.toml)\n\n{}\n\nbacktrace:\n{}\n",
+            env!("CARGO_PKG_VERSION"),
+            self.message,
+            self.backtrace.as_deref().unwrap_or(
+                "(not captured: the panic hook of agvlab::sim::closed_loop::guard was not installed)"
+            )
+        )
     }
 }
 

@@ -2,11 +2,13 @@
 //! `summary.json` (deterministic), `timing.json` (wall clock), `series.csv`,
 //! `scenario.resolved.toml` (enough to rerun: `agvlab run --resolved FILE`).
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use super::result::{Columns, RunResult};
-use super::scenario::Scenario;
+use super::outcome::{Caught, Outcome};
+use super::result::{RunResult, Summary};
+use super::series;
+use super::velocity;
+use crate::sim::setup::Scenario;
 
 /// Why outputs could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -63,17 +65,6 @@ pub fn write_atomic_with(
     std::fs::rename(&tmp, &path).map_err(io(&path))
 }
 
-/// A number for CSV: shortest round-trip digits, in exponent form when very small or
-/// very large (so `4.2e-20`, not twenty zeros).
-fn num(v: f64) -> String {
-    let a = v.abs();
-    if v != 0.0 && v.is_finite() && !(1e-4..1e7).contains(&a) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}
-
 /// The series as CSV, as [`RunResult::columns`] gives it: for a path run `t_s`, then
 /// `truth_*`, `ref_*`, `est_*` per design state, `u_*` per input, then the blocks'
 /// diagnostics (H∞: `lyapunov_v`, `riccati_residual`); for a velocity run the
@@ -83,8 +74,8 @@ fn num(v: f64) -> String {
 pub fn series_csv(result: &RunResult) -> String {
     let c = result.columns();
     let number: fn(f64) -> String = match result.summary {
-        super::Summary::Path(_) => num,
-        super::Summary::Velocity(_) => super::velocity::number,
+        Summary::Path(_) => series::number,
+        Summary::Velocity(_) => velocity::number,
     };
     let mut out = c.names.join(",");
     out.push('\n');
@@ -98,68 +89,6 @@ pub fn series_csv(result: &RunResult) -> String {
         out.push('\n');
     }
     out
-}
-
-/// The columns of a path run's held rows ([`push_series_line`]'s order).
-pub(crate) fn path_columns(result: &RunResult) -> Columns {
-    let mut names = vec!["t_s".to_owned()];
-    for prefix in ["truth", "ref", "est"] {
-        names.extend(result.state_names.iter().map(|n| format!("{prefix}_{n}")));
-    }
-    names.extend(result.input_names.iter().map(|n| format!("u_{n}")));
-    names.extend(result.diagnostic_names.iter().cloned());
-    let mut data = Vec::with_capacity(result.rows.len() * names.len());
-    for r in &result.rows {
-        data.push(r.t_s);
-        for v in [&r.truth, &r.reference, &r.estimate, &r.input] {
-            data.extend(v.iter());
-        }
-        data.extend(&r.diagnostics);
-    }
-    Columns {
-        names,
-        data,
-        rows: result.rows.len(),
-    }
-}
-
-/// The header line of [`series_csv`], with its newline.
-#[must_use]
-pub fn series_header<S: AsRef<str>>(states: &[S], inputs: &[S], diagnostics: &[String]) -> String {
-    let mut out = String::from("t_s");
-    for prefix in ["truth", "ref", "est"] {
-        for n in states {
-            let _ = write!(out, ",{prefix}_{}", n.as_ref());
-        }
-    }
-    for n in inputs {
-        let _ = write!(out, ",u_{}", n.as_ref());
-    }
-    for n in diagnostics {
-        let _ = write!(out, ",{n}");
-    }
-    out.push('\n');
-    out
-}
-
-/// Appends one row of [`series_csv`], with its newline.
-pub fn push_series_line(out: &mut String, r: &super::Row) {
-    out.push_str(&num(r.t_s));
-    for v in r
-        .truth
-        .iter()
-        .chain(r.reference.iter())
-        .chain(r.estimate.iter())
-        .chain(r.input.iter())
-    {
-        out.push(',');
-        out.push_str(&num(*v));
-    }
-    for v in &r.diagnostics {
-        out.push(',');
-        out.push_str(&num(*v));
-    }
-    out.push('\n');
 }
 
 /// Which of a run's files [`write_run_with`] writes beside `summary.json`,
@@ -283,7 +212,7 @@ pub fn lanes_csv(track: &crate::road::RoadTrack) -> String {
 pub fn write_internal_error(
     dir: &Path,
     scenario: &Scenario,
-    caught: &super::guard::Caught,
+    caught: &Caught,
 ) -> Result<(), OutputError> {
     std::fs::create_dir_all(dir).map_err(|source| OutputError::Io {
         path: dir.to_owned(),
@@ -300,7 +229,7 @@ pub fn write_internal_error(
         "estimator": scenario.run.estimator.as_str(),
         "plant": scenario.run.plant.as_str(),
         "seed": scenario.run.seed,
-        "outcome": super::Outcome::InternalError { t_s: 0.0, message: caught.message.clone() },
+        "outcome": Outcome::InternalError { t_s: 0.0, message: caught.message.clone() },
     });
     let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
     write_atomic(dir, "summary.json", (text + "\n").as_bytes())

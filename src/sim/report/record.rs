@@ -1,16 +1,31 @@
-//! What the recorders see of a control step ([`StepRecord`]), and the smallest of
-//! them: the controller's solve statistics ([`ControlStats`]). The others have files
-//! of their own: the metrics ([`super::metrics`]), the cross-track distance
-//! ([`super::cross_track`]), the rows ([`super::series`]), the judge
-//! ([`super::judge`]) and the observer ([`super::observer`], telemetry). Each reads the
-//! record and none can change the loop.
+//! What the recorders see of a control step ([`StepRecord`], with the instant's truth
+//! and estimate, [`Sensed`]), and the smallest recorder: the controller's solve
+//! statistics ([`ControlStats`]). The others have files of their own: the metrics
+//! ([`super::metrics`]), the cross-track distance ([`super::cross_track`]), the rows
+//! ([`super::series`]), the judge ([`super::judge`]) and the observer
+//! ([`super::observer`], telemetry). Each reads the record and none can change the loop.
 
 use nalgebra::DVector;
 
-use super::closed_loop::Sensed;
 use crate::control::{Command, Controller};
 use crate::estimate::Estimator;
 use crate::plant::Plant;
+
+/// One control instant's truth, estimate and errors (design coordinates, angles
+/// wrapped in the errors).
+pub(crate) struct Sensed {
+    /// The true design state.
+    pub(crate) truth: DVector<f64>,
+    /// The estimate `x̂`.
+    pub(crate) x_hat: DVector<f64>,
+    /// `x̂ − x`.
+    pub(crate) est_err: DVector<f64>,
+    /// `x − x_d`.
+    pub(crate) e: DVector<f64>,
+    /// The NEES `eᵀP⁻¹e` of the estimation error (`None`: no covariance; infinite:
+    /// `P` not positive definite).
+    pub(crate) nees: Option<f64>,
+}
 
 /// One control step as the loop ran it.
 pub(crate) struct StepRecord<'a> {

@@ -9,13 +9,13 @@
 //! partial file under the final name. The bytes are those of
 //! [`super::output::series_csv`] on the held rows.
 
+use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{BufWriter, Write as _};
 use std::path::{Path, PathBuf};
 
-use super::output::{push_series_line, series_header};
 use super::record::StepRecord;
-use super::result::Row;
+use super::rows::Row;
 use crate::model::DynamicModel;
 use crate::model::any::AnyModel;
 
@@ -174,4 +174,54 @@ impl Rows {
             Self::Streamed(s) => (s.last.clone().into_iter().collect(), Some((*s).finish())),
         }
     }
+}
+
+/// A number for CSV: shortest round-trip digits, in exponent form when very small or
+/// very large (so `4.2e-20`, not twenty zeros).
+pub(crate) fn number(v: f64) -> String {
+    let a = v.abs();
+    if v != 0.0 && v.is_finite() && !(1e-4..1e7).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// The header line of [`super::output::series_csv`], with its newline.
+#[must_use]
+pub fn series_header<S: AsRef<str>>(states: &[S], inputs: &[S], diagnostics: &[String]) -> String {
+    let mut out = String::from("t_s");
+    for prefix in ["truth", "ref", "est"] {
+        for n in states {
+            let _ = write!(out, ",{prefix}_{}", n.as_ref());
+        }
+    }
+    for n in inputs {
+        let _ = write!(out, ",u_{}", n.as_ref());
+    }
+    for n in diagnostics {
+        let _ = write!(out, ",{n}");
+    }
+    out.push('\n');
+    out
+}
+
+/// Appends one row of [`super::output::series_csv`], with its newline.
+pub fn push_series_line(out: &mut String, r: &Row) {
+    out.push_str(&number(r.t_s));
+    for v in r
+        .truth
+        .iter()
+        .chain(r.reference.iter())
+        .chain(r.estimate.iter())
+        .chain(r.input.iter())
+    {
+        out.push(',');
+        out.push_str(&number(*v));
+    }
+    for v in &r.diagnostics {
+        out.push(',');
+        out.push_str(&number(*v));
+    }
+    out.push('\n');
 }

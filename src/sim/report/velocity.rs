@@ -1,7 +1,7 @@
 //! The velocity loop of chapter §8.5: flatness-based control of `V_x, V_y, r` with the
 //! derivative-free Kalman filter as disturbance observer, on the truth plant — the
-//! same loop and entry points as every run ([`super::run`], [`super::run_blocks`]),
-//! on [`Setup::velocity`](super::scenario::Setup::velocity) with the blocks
+//! same loop and front door as every run ([`crate::sim::Run`]), on
+//! [`Setup::velocity`](crate::sim::setup::Setup::velocity) with the blocks
 //! [`crate::control::flatness::SetpointController`] and
 //! [`crate::estimate::dfkf::DfkfEstimator`]; this file holds what the mode measures
 //! ([`VelocitySummary`]) and its series' columns.
@@ -21,15 +21,12 @@
 use nalgebra::Vector2;
 use serde::Serialize;
 
-use super::Outcome;
-use super::metrics::Timing;
-use super::result::{Columns, RunResult, Summary, Trace};
-use super::scenario::Scenario;
-use crate::estimate::dfkf::DfkfConfig;
-use crate::model::DynamicModel;
+use super::metrics::Rms;
+use super::outcome::Outcome;
+use super::rows::{Columns, Row};
+use super::trace::Trace;
 use crate::model::any::AnyModel;
-use crate::model::velocity3::Velocity3Model;
-use crate::spec::world::SensorKind;
+use crate::sim::setup::Scenario;
 
 /// The first second is the observer's convergence: left out of the disturbance RMSE.
 const SETTLE_S: f64 = 1.0;
@@ -93,59 +90,9 @@ pub struct VelocitySummary {
     pub warnings: Vec<String>,
 }
 
-/// The observer's noise settings from the world's sensors and the design model.
-pub(crate) fn observer_config(scenario: &Scenario, model: &Velocity3Model) -> DfkfConfig {
-    let p = &model.params;
-    let sigma = |kind: SensorKind| {
-        scenario
-            .world
-            .sensors
-            .iter()
-            .find(|s| s.kind == kind)
-            .map_or(0.05, |s| s.noise_std.max(1e-4))
-    };
-    let (sv, sr) = (sigma(SensorKind::Velocity), sigma(SensorKind::YawRate));
-    let lfm = p.lf_m * p.mass_kg;
-    let q = scenario.vehicle.flatness.disturbance_jerk_density;
-    DfkfConfig {
-        // f_a in m/s², f_b in kg·m²/s³ (scaled by the flat output's size).
-        disturbance_jerk_density: [q[0], q[1] * (lfm * lfm + p.iz_kgm2 * p.iz_kgm2)],
-        output_density: 1e-4,
-        measurement_variance: [
-            sv * sv,
-            lfm * lfm * sv * sv + p.iz_kgm2 * p.iz_kgm2 * sr * sr,
-        ],
-        initial_variance: 1.0,
-    }
-}
-
-/// The world's IMU as the observer uses it, if it has one: its forward lever arm, the
-/// pitch gain of the vehicle's suspension on the Rapier plant (1 on the design-model
-/// plant, which does not pitch), and the variance of its accelerometer's white noise
-/// (`accel_noise_std`; its `filter_std` is the path filter's).
-pub(crate) fn imu_mount(scenario: &Scenario) -> Option<crate::estimate::dfkf::ImuMount> {
-    let imu = scenario
-        .world
-        .sensors
-        .iter()
-        .find(|s| s.kind == SensorKind::Imu)?;
-    let pitch_gain = if scenario.run.plant == super::scenario::PlantChoice::Rapier {
-        crate::sensors::Tilt::of_vehicle(&scenario.vehicle)
-            .gains()
-            .0
-    } else {
-        1.0
-    };
-    Some(crate::estimate::dfkf::ImuMount {
-        lever_x_m: imu.lever_arm_m[0],
-        pitch_gain,
-        accel_variance: imu.accel_noise_std.max(1e-3).powi(2),
-    })
-}
-
-/// RMS of the finite samples (NaN with none): [`super::metrics::Rms`].
+/// RMS of the finite samples (NaN with none): [`Rms`].
 fn rms(v: impl Iterator<Item = f64>) -> f64 {
-    let mut acc = super::metrics::Rms::default();
+    let mut acc = Rms::default();
     for x in v {
         acc.add(x);
     }
@@ -157,8 +104,9 @@ fn rms(v: impl Iterator<Item = f64>) -> f64 {
 /// its truth state when it is one body) — `f_a(k) = (y₁(k+1) −
 /// y₁(k))/dt − v₁(k)`, `f_b(k) = (y₂(k+1) − 2y₂(k) + y₂(k−1))/dt² − (v₂(k−1) +
 /// v₂(k))/2`, with `v` the virtual input `Δ u + Φ` of the applied input on the nominal
-/// model at the estimate — against the observer's estimates.
-pub(crate) fn finish(scenario: &Scenario, trace: Trace) -> RunResult {
+/// model at the estimate — against the observer's estimates; with the true
+/// disturbances, one per row (NaN at the ends).
+pub(crate) fn summary(scenario: &Scenario, trace: &Trace) -> (VelocitySummary, Vec<[f64; 2]>) {
     let dt = 1.0 / scenario.world.rates.control_hz;
     let AnyModel::Velocity3(model) = trace.setup.design else {
         unreachable!("Setup::velocity has the 3-DOF model")
@@ -253,7 +201,7 @@ pub(crate) fn finish(scenario: &Scenario, trace: Trace) -> RunResult {
         plant: trace.plant.clone(),
         seed: scenario.run.seed,
         compensate: scenario.run.compensate,
-        outcome: trace.outcome,
+        outcome: trace.outcome.clone(),
         sim_s: rows.last().map_or(0.0, |r| r.t_s),
         rmse,
         disturbance_rmse,
@@ -264,27 +212,17 @@ pub(crate) fn finish(scenario: &Scenario, trace: Trace) -> RunResult {
         saturated_steps: trace.saturated_steps,
         warnings: scenario.warnings(),
     };
-    let names = |v: &[&str]| v.iter().map(|s| (*s).to_owned()).collect::<Vec<_>>();
-    let design = trace.setup.design;
-    RunResult {
-        summary: Summary::Velocity(Box::new(summary)),
-        timing: Timing::new(trace.wall.elapsed().as_secs_f64(), &trace.solve_times),
-        state_names: names(design.state_names()),
-        input_names: names(design.input_names()),
-        diagnostic_names: trace.diagnostic_names,
-        angle_states: design.angle_states().to_vec(),
-        rows: trace.rows,
-        streamed: None,
-        solve_times_s: trace.solve_times,
-        internal_error: trace.internal_error,
-        disturbance_truth: f_true,
-    }
+    (summary, f_true)
 }
 
 /// The series of a velocity run: `t_s`, `truth_*`, `ref_*`, `est_*` of `[V_x, V_y, r]`
 /// (the estimate is what the law used), the inputs, then each lumped disturbance
 /// against its estimate (`f_a_true, f_a_est, f_b_true, f_b_est`).
-pub(crate) fn columns(result: &RunResult) -> Columns {
+pub(crate) fn columns(
+    rows: &[Row],
+    diagnostic_names: &[String],
+    disturbance_truth: &[[f64; 2]],
+) -> Columns {
     let mut names = vec!["t_s".to_owned()];
     for prefix in ["truth", "ref", "est"] {
         names.extend(STATES.iter().map(|n| format!("{prefix}_{n}")));
@@ -300,19 +238,15 @@ pub(crate) fn columns(result: &RunResult) -> Columns {
         ]
         .map(str::to_owned),
     );
-    let column = |name: &str| result.diagnostic_names.iter().position(|n| n == name);
+    let column = |name: &str| diagnostic_names.iter().position(|n| n == name);
     let (fa_col, fb_col) = (column("f_a_est"), column("f_b_est"));
-    let mut data = Vec::with_capacity(result.rows.len() * names.len());
-    for (k, r) in result.rows.iter().enumerate() {
+    let mut data = Vec::with_capacity(rows.len() * names.len());
+    for (k, r) in rows.iter().enumerate() {
         let diag = |c: Option<usize>| {
             c.and_then(|i| r.diagnostics.get(i).copied())
                 .unwrap_or(f64::NAN)
         };
-        let f = result
-            .disturbance_truth
-            .get(k)
-            .copied()
-            .unwrap_or([f64::NAN; 2]);
+        let f = disturbance_truth.get(k).copied().unwrap_or([f64::NAN; 2]);
         data.push(r.t_s);
         for v in [&r.truth, &r.reference, &r.estimate] {
             data.extend(v.iter().take(3));
@@ -323,7 +257,7 @@ pub(crate) fn columns(result: &RunResult) -> Columns {
     Columns {
         names,
         data,
-        rows: result.rows.len(),
+        rows: rows.len(),
     }
 }
 

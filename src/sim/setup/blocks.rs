@@ -2,11 +2,11 @@
 //! replace) and the truth plant, built from the scenario's choices: the factory the
 //! loop's entry points use.
 
+use super::choices::{ControllerChoice, EstimatorChoice, PlantChoice};
+use super::design::Setup;
+use super::observer;
 use super::registry;
-use super::scenario::{
-    ControllerChoice, EstimatorChoice, PlantChoice, Scenario, ScenarioError, Setup,
-};
-use super::velocity;
+use super::scenario::{Scenario, ScenarioError};
 use crate::control::Controller;
 use crate::control::exec::{ExecController, Hello, Named};
 use crate::control::flatness::{FlatnessController, FlatnessGains, SetpointController};
@@ -42,6 +42,22 @@ impl Blocks {
     /// a block does not fit `setup` (flatness and the DFKF need the velocity loop's
     /// [`Setup::velocity`]).
     pub fn of(scenario: &Scenario, setup: &Setup) -> Result<Self, ScenarioError> {
+        let controller = Self::controller_of(scenario, setup)?;
+        let estimator = Self::estimator_of(scenario, setup)?;
+        Ok(Self {
+            controller,
+            estimator,
+        })
+    }
+
+    /// The controller the scenario's choices name (as [`Blocks::of`]).
+    ///
+    /// # Errors
+    /// As [`Blocks::of`].
+    pub fn controller_of(
+        scenario: &Scenario,
+        setup: &Setup,
+    ) -> Result<Box<dyn Controller>, ScenarioError> {
         let limits = scenario.limits();
         let (_, u0) = setup.reference.at(0);
         let geometric = match scenario.run.controller {
@@ -62,72 +78,67 @@ impl Blocks {
             }
             None => None,
         };
-        let controller: Box<dyn Controller> =
-            match (library, &scenario.run.controller_exec, geometric) {
-                (Some(c), _, _) => c,
-                (None, Some(command), _) => Box::new(ExecController::start(
-                    command,
-                    &hello(scenario, setup, "controller"),
-                    u0,
-                    std::time::Duration::from_secs_f64(
-                        scenario.run.exec_timeout_s.clamp(0.001, 1e6),
-                    ),
-                )),
-                (None, None, Some(law)) => {
-                    let platform = Platform::of(&setup.design).ok_or_else(|| {
+        let controller: Box<dyn Controller> = match (
+            library,
+            &scenario.run.controller_exec,
+            geometric,
+        ) {
+            (Some(c), _, _) => c,
+            (None, Some(command), _) => Box::new(ExecController::start(
+                command,
+                &hello(scenario, setup, "controller"),
+                u0,
+                std::time::Duration::from_secs_f64(scenario.run.exec_timeout_s.clamp(0.001, 1e6)),
+            )),
+            (None, None, Some(law)) => {
+                let platform = Platform::of(&setup.design).ok_or_else(|| {
+                    ScenarioError::Unavailable(
+                        "geometric baselines need a path-tracking design model".to_owned(),
+                    )
+                })?;
+                let c = GeometricController::new(
+                    platform,
+                    law,
+                    Some(scenario.vehicle.base_input_limits()),
+                );
+                Box::new(match setup.design {
+                    AnyModel::Actuated(m) => c.with_steer_rates(m),
+                    _ => c,
+                })
+            }
+            (None, None, None) if scenario.run.controller == ControllerChoice::Flatness => {
+                let refs = setup.flat_reference.as_ref().ok_or_else(|| {
                         ScenarioError::Unavailable(
-                            "geometric baselines need a path-tracking design model".to_owned(),
-                        )
-                    })?;
-                    let c = GeometricController::new(
-                        platform,
-                        law,
-                        Some(scenario.vehicle.base_input_limits()),
-                    );
-                    Box::new(match setup.design {
-                        AnyModel::Actuated(m) => c.with_steer_rates(m),
-                        _ => c,
-                    })
-                }
-                (None, None, None) if scenario.run.controller == ControllerChoice::Flatness => {
-                    let refs = setup.flat_reference.as_ref().ok_or_else(|| {
-                        ScenarioError::Unavailable(
-                            "flatness control runs in the velocity loop (sim::velocity::run)"
+                            "flatness control runs in the velocity loop (a world with path = \"velocity\")"
                                 .to_owned(),
                         )
                     })?;
-                    let AnyModel::Velocity3(model) = setup.design else {
-                        return Err(ScenarioError::Unavailable(
-                            "flatness control needs the 3-DOF velocity model".to_owned(),
-                        ));
-                    };
-                    let f = &scenario.vehicle.flatness;
-                    Box::new(SetpointController::new(
-                        FlatnessController::new(
-                            model,
-                            FlatnessGains::from_poles(f.poles[0], f.poles[1]),
-                            Some(limits),
-                        ),
-                        refs.flat.clone(),
-                        scenario.run.compensate,
-                        f.unmatched_filter_s,
-                        1.0 / scenario.world.rates.control_hz,
-                    ))
-                }
-                (None, None, None) => {
-                    let mut c = HinfController::new(setup.design, scenario.tuning(), Some(limits))
-                        .map_err(|e| {
-                            ScenarioError::Unavailable(format!("controller tuning: {e}"))
-                        })?;
-                    c.reset(u0.clone());
-                    Box::new(c)
-                }
-            };
-        let estimator = Self::estimator_of(scenario, setup)?;
-        Ok(Self {
-            controller,
-            estimator,
-        })
+                let AnyModel::Velocity3(model) = setup.design else {
+                    return Err(ScenarioError::Unavailable(
+                        "flatness control needs the 3-DOF velocity model".to_owned(),
+                    ));
+                };
+                let f = &scenario.vehicle.flatness;
+                Box::new(SetpointController::new(
+                    FlatnessController::new(
+                        model,
+                        FlatnessGains::from_poles(f.poles[0], f.poles[1]),
+                        Some(limits),
+                    ),
+                    refs.flat.clone(),
+                    scenario.run.compensate,
+                    f.unmatched_filter_s,
+                    1.0 / scenario.world.rates.control_hz,
+                ))
+            }
+            (None, None, None) => {
+                let mut c = HinfController::new(setup.design, scenario.tuning(), Some(limits))
+                    .map_err(|e| ScenarioError::Unavailable(format!("controller tuning: {e}")))?;
+                c.reset(u0.clone());
+                Box::new(c)
+            }
+        };
+        Ok(controller)
     }
 
     /// The estimator the scenario's choice names (as [`Blocks::of`] builds it).
@@ -159,8 +170,8 @@ impl Blocks {
                         ));
                     };
                     let observer =
-                        DfkfEstimator::new(model, velocity::observer_config(scenario, &model));
-                    Box::new(match velocity::imu_mount(scenario) {
+                        DfkfEstimator::new(model, observer::observer_config(scenario, &model));
+                    Box::new(match observer::imu_mount(scenario) {
                         Some(mount) => observer.with_imu(mount),
                         None => observer,
                     })
@@ -196,12 +207,7 @@ fn hello(scenario: &Scenario, setup: &Setup, role: &'static str) -> Hello {
         states: design.state_names().iter().map(|n| Named::of(n)).collect(),
         angle_states: design.angle_states().to_vec(),
         inputs: design.input_names().iter().map(|n| Named::of(n)).collect(),
-        sensors: w
-            .sensors
-            .iter()
-            .enumerate()
-            .map(|(i, s)| format!("sensors[{i}]:{}", s.kind.as_str()))
-            .collect(),
+        sensors: w.sensor_names(),
         control_hz: w.rates.control_hz,
         physics_hz: w.rates.physics_hz,
         input_limits: [

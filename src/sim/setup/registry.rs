@@ -4,7 +4,7 @@
 //!
 //! ```
 //! use agvlab::control::geometric::{GeometricController, LateralLaw, Platform};
-//! use agvlab::sim::registry;
+//! use agvlab::sim::setup::registry;
 //!
 //! // A softer Stanley, under its own name; a sweep file then lists "lib:stanley-soft".
 //! registry::register("stanley-soft", |scenario, setup| {
@@ -19,7 +19,8 @@
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
-use super::scenario::{Scenario, Setup};
+use super::design::Setup;
+use super::scenario::Scenario;
 use crate::control::Controller;
 
 /// Builds a controller for a scenario (its files, choices, seed) and its setup (design

@@ -1,148 +1,25 @@
-//! A resolved scenario: vehicle and world files plus the run's choices, and the blocks
-//! built from them (design and truth models, reference, initial states).
+//! A resolved scenario: the vehicle and world files, as loaded and validated, with the
+//! run's choices ([`Scenario`]), and the configurations of the blocks they give (the
+//! controller's tuning, the filter's, the fusion's, the design parameters).
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
+use super::choices::{Choices, ControllerChoice, EstimatorChoice, PlantChoice};
 use crate::control::InputLimits;
 use crate::control::hinf::{ControlLaw, HinfTuning};
 use crate::estimate::fusion::FusionConfig;
 use crate::estimate::hinf_kf::FilterConfig;
-use crate::model::ModelForm;
-use crate::model::any::AnyModel;
-use crate::model::car::{CarModel, CarParams};
-use crate::model::truck_trailer::{TrailerAxleModel, TruckTrailerModel};
-use crate::model::velocity3::Velocity3Model;
-use crate::model::ws4::Ws4Model;
-use crate::reference::flat::{self, FlatSetpoints};
-use crate::reference::{self, Reference};
+use crate::model::car::CarParams;
+use crate::model::ws4::Ws4Params;
+use crate::reference;
 use crate::road::{FrictionOverride, Leg, RoadTrack, TrackError};
-use crate::sensors::Coordinates;
 use crate::spec::SpecError;
 use crate::spec::overrides::Override;
 use crate::spec::params::FileKind;
-use crate::spec::vehicle::{VehicleKind, VehicleSpec};
+use crate::spec::vehicle::VehicleSpec;
 use crate::spec::world::WorldSpec;
-
-/// Which controller runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
-pub enum ControllerChoice {
-    /// Nonlinear H∞ with feed-forward `u = u_d − K e`.
-    Hinf,
-    /// The chapter's literal law `u = −K e` (no feed-forward).
-    HinfLiteral,
-    /// LQR: the same block with ρ = ∞.
-    Lqr,
-    /// Flatness-based velocity control (§8.5; worlds with `path = "velocity"`, car).
-    Flatness,
-    /// Baseline: pure pursuit lateral control with a speed loop (`control::geometric`).
-    PurePursuit,
-    /// Baseline: Stanley lateral control with a speed loop (`control::geometric`).
-    Stanley,
-}
-
-/// Which estimator runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
-pub enum EstimatorChoice {
-    /// H∞ Kalman filter with the vehicle file's θ.
-    HinfKf,
-    /// The same filter with θ = 0 (the EKF; equal to the textbook EKF to 1e-15).
-    Ekf,
-    /// Perfect state feedback (the estimator is bypassed; for diagnosis only).
-    Truth,
-    /// The derivative-free Kalman filter disturbance observer (with `flatness`).
-    Dfkf,
-}
-
-/// Which truth plant runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
-pub enum PlantChoice {
-    /// The design model (full form, the file's parameters) integrated by RK4.
-    Model,
-    /// The Rapier multibody plant (the default).
-    Rapier,
-}
-
-impl ControllerChoice {
-    /// Name in outputs.
-    #[must_use]
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Hinf => "hinf",
-            Self::HinfLiteral => "hinf-literal",
-            Self::Lqr => "lqr",
-            Self::Flatness => "flatness",
-            Self::PurePursuit => "pure-pursuit",
-            Self::Stanley => "stanley",
-        }
-    }
-}
-
-impl EstimatorChoice {
-    /// Name in outputs.
-    #[must_use]
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::HinfKf => "hinf-kf",
-            Self::Ekf => "ekf",
-            Self::Truth => "truth",
-            Self::Dfkf => "dfkf",
-        }
-    }
-}
-
-impl PlantChoice {
-    /// Name in outputs.
-    #[must_use]
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Model => "model",
-            Self::Rapier => "rapier",
-        }
-    }
-}
-
-/// The run's choices besides the files.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Choices {
-    /// Controller.
-    pub controller: ControllerChoice,
-    /// Estimator.
-    pub estimator: EstimatorChoice,
-    /// Plant.
-    pub plant: PlantChoice,
-    /// Seed of every random stream (the world's unless overridden).
-    pub seed: u64,
-    /// Flatness control: subtract the observer's disturbance estimate (`--compensate`).
-    #[serde(default = "yes")]
-    pub compensate: bool,
-    /// An external controller: the shell command of `--controller exec:CMD` (it
-    /// replaces the built-in controller; see `control::exec`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub controller_exec: Option<String>,
-    /// A controller registered by name (`sim::registry`; `lib:NAME` in sweep files).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub controller_lib: Option<String>,
-    /// An external estimator: the shell command of `--estimator exec:CMD`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub estimator_exec: Option<String>,
-    /// Per-step answer timeout of an external controller or estimator, s.
-    #[serde(default = "default_exec_timeout")]
-    pub exec_timeout_s: f64,
-}
-
-fn default_exec_timeout() -> f64 {
-    10.0
-}
-
-fn yes() -> bool {
-    true
-}
 
 /// Everything a run needs, fully resolved (this is what `scenario.resolved.toml` holds).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -284,7 +161,7 @@ impl Scenario {
             }
         }
         let seed = seed.unwrap_or(world.world.seed);
-        let velocity = world.reference.path == crate::spec::world::PathKind::Velocity;
+        let velocity = world.reference.path == crate::reference::PathKind::Velocity;
         let flatness = controller == ControllerChoice::Flatness;
         if flatness != (estimator == EstimatorChoice::Dfkf) {
             return Err(ScenarioError::Unavailable(
@@ -299,23 +176,35 @@ impl Scenario {
                 world.reference.path.as_str()
             )));
         }
+        Self::of_specs(
+            Choices::new(controller, estimator, plant, seed),
+            vehicle_spec,
+            vehicle_path.display().to_string(),
+            world,
+            world_path.display().to_string(),
+        )
+    }
+
+    /// The scenario of a vehicle and a world already read (an FMU's resources, a
+    /// program's own specs) with `run`'s choices: the road world's map is read from
+    /// beside `world_file`'s folder ([`road_file`]) and the duration fitted to its route.
+    ///
+    /// # Errors
+    /// As [`Scenario::load`] for the `[road]` table.
+    pub fn of_specs(
+        run: Choices,
+        vehicle: VehicleSpec,
+        vehicle_file: String,
+        world: WorldSpec,
+        world_file: String,
+    ) -> Result<Self, ScenarioError> {
         let mut scenario = Self {
-            run: Choices {
-                controller,
-                estimator,
-                plant,
-                seed,
-                compensate: true,
-                controller_exec: None,
-                controller_lib: None,
-                estimator_exec: None,
-                exec_timeout_s: default_exec_timeout(),
-            },
-            road: load_road(world_path, &world)?,
+            run,
+            road: load_road(Path::new(&world_file), &world)?,
             road_duration_asked_s: None,
-            vehicle_file: vehicle_path.display().to_string(),
-            world_file: world_path.display().to_string(),
-            vehicle: vehicle_spec,
+            vehicle_file,
+            world_file,
+            vehicle,
             world,
         };
         scenario.fit_road_duration();
@@ -341,7 +230,12 @@ impl Scenario {
         let (Some(track), Some(spec)) = (&self.road, &self.world.road) else {
             return;
         };
-        let profile = reference::road::speed_profile(track, &self.world.reference, spec);
+        let profile = reference::road::speed_profile(
+            track,
+            &self.world.reference,
+            spec.lateral_accel_mps2,
+            spec.decel_mps2,
+        );
         let needed = reference::road::time_to_end(track, &profile, spec.start_m);
         let dt = 1.0 / self.world.rates.control_hz;
         let fit = ((needed - 0.05) / dt).floor().max(1.0) * dt;
@@ -403,15 +297,10 @@ impl Scenario {
                 0.0
             },
             gates: w
-                .sensors
-                .iter()
-                .enumerate()
-                .map(|(i, s)| {
-                    (
-                        format!("sensors[{i}]:{}", s.kind.as_str()),
-                        s.gate_probability.unwrap_or(e.gate_probability),
-                    )
-                })
+                .sensor_names()
+                .into_iter()
+                .zip(&w.sensors)
+                .map(|(name, s)| (name, s.gate_probability.unwrap_or(e.gate_probability)))
                 .collect(),
         }
     }
@@ -419,29 +308,38 @@ impl Scenario {
     /// The car's design parameters: the vehicle file's times the world's mismatch.
     #[must_use]
     pub fn design_car_params(&self) -> CarParams {
-        let m = &self.world.mismatch;
         let mut p = self.vehicle.car_params();
-        p.iz_kgm2 *= m.iz_scale;
-        p.mass_kg *= m.mass_scale;
-        p.cf_n_per_rad *= m.cf_scale;
-        p.cr_n_per_rad *= m.cr_scale;
+        [p.iz_kgm2, p.mass_kg, p.cf_n_per_rad, p.cr_n_per_rad] =
+            self.mismatched([p.iz_kgm2, p.mass_kg, p.cf_n_per_rad, p.cr_n_per_rad]);
         p
+    }
+
+    /// The 4WS vehicle's design parameters: the vehicle file's times the world's
+    /// mismatch.
+    #[must_use]
+    pub fn design_ws4_params(&self) -> Ws4Params {
+        let mut p = self.vehicle.ws4_params();
+        [p.iz_kgm2, p.mass_kg, p.cf_per_rad, p.cr_per_rad] =
+            self.mismatched([p.iz_kgm2, p.mass_kg, p.cf_per_rad, p.cr_per_rad]);
+        p
+    }
+
+    /// `[I_z, m, C_f, C_r]` times the world's `[mismatch]` scales (the one place the
+    /// design model's parameter errors are applied).
+    fn mismatched(&self, [iz, mass, cf, cr]: [f64; 4]) -> [f64; 4] {
+        let m = &self.world.mismatch;
+        [
+            iz * m.iz_scale,
+            mass * m.mass_scale,
+            cf * m.cf_scale,
+            cr * m.cr_scale,
+        ]
     }
 
     /// Input limits of the design model's inputs.
     #[must_use]
     pub fn limits(&self) -> InputLimits {
         self.vehicle.input_limits()
-    }
-
-    /// The design model and reference with `[model] steering = "servo"`: the
-    /// actuator-aware model over `base` and its reference
-    /// ([`reference::with_servo`]); else `base` and `reference` as they are.
-    fn steering_design(&self, base: AnyModel, reference: Reference) -> (AnyModel, Reference) {
-        match base.with_servo(self.vehicle.steering_servo_s()) {
-            AnyModel::Actuated(m) => (AnyModel::Actuated(m), reference::with_servo(&reference, &m)),
-            other => (other, reference),
-        }
     }
 }
 
@@ -603,56 +501,6 @@ fn default_vehicle_path(world_path: &Path, stem: &str) -> PathBuf {
     PathBuf::from("vehicles").join(file)
 }
 
-/// The path reference of a `velocity` world for the car: the design model under the
-/// flatness law (no disturbance) along the flat reference of the setpoints.
-fn velocity_reference(
-    s: &Scenario,
-    design: &CarModel,
-    x0: &DVector<f64>,
-    dt: f64,
-    steps: usize,
-    sub: usize,
-) -> Reference {
-    use crate::control::flatness::{FlatnessController, FlatnessGains};
-    use crate::model::velocity3::Velocity3Model;
-    let v3 = Velocity3Model::new(design.params, ModelForm::Affine);
-    let flat = crate::reference::flat::build(&s.world.reference, &v3, dt, steps).ok();
-    let poles = s.vehicle.flatness.poles;
-    let ctl = FlatnessController::new(
-        v3,
-        FlatnessGains::from_poles(poles[0], poles[1]),
-        Some(s.limits()),
-    );
-    let mut x = x0.clone();
-    if let Some(first) = flat.as_ref().and_then(|f| f.states.first()) {
-        x[2] = first[0];
-        x[3] = first[1];
-        x[5] = first[2];
-    }
-    let mut xs = Vec::with_capacity(steps + 1);
-    let mut us = Vec::with_capacity(steps + 1);
-    for k in 0..=steps {
-        let vel = DVector::from_column_slice(&[x[2], x[3], x[5]]);
-        let fr = flat
-            .as_ref()
-            .and_then(|f| f.flat.get(k).copied())
-            .unwrap_or_default();
-        let u = ctl
-            .step(&vel, None, &fr, [0.0, 0.0])
-            .map_or_else(|_| DVector::zeros(2), |st| st.u);
-        xs.push(x.clone());
-        if k < steps {
-            x = crate::math::integrate::rk4(design, &x, &u, dt, sub);
-        }
-        us.push(u);
-    }
-    Reference {
-        dt_s: dt,
-        x: xs,
-        u: us,
-    }
-}
-
 /// Edits of the world and vehicle files ([`crate::spec::overrides`]).
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Overrides {
@@ -660,286 +508,4 @@ pub struct Overrides {
     pub world: Vec<Override>,
     /// Edits of the vehicle file.
     pub vehicle: Vec<Override>,
-}
-
-/// Which loop a scenario runs: the path loop (every controller but flatness) or the
-/// §8.5 velocity loop (flatness control of `[V_x, V_y, r]`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Mode {
-    /// Pose tracking of the world's reference path.
-    Path,
-    /// Velocity tracking of the flat setpoints.
-    Velocity,
-}
-
-/// The models and initial conditions built from a scenario.
-#[derive(Debug, Clone)]
-pub struct Setup {
-    /// What the controller and estimator know (mismatched parameters, file's form).
-    pub design: AnyModel,
-    /// The truth model of the model plant (full form, the file's parameters).
-    pub truth: AnyModel,
-    /// Coordinates of truth and design states.
-    pub coords: Coordinates,
-    /// Initial truth state (plant coordinates).
-    pub x0_truth: DVector<f64>,
-    /// The reference.
-    pub reference: Reference,
-    /// The velocity loop's flat-output reference (the flatness law tracks it; `None`
-    /// in the path loop).
-    pub flat_reference: Option<FlatSetpoints>,
-}
-
-impl Setup {
-    /// The setup of the loop the scenario's controller runs in: [`Setup::velocity`]
-    /// for flatness control, [`Setup::new`] for every other.
-    ///
-    /// # Errors
-    /// As [`Setup::velocity`].
-    pub fn of(s: &Scenario) -> Result<Self, ScenarioError> {
-        if s.run.controller == ControllerChoice::Flatness {
-            Self::velocity(s)
-        } else {
-            Ok(Self::new(s))
-        }
-    }
-
-    /// Which loop this setup is for.
-    #[must_use]
-    pub fn mode(&self) -> Mode {
-        if self.flat_reference.is_some() {
-            Mode::Velocity
-        } else {
-            Mode::Path
-        }
-    }
-
-    /// The path loop's models, reference and initial states.
-    #[must_use]
-    pub fn new(s: &Scenario) -> Self {
-        let w = &s.world;
-        let m = &w.mismatch;
-        let dt = 1.0 / w.rates.control_hz;
-        let steps = w.control_steps();
-        let sub = w.substeps();
-        let o = &w.initial_offset;
-        // Car and 4WS: design state [X, Y, V_x, V_y, ψ, r], the reference starts at the
-        // origin at its initial speed, the truth at the world's offset from it.
-        let planar_x0 =
-            DVector::from_column_slice(&[0.0, 0.0, w.reference.speed_mps, 0.0, 0.0, 0.0]);
-        // The truth starts at the world's offset from the reference's first sample.
-        let planar = |design: AnyModel, truth: AnyModel, reference: Reference| {
-            let r0 = reference.x[0].clone();
-            Self {
-                design,
-                truth,
-                coords: Coordinates::Planar,
-                x0_truth: DVector::from_column_slice(&[
-                    r0[0] + o.x_m,
-                    r0[1] + o.y_m,
-                    r0[2] + o.speed_mps,
-                    0.0,
-                    r0[4] + o.heading_rad,
-                    0.0,
-                ]),
-                reference,
-                flat_reference: None,
-            }
-        };
-        // A road world: the route's samples, shared by every vehicle's reference.
-        let road = s.road.as_ref().zip(w.road.as_ref()).map(|(track, spec)| {
-            let profile = reference::road::speed_profile(track, &w.reference, spec);
-            reference::road::samples(track, &profile, spec.start_m, dt, steps, sub)
-        });
-        match s.vehicle.vehicle.kind {
-            VehicleKind::Car => {
-                let truth_p = s.vehicle.car_params();
-                let p = s.design_car_params();
-                let design = CarModel::new(p, s.vehicle.form());
-                let reference = if let Some(samples) = &road {
-                    reference::road::car(&p, samples, dt)
-                } else if w.reference.path == crate::spec::world::PathKind::Velocity {
-                    // Velocity setpoints: the design model driven by the flatness law
-                    // along the flat reference gives a consistent (x_d, u_d) for the
-                    // path-tracking controllers (their comparison with flatness control).
-                    velocity_reference(s, &design, &planar_x0, dt, steps, sub)
-                } else {
-                    reference::build(
-                        &design,
-                        &w.reference,
-                        planar_x0.clone(),
-                        dt,
-                        steps,
-                        sub,
-                        |prof, xd| reference::car_feedforward(&p, prof, xd),
-                    )
-                };
-                let (design, reference) = s.steering_design(AnyModel::Car(design), reference);
-                planar(
-                    design,
-                    AnyModel::Car(CarModel::new(truth_p, ModelForm::Full)),
-                    reference,
-                )
-            }
-            VehicleKind::Ws4 => {
-                let truth_p = s.vehicle.ws4_params();
-                let mut p = truth_p;
-                p.iz_kgm2 *= m.iz_scale;
-                p.mass_kg *= m.mass_scale;
-                p.cf_per_rad *= m.cf_scale;
-                p.cr_per_rad *= m.cr_scale;
-                let design = Ws4Model::new(p, s.vehicle.form());
-                let reference = if let Some(samples) = &road {
-                    reference::road::ws4(&p, samples, dt)
-                } else {
-                    reference::build(
-                        &design,
-                        &w.reference,
-                        planar_x0.clone(),
-                        dt,
-                        steps,
-                        sub,
-                        |prof, xd| reference::ws4_feedforward(&p, prof, xd),
-                    )
-                };
-                let (design, reference) = s.steering_design(AnyModel::Ws4(design), reference);
-                planar(
-                    design,
-                    AnyModel::Ws4(Ws4Model::new(truth_p, ModelForm::Full)),
-                    reference,
-                )
-            }
-            VehicleKind::TruckTrailer => {
-                let params = s.vehicle.truck_params();
-                let design = TrailerAxleModel { params };
-                let reference = if let Some(samples) = &road {
-                    reference::road::truck(params.hitch_to_axle_m, samples, dt)
-                } else {
-                    reference::build(
-                        &design,
-                        &w.reference,
-                        DVector::zeros(4),
-                        dt,
-                        steps,
-                        sub,
-                        |prof, _| reference::truck_feedforward(prof),
-                    )
-                };
-                let r0 = &reference.x[0];
-                let start = DVector::from_column_slice(&[
-                    r0[0] + o.x_m,
-                    r0[1] + o.y_m,
-                    r0[2] + o.heading_rad,
-                    r0[3] + o.heading_rad,
-                ]);
-                Self {
-                    design: AnyModel::TrailerAxle(design),
-                    truth: AnyModel::TruckTrailer(TruckTrailerModel { params }),
-                    coords: Coordinates::Truck {
-                        hitch_to_axle_m: params.hitch_to_axle_m,
-                    },
-                    x0_truth: design.to_full(&start),
-                    reference,
-                    flat_reference: None,
-                }
-            }
-        }
-    }
-
-    /// The velocity loop's models and reference (§8.5; `--controller flatness`): the
-    /// 3-DOF design model `[V_x, V_y, r]` (affine form, the design parameters), the
-    /// car's full model as the truth, the flat setpoint reference and its state
-    /// reference; the truth starts at the first reference sample with the world's
-    /// offset. The reference has no feed-forward input (`u_d = 0`): the flatness law
-    /// computes its own.
-    ///
-    /// # Errors
-    /// [`ScenarioError::Unavailable`] for a vehicle other than the car or setpoints the
-    /// flat map cannot invert.
-    pub fn velocity(s: &Scenario) -> Result<Self, ScenarioError> {
-        let w = &s.world;
-        if s.vehicle.vehicle.kind != VehicleKind::Car {
-            return Err(ScenarioError::Unavailable(
-                "flatness control is defined for the car's 3-DOF model".to_owned(),
-            ));
-        }
-        let dt = 1.0 / w.rates.control_hz;
-        let model = Velocity3Model::new(s.design_car_params(), ModelForm::Affine);
-        let refs = flat::build(&w.reference, &model, dt, w.control_steps())
-            .map_err(|e| ScenarioError::Unavailable(format!("velocity reference: {e}")))?;
-        let r0 = refs
-            .states
-            .first()
-            .copied()
-            .unwrap_or([w.reference.speed_mps, 0.0, 0.0]);
-        let o = &w.initial_offset;
-        let x0_truth = DVector::from_column_slice(&[
-            o.x_m,
-            o.y_m,
-            r0[0] + o.speed_mps,
-            r0[1],
-            o.heading_rad,
-            r0[2],
-        ]);
-        let reference = Reference {
-            dt_s: dt,
-            x: refs
-                .states
-                .iter()
-                .map(|x| DVector::from_column_slice(x))
-                .collect(),
-            u: vec![DVector::zeros(2)],
-        };
-        Ok(Self {
-            design: AnyModel::Velocity3(model),
-            truth: AnyModel::Car(CarModel::new(s.vehicle.car_params(), ModelForm::Full)),
-            coords: Coordinates::Planar,
-            x0_truth,
-            reference,
-            flat_reference: Some(refs),
-        })
-    }
-
-    /// The speed the Rapier plant starts rolling at besides the truth state: the truck's
-    /// kinematic state has none, so it starts at `v_d(0)` (the first input of its
-    /// reference; unused for the car and the 4WS vehicle, whose state holds it).
-    #[must_use]
-    pub fn initial_speed(&self) -> f64 {
-        self.reference.at(0).1.get(0).copied().unwrap_or(0.0)
-    }
-
-    /// The initial truth in design coordinates.
-    #[must_use]
-    pub fn x0_design(&self) -> DVector<f64> {
-        self.design_state(&self.x0_truth)
-    }
-
-    /// The design-coordinate state of a plant-coordinate truth (the velocity loop's
-    /// 3-DOF model: `[V_x, V_y, r]` of the car's state; the actuator-aware model: the
-    /// truth of the rate-steered plant, [`crate::plant::actuated::RateSteered`], whose
-    /// actuator states a base truth lacks and takes from the reference's start).
-    #[must_use]
-    pub fn design_state(&self, truth: &DVector<f64>) -> DVector<f64> {
-        match (&self.coords, &self.design) {
-            (Coordinates::Planar, AnyModel::Velocity3(_)) => {
-                DVector::from_column_slice(&[truth[2], truth[3], truth[5]])
-            }
-            (Coordinates::Planar, AnyModel::Actuated(m))
-                if truth.len() < crate::model::DynamicModel::nx(m) =>
-            {
-                let mut x = self.reference.at(0).0.clone();
-                x.rows_mut(0, truth.len()).copy_from(truth);
-                x
-            }
-            (Coordinates::Planar, _) => truth.clone(),
-            (Coordinates::Truck { .. }, _) => TrailerAxleModel::from_full(truth),
-        }
-    }
-
-    /// Whether design states 0 and 1 are the tracked point's position (the path
-    /// loop's models; the divergence, stuck and cross-track figures use them).
-    #[must_use]
-    pub fn tracks_position(&self) -> bool {
-        !matches!(self.design, AnyModel::Velocity3(_))
-    }
 }

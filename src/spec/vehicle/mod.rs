@@ -64,6 +64,17 @@ impl VehicleKind {
             Self::Ws4 => "ws4",
         }
     }
+
+    /// The indices in the path loop's design state of the tracked point's position and
+    /// heading, `[X, Y, ψ]` (car and 4WS: the CoG's; truck: the trailer axle's `x_i,
+    /// y_i` and the tractor's heading θ).
+    #[must_use]
+    pub fn pose_states(self) -> [usize; 3] {
+        match self {
+            Self::Car | Self::Ws4 => [0, 1, 4],
+            Self::TruckTrailer => [0, 1, 2],
+        }
+    }
 }
 
 /// `[vehicle]`.
