@@ -1,4 +1,4 @@
-//! Contract: the flat outputs of the 3-DOF velocity model (§8.5, DESIGN §2.4).
+//! Contract: the flat outputs of the 3-DOF velocity model (§8.5; docs/src/design.md).
 //! - the inverse map `(y₁, y₂, ẏ₂) ↦ (V_x, V_y, r)` round-trips to 1e-10;
 //! - `ẏ₂` does not depend on `u` (full and affine forms);
 //! - `Δ, Φ` reproduce `ẏ₁, ÿ₂` obtained by differentiating simulated trajectories;
