@@ -24,9 +24,9 @@ use agvlab::spec::world::PathKind;
 use toml::Value;
 
 /// Simulated seconds of each run (the design-model plant).
-const RUN_S: f64 = 3.0;
+pub(super) const RUN_S: f64 = 3.0;
 /// A case taking longer than this is a hang.
-const HANG_S: u64 = 120;
+pub(super) const HANG_S: u64 = 120;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 enum Kind {
@@ -316,6 +316,11 @@ fn text_mutations(text: &str) -> Vec<(String, String)> {
         }
     }
     out
+}
+
+/// How many cases the shipped files give (the docs quote it).
+pub(super) fn case_count() -> usize {
+    cases().len()
 }
 
 fn cases() -> Vec<Case> {
