@@ -4,7 +4,8 @@
 //! With flat outputs `y₁ = V_x`, `y₂ = L_f m V_y − I_z r` and the flatness controller's
 //! virtual inputs `v = [v₁, v₂]`, the plant is `ẏ₁ = v₁ + f_a`, `ÿ₂ = v₂ + f_b`, where
 //! `f_a, f_b` lump every force the nominal model misses. Modelling each as a double
-//! integrator of white noise gives the 7-state linear model (DESIGN §4.2)
+//! integrator of white noise gives the 7-state linear model (the book's design page,
+//! "Derivative-free Kalman filter as disturbance observer")
 //!
 //! ```text
 //! z = [y₁, y₂, ẏ₂, f_a, ḟ_a, f_b, ḟ_b]
