@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 
 use super::*;
 use crate::fmu::package::{self, PackError};
-use crate::fmu::unit::{Causality, Definition};
+use crate::fmu::{Causality, Definition};
 
 /// The FMI version of `--fmi`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

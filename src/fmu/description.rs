@@ -9,7 +9,7 @@
 use std::fmt::Write as _;
 
 use super::MODEL_IDENTIFIER;
-use super::unit::{Causality, Definition, Type, Variable};
+use super::{Causality, Definition, Type, Variable};
 
 /// The units the variables use, with their SI base-unit exponents
 /// (`kg, m, s, A, K, mol, cd, rad`).

@@ -4,20 +4,28 @@
 //!
 //! | file | what |
 //! |---|---|
-//! | [`unit`](mod@unit) | the unit in safe Rust: its definition (the vehicle and world files it was made of, its variables and their defaults) and an instance's state machine — parameters, inputs, `doStep` over whole physics steps, outputs, saved states, every message for the master's logger |
+//! | [`vocabulary`] | FMI's vocabulary as the unit uses it: statuses, base types, causalities, the variables and where each value lives |
+//! | [`definition`] | what a unit is: the vehicle and world files it was made of, its variables and their defaults, its GUID, the plant it builds |
+//! | [`variables`] | the unit's variables: parameters, inputs, outputs, each with its unit, description, start and range |
+//! | [`instance`] | an instance's state machine: parameters, inputs, `doStep` over whole physics steps, outputs, sensors, saved states, every message for the master's logger |
 //! | [`description`] | `modelDescription.xml` of a definition |
 //! | [`package`] | the `.fmu` archive: the description, the shared library, the files under `resources/` |
 //!
 //! The C functions of the standard (`fmi2Instantiate`, `fmi2DoStep`, …) are the
 //! `agvlab-fmu` crate (`fmu/` beside this one, a `cdylib`): each is a thin shell over
-//! [`unit::Instance`] that checks its pointers, catches any panic, and passes the
+//! [`Instance`] that checks its pointers, catches any panic, and passes the
 //! instance's messages to the master's logger. This crate has no `unsafe` code.
 
+pub mod definition;
 pub mod description;
+pub mod instance;
 pub mod package;
-pub mod unit;
+pub mod variables;
+pub mod vocabulary;
 
-pub use unit::{Definition, Instance, Status, UnitFile};
+pub use definition::{Definition, DefinitionError, UnitFile, UnitHeader, unit_scenario};
+pub use instance::Instance;
+pub use vocabulary::{Causality, Status, Type, Variable};
 
 /// The model identifier of every agvlab FMU: the shared library is
 /// `binaries/<platform>/agvlab.<so|dylib|dll>`.

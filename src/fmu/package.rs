@@ -6,8 +6,8 @@
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
+use super::Definition;
 use super::description::model_description;
-use super::unit::Definition;
 use super::{MODEL_IDENTIFIER, UNIT_FILE};
 
 /// Why an FMU could not be written.

@@ -9,7 +9,7 @@
 use std::sync::Arc;
 
 use agvlab::fmu::package::write_fmu;
-use agvlab::fmu::unit::{Causality, Definition};
+use agvlab::fmu::{Causality, Definition};
 use agvlab::fmu::{Instance, Status};
 use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::spec::world::Fidelity;
