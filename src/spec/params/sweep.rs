@@ -1,0 +1,151 @@
+//! The sweep file's keys (`worlds/sweeps/*.toml`), in the docs' order: `[sweep]`,
+//! `[[axis]]`, `[[random]]`.
+
+use super::key::FileKind::Sweep as S;
+use super::key::Rule::{List, Range, Text};
+use super::key::{MAX_DURATION_S, Param, p};
+
+/// The sweep file's documented keys, in the docs' order.
+pub(super) const KEYS: &[Param] = &[
+    p(S, "sweep", "name", Text("text"), "output name"),
+    p(S, "sweep", "description", Text("text"), "optional"),
+    p(
+        S,
+        "sweep",
+        "seed",
+        Text("integer ≥ 0"),
+        "case seeds derive from it",
+    ),
+    p(
+        S,
+        "sweep",
+        "worlds",
+        Text("stems in `worlds/` or paths"),
+        "at least one",
+    ),
+    p(
+        S,
+        "sweep",
+        "controllers",
+        Text("`hinf`, `hinf-literal`, `lqr`, `pure-pursuit`, `stanley`, `flatness`"),
+        "at least one",
+    ),
+    p(
+        S,
+        "sweep",
+        "estimators",
+        Text("`hinf-kf`, `ekf`, `truth`"),
+        "optional (the H∞ KF): each path controller runs with each; flatness keeps the DFKF",
+    ),
+    p(
+        S,
+        "sweep",
+        "estimator_theta",
+        Range(0.0, 1e3),
+        "optional (the vehicle's): the H∞ KF's θ in every case (the EKF keeps 0)",
+    ),
+    p(
+        S,
+        "sweep",
+        "vehicle",
+        Text("a stem in `vehicles/` or a path"),
+        "optional: every world runs on this vehicle (`car_mf`)",
+    ),
+    p(
+        S,
+        "sweep",
+        "duration_s",
+        Range(0.1, MAX_DURATION_S),
+        "optional: every case's duration",
+    ),
+    p(
+        S,
+        "sweep",
+        "fidelity",
+        Text("`multibody`, `reduced`"),
+        "optional (each world's): the Rapier plant's fidelity in every case; an axis on `fidelity` overrides it",
+    ),
+    p(
+        S,
+        "sweep",
+        "mode",
+        Text("`grid`, `one-at-a-time`"),
+        "how axes combine",
+    ),
+    p(
+        S,
+        "sweep",
+        "samples",
+        Range(0.0, 1e6),
+        "optional (0): Monte-Carlo samples (integer)",
+    ),
+    p(
+        S,
+        "sweep",
+        "rmse_threshold_m",
+        Range(1e-6, 1e3),
+        "optional: a case breaks above this position RMSE",
+    ),
+    p(
+        S,
+        "sweep",
+        "rmse_threshold_radps",
+        Range(1e-6, 1e3),
+        "optional: likewise, yaw-rate RMSE (velocity worlds)",
+    ),
+    p(
+        S,
+        "sweep",
+        "break_on",
+        Text("`position`, `cross_track`, `lane`"),
+        "optional: which RMSE breaks a case (`lane`: any lane departure on a road world)",
+    ),
+    p(
+        S,
+        "axis",
+        "parameter",
+        Text("one of the sweep parameters"),
+        "swept parameter",
+    ),
+    p(
+        S,
+        "axis",
+        "values",
+        List(
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            "at least one, within the parameter's range",
+        ),
+        "its values",
+    ),
+    p(
+        S,
+        "random",
+        "parameter",
+        Text("one of the sweep parameters"),
+        "drawn parameter",
+    ),
+    p(S, "random", "distribution", Text("`uniform`, `normal`"), ""),
+    p(
+        S,
+        "random",
+        "min",
+        Range(f64::NEG_INFINITY, f64::INFINITY),
+        "uniform: within the parameter's range",
+    ),
+    p(
+        S,
+        "random",
+        "max",
+        Range(f64::NEG_INFINITY, f64::INFINITY),
+        "uniform: ≥ `min`",
+    ),
+    p(
+        S,
+        "random",
+        "mean",
+        Range(f64::NEG_INFINITY, f64::INFINITY),
+        "normal: within the parameter's range (draws are clamped to it)",
+    ),
+    p(S, "random", "std", Range(0.0, 1e6), "normal"),
+];
