@@ -458,6 +458,13 @@ impl<'a> Check<'a> {
     }
 }
 
+/// Whether a number is exactly zero (serde's `skip_serializing_if` for keys whose
+/// absence means zero, so a resolved file lists only what was set).
+#[allow(clippy::trivially_copy_pass_by_ref, clippy::float_cmp)]
+pub(crate) fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -31,7 +31,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::{Check, SpecError, parse, read};
+use super::{Check, SpecError, is_zero, parse, read};
 use crate::control::InputLimits;
 use crate::control::hinf::{DisturbanceInput, HinfTuning, Schedule, SchedulePoint};
 use crate::estimate::hinf_kf::FilterConfig;
@@ -527,10 +527,6 @@ fn is_true(v: &bool) -> bool {
     *v
 }
 
-#[allow(clippy::trivially_copy_pass_by_ref, clippy::float_cmp)]
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
-}
 
 fn default_servo_noise() -> f64 {
     1e-4

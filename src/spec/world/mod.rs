@@ -99,10 +99,6 @@ pub struct InitialOffset {
     pub speed_mps: f64,
 }
 
-#[allow(clippy::trivially_copy_pass_by_ref, clippy::float_cmp)]
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
-}
 
 /// A whole world file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::is_zero;
+use crate::spec::is_zero;
 use crate::spec::vehicle::EstimatorTable;
 use crate::spec::{Check, SpecError, read};
 

@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::is_zero;
+use crate::spec::is_zero;
 use crate::sensors::SensorKind;
 
 #[allow(clippy::float_cmp)]
