@@ -2,12 +2,14 @@
 //!
 //! | file | what |
 //! |---|---|
-//! | `recorder.rs` | [`RerunRecorder`]: the observer of the loop, the series and frames it sends |
+//! | `recorder.rs` | [`RerunRecorder`]: the observer of the loop, the series it sends, made of the parts below |
+//! | `frames.rs` | the poses sampled during a run and the force arrows at them |
 //! | `readings.rs` | the sensors' readings: at validity and arrival, the gate's rejections, GNSS fixes |
 //! | `sink.rs` | where a recording goes ([`Sink`]), opening it, the prefixed stream of a comparison's run |
-//! | `scene.rs` | the static scene: ground, patches, reference, the vehicle's shapes |
-//! | `live.rs` | live streaming to a viewer and pacing (`--realtime`) |
+//! | `scene.rs` | the static scene: ground, patches, a road, the vehicle's shapes |
+//! | `live.rs` | live streaming to a viewer: what waits for the next send, and pacing (`--realtime`) |
 //! | `views.rs` | the concrete layouts: chase and overview cameras beside the plots |
+//! | `convert.rs` | the numeric conversions they share (`f64` to rerun's `f32`) |
 //! | [`layout`] | the generic writer of layouts as rerun blueprints |
 //! | [`plots`] | static SVG figures of a run directory |
 //!
@@ -45,6 +47,8 @@
 //! plots/sensors/<sensor>/<output>/{valid,arrived,rejected,dropped}   readings (points)
 //! ```
 
+mod convert;
+mod frames;
 pub mod layout;
 mod live;
 pub mod plots;

@@ -15,7 +15,7 @@
 
 use rerun::TimeColumn;
 
-use super::recorder::f32s;
+use super::convert::f32s;
 use super::sink::{Out, TelemetryError, rr};
 use crate::estimate::MeasurementModel as _;
 use crate::estimate::fusion::Verdict;

@@ -4,65 +4,47 @@
 
 use rerun::{RecordingStream, TimeColumn};
 
-use super::layout;
-use super::live::Live;
-use super::readings::ReadingTraces;
-use super::scene::wheel_names;
-use super::sink::{Out, TelemetryError, rr};
-use super::views::velocity_panels;
-
 use nalgebra::DVector;
 
+use super::convert::f32s;
+use super::frames::Frames;
+use super::layout::{self, Node};
+use super::live::Live;
+use super::readings::ReadingTraces;
+use super::scene;
+use super::sink::{Out, TelemetryError, rr};
+use super::views::{self, VELOCITY_STATES, velocity_panels};
 use crate::math::angle::wrap_pi;
 use crate::plant::{BodyPose, Plant};
 use crate::sim::scenario::Scenario;
 use crate::sim::{Arrived, Observer, Row, RunResult, Summary};
-
-/// The velocity loop's state names (entity paths under `plots/state`).
-pub(super) const VELOCITY_STATES: [&str; 3] = ["vx_mps", "vy_mps", "r_radps"];
 use crate::spec::vehicle::VehicleKind;
-
-#[allow(clippy::cast_possible_truncation)]
-pub(super) fn f32s<const N: usize>(v: [f64; N]) -> [f32; N] {
-    v.map(|x| x as f32)
-}
-
-/// Poses sampled during a run.
-#[derive(Debug, Default)]
-pub(super) struct Frames {
-    pub(super) times: Vec<f64>,
-    pub(super) chassis: Vec<Vec<BodyPose>>,
-    pub(super) wheels: Vec<Vec<BodyPose>>,
-    pub(super) forces: Vec<Vec<([f64; 3], [f64; 3])>>,
-    pub(super) hitch: Vec<[f64; 3]>,
-    pub(super) disturbance: Vec<([f64; 3], [f64; 3])>,
-}
 
 /// Records a run to rerun: an [`Observer`] during the run, [`Self::finish`] after it.
 pub struct RerunRecorder {
-    pub(super) rec: Out,
+    rec: Out,
     /// Whether this recorder sends the layout (not when it is one run of a comparison).
-    pub(super) sends_layout: bool,
-    pub(super) every: usize,
-    pub(super) seen: usize,
-    pub(super) frames: Frames,
-    pub(super) kind: VehicleKind,
+    sends_layout: bool,
+    every: usize,
+    seen: usize,
+    frames: Frames,
+    kind: VehicleKind,
     /// The vehicle's length (truck: with the trailer), m: the chase camera's scale.
-    pub(super) length_m: f64,
+    length_m: f64,
     /// The chassis' first pose (the chase camera's start).
-    pub(super) first_pose: Option<BodyPose>,
+    first_pose: Option<BodyPose>,
     /// The chassis' path at the sampled frames, world `X, Y`.
-    pub(super) path: Vec<[f64; 2]>,
+    path: Vec<[f64; 2]>,
     /// Live streaming, when the sink is a viewer.
-    pub(super) live: Option<Live>,
+    live: Option<Live>,
     /// In a comparison: the run's label and colour.
-    pub(super) label: Option<(String, [u8; 3])>,
+    label: Option<(String, [u8; 3])>,
     /// The series already named (comparison).
-    pub(super) named: std::cell::RefCell<std::collections::BTreeSet<String>>,
+    named: std::cell::RefCell<std::collections::BTreeSet<String>>,
     /// The sensors' readings.
-    pub(super) readings: ReadingTraces,
+    readings: ReadingTraces,
     /// A road world's track: paths are drawn on its surface.
-    pub(super) road: Option<std::sync::Arc<crate::road::RoadTrack>>,
+    road: Option<std::sync::Arc<crate::road::RoadTrack>>,
 }
 
 impl std::fmt::Debug for RerunRecorder {
@@ -76,7 +58,7 @@ impl std::fmt::Debug for RerunRecorder {
 impl RerunRecorder {
     /// The ground's height under a path point: a road world's surface at the route's
     /// nearest point (searched on from `hint`), else 0.
-    pub(super) fn ground_z(&self, x: f64, y: f64, hint: &mut f64) -> f64 {
+    fn ground_z(&self, x: f64, y: f64, hint: &mut f64) -> f64 {
         self.road.as_ref().map_or(0.0, |t| {
             let at = t.route.locate(x, y, *hint);
             *hint = at.arc_m;
@@ -84,9 +66,6 @@ impl RerunRecorder {
         })
     }
 }
-
-/// Newtons to metres for the force arrows.
-const FORCE_SCALE_M_PER_N: f64 = 1e-4;
 
 impl RerunRecorder {
     /// A recorder on `rec` for `scenario`, sampling poses at `poses_hz` (at most the
@@ -104,7 +83,7 @@ impl RerunRecorder {
 
     /// The recorder; the scene logged, and the vehicle's shapes if `with_shapes` (a
     /// comparison logs them once its prefix is set).
-    pub(super) fn build(
+    fn build(
         rec: RecordingStream,
         scenario: &Scenario,
         poses_hz: f64,
@@ -146,9 +125,9 @@ impl RerunRecorder {
             readings: ReadingTraces::default(),
             road: scenario.road.clone(),
         };
-        me.log_scene(scenario)?;
+        scene::log_scene(&me.rec.rec, scenario)?;
         if with_shapes {
-            me.log_static(scenario)?;
+            scene::log_vehicle(&me.rec, scenario, me.length_m)?;
         }
         Ok(me)
     }
@@ -172,7 +151,7 @@ impl RerunRecorder {
         me.sends_layout = false;
         me.label = Some((label.to_owned(), colour));
         // The vehicle's shapes, under the prefix.
-        me.log_static(scenario)?;
+        scene::log_vehicle(&me.rec, scenario, me.length_m)?;
         Ok(me)
     }
 
@@ -271,7 +250,7 @@ impl RerunRecorder {
         }
 
         self.readings.send(rec)?;
-        self.send_frames()?;
+        self.frames.send(rec, self.kind)?;
         if self.sends_layout && !self.live.as_ref().is_some_and(|l| l.layout_sent) {
             self.blueprint(result)?;
         }
@@ -281,7 +260,7 @@ impl RerunRecorder {
 
     /// Sends the states (truth, reference, estimate), the estimation errors and the
     /// inputs of `rows`.
-    pub(super) fn send_state_series(
+    fn send_state_series(
         &self,
         rows: &[Row],
         states: &[String],
@@ -317,12 +296,7 @@ impl RerunRecorder {
     }
 
     /// Sends one scalar series on the `sim_time` timeline.
-    pub(super) fn series(
-        &self,
-        path: String,
-        times: &[f64],
-        values: Vec<f64>,
-    ) -> Result<(), TelemetryError> {
+    fn series(&self, path: String, times: &[f64], values: Vec<f64>) -> Result<(), TelemetryError> {
         // In a comparison the runs' lines are named and coloured by run.
         if let Some((label, [r, g, b])) = &self.label
             && (path.ends_with("/truth") || path.starts_with("plots/input/"))
@@ -349,85 +323,6 @@ impl RerunRecorder {
                     .map_err(rr)?,
             )
             .map_err(rr)
-    }
-
-    /// Sends the sampled poses, tire forces, disturbance arrows and hitch.
-    #[allow(clippy::too_many_lines)]
-    pub(super) fn send_frames(&self) -> Result<(), TelemetryError> {
-        let rec = &self.rec;
-        // Sampled poses as transform columns.
-        let f = &self.frames;
-        let ftime = || TimeColumn::new_duration_secs("sim_time", f.times.iter().copied());
-        let transforms = |path: String, poses: Vec<BodyPose>| -> Result<(), TelemetryError> {
-            let t = rerun::Transform3D::update_fields()
-                .with_many_translation(poses.iter().map(|p| f32s(p.translation)))
-                .with_many_quaternion(
-                    poses
-                        .iter()
-                        .map(|p| rerun::Quaternion::from_xyzw(f32s(p.rotation))),
-                );
-            rec.send_columns(path, [ftime()], t.columns_of_unit_batches().map_err(rr)?)
-                .map_err(rr)
-        };
-        let bodies = ["chassis", "trailer"];
-        for (b, name) in bodies.iter().enumerate() {
-            let poses: Vec<BodyPose> = f.chassis.iter().filter_map(|c| c.get(b).copied()).collect();
-            if poses.len() == f.times.len() && !poses.is_empty() {
-                transforms(format!("world/vehicle/{name}"), poses)?;
-            }
-        }
-        for (w, name) in wheel_names(self.kind).iter().enumerate() {
-            let poses: Vec<BodyPose> = f.wheels.iter().filter_map(|c| c.get(w).copied()).collect();
-            if poses.len() == f.times.len() && !poses.is_empty() {
-                transforms(format!("world/vehicle/{name}"), poses)?;
-            }
-        }
-        if f.forces.iter().any(|v| !v.is_empty()) {
-            let lengths: Vec<usize> = f.forces.iter().map(Vec::len).collect();
-            let origins = f.forces.iter().flatten().map(|(o, _)| f32s(*o));
-            let vectors = f
-                .forces
-                .iter()
-                .flatten()
-                .map(|(_, v)| f32s(v.map(|x| x * FORCE_SCALE_M_PER_N)));
-            let arrows = rerun::Arrows3D::update_fields()
-                .with_vectors(vectors)
-                .with_origins(origins);
-            rec.send_columns(
-                "world/forces/tires",
-                [ftime()],
-                arrows.columns(lengths).map_err(rr)?,
-            )
-            .map_err(rr)?;
-        }
-        if !f.disturbance.is_empty() && f.disturbance.len() == f.times.len() {
-            let arrows = rerun::Arrows3D::update_fields()
-                .with_vectors(
-                    f.disturbance
-                        .iter()
-                        .map(|(_, v)| f32s(v.map(|x| x * FORCE_SCALE_M_PER_N))),
-                )
-                .with_origins(f.disturbance.iter().map(|(o, _)| f32s(*o)))
-                .with_colors([rerun::Color::from_rgb(230, 120, 20)].repeat(f.disturbance.len()));
-            rec.send_columns(
-                "world/forces/disturbance",
-                [ftime()],
-                arrows.columns_of_unit_batches().map_err(rr)?,
-            )
-            .map_err(rr)?;
-        }
-        if !f.hitch.is_empty() && f.hitch.len() == f.times.len() {
-            let points = rerun::Points3D::update_fields()
-                .with_positions(f.hitch.iter().map(|p| f32s(*p)))
-                .with_radii([0.12f32].repeat(f.hitch.len()));
-            rec.send_columns(
-                "world/vehicle/hitch",
-                [ftime()],
-                points.columns_of_unit_batches().map_err(rr)?,
-            )
-            .map_err(rr)?;
-        }
-        Ok(())
     }
 
     /// A velocity run's panels (flatness + DFKF, §8.5): the velocities against their
@@ -494,7 +389,7 @@ impl RerunRecorder {
                     .with_colors([rerun::Color::from_rgb(220, 50, 50)]),
             )
             .map_err(rr)?;
-        self.send_frames()?;
+        self.frames.send(&self.rec, self.kind)?;
         if self.sends_layout && !self.live.as_ref().is_some_and(|l| l.layout_sent) {
             let xy = self.path.clone();
             layout::send(&self.rec.rec, &self.layout(&xy, velocity_panels()))?;
@@ -504,21 +399,117 @@ impl RerunRecorder {
     }
 }
 
+impl RerunRecorder {
+    /// Streams the run while it goes (for a viewer): the layout at the first step, then
+    /// the states, inputs, poses and tire forces every 0.1 s of wall time; the rest
+    /// (diagnostics, trajectories) when it ends. `realtime`: pace the loop to this many
+    /// simulated seconds per wall second. The run's numbers do not change: the
+    /// recorder only observes.
+    #[must_use]
+    pub fn live(self, realtime: Option<f64>) -> Self {
+        self.live_every(realtime, 0.1)
+    }
+
+    /// [`Self::live`], sending at most every `every_s` of wall time (0: every step).
+    #[must_use]
+    pub fn live_every(mut self, realtime: Option<f64>, every_s: f64) -> Self {
+        self.live = Some(Live::new(realtime, every_s));
+        self
+    }
+
+    /// Live: sends the rows and frames gathered since the last send, then forgets them.
+    fn flush(&mut self) -> Result<(), TelemetryError> {
+        let Some(live) = self.live.as_mut() else {
+            return Ok(());
+        };
+        let (rows, states, inputs) = live.take();
+        if !rows.is_empty() {
+            self.send_state_series(&rows, &states, &inputs)?;
+        }
+        self.frames.send(&self.rec, self.kind)?;
+        self.frames = Frames::default();
+        Ok(())
+    }
+
+    /// Live: the layout, once the first pose is known.
+    fn send_live_layout(&mut self, attitude: bool) -> Result<(), TelemetryError> {
+        let Some(live) = self.live.as_ref() else {
+            return Ok(());
+        };
+        let panels = live.panels(attitude, self.road.is_some(), &self.readings.sensors());
+        let xy = live.reference_xy.clone();
+        if !xy.is_empty() {
+            // The path to come, at once (the end of the run logs it in full).
+            self.rec
+                .log_static(
+                    "world/reference",
+                    &rerun::LineStrips3D::new([{
+                        let mut hint = 0.0;
+                        xy.iter()
+                            .map(|p| {
+                                f32s([p[0], p[1], self.ground_z(p[0], p[1], &mut hint) + 0.05])
+                            })
+                            .collect::<Vec<_>>()
+                    }])
+                    .with_colors([rerun::Color::from_rgb(240, 200, 40)]),
+                )
+                .map_err(rr)?;
+        }
+        layout::send(&self.rec.rec, &self.layout(&xy, panels))?;
+        if let Some(l) = self.live.as_mut() {
+            l.layout_sent = true;
+        }
+        Ok(())
+    }
+
+    /// Live: the layout at the first step, pacing, and a send when one is due. Errors
+    /// of a live viewer (gone away) end the streaming, never the run.
+    fn live_step(&mut self, t_s: f64, plant: &dyn Plant, k: usize) {
+        if k == 0 {
+            self.first_pose = plant.visual().chassis.first().copied();
+            let attitude = plant.diagnostic_names().iter().any(|n| n == "roll_rad");
+            if self.send_live_layout(attitude).is_err() {
+                self.live = None;
+                return;
+            }
+        }
+        let Some(live) = self.live.as_mut() else {
+            return;
+        };
+        live.pace(t_s);
+        if live.due() && self.flush().is_err() {
+            self.live = None;
+        }
+    }
+
+    /// A path run's layout: its extent and panels beside the cameras.
+    fn blueprint(&self, result: &RunResult) -> Result<(), TelemetryError> {
+        let (xy, panels) = views::path_run_panels(result, &self.readings.sensors());
+        layout::send(&self.rec.rec, &self.layout(&xy, panels))
+    }
+
+    /// The layout: the chase view from the chassis' first pose (live: its pose at the
+    /// first step; else the first sampled one) above the overview of `xy`, beside
+    /// `panels`.
+    fn layout(&self, xy: &[[f64; 2]], panels: Node) -> Node {
+        let first = self
+            .first_pose
+            .as_ref()
+            .or_else(|| self.frames.first_chassis());
+        views::run_layout(first, self.length_m, xy, panels)
+    }
+}
+
 impl Observer for RerunRecorder {
     fn start(&mut self, states: &[&str], inputs: &[&str], reference: Option<&[DVector<f64>]>) {
         if let Some(live) = self.live.as_mut() {
-            live.states = states.iter().map(|s| (*s).to_owned()).collect();
-            live.inputs = inputs.iter().map(|s| (*s).to_owned()).collect();
-            if let Some(x) = reference {
-                let step = x.len().div_ceil(2000).max(1);
-                live.reference_xy = x.iter().step_by(step).map(|v| [v[0], v[1]]).collect();
-            }
+            live.start(states, inputs, reference);
         }
     }
 
     fn row(&mut self, row: &Row) {
         if let Some(live) = self.live.as_mut() {
-            live.rows.push(row.clone());
+            live.push(row);
         }
     }
 
@@ -539,23 +530,9 @@ impl Observer for RerunRecorder {
         if let Some(c) = v.chassis.first() {
             self.path.push([c.translation[0], c.translation[1]]);
         }
-        self.frames.times.push(t_s);
-        self.frames.chassis.push(v.chassis);
-        self.frames.wheels.push(v.wheels);
-        self.frames.forces.push(v.tire_forces);
-        if let Some(h) = v.hitch {
-            self.frames.hitch.push(h);
-        }
-        if let Some(d) = v.disturbance {
-            self.frames.disturbance.push(d);
-        }
+        self.frames.push(t_s, v);
         if self.live.is_some() {
             self.live_step(t_s, plant, k);
         }
     }
-}
-
-#[allow(clippy::cast_precision_loss)]
-pub(super) fn to_f64(n: usize) -> f64 {
-    n as f64
 }

@@ -4,11 +4,14 @@
 
 use rerun::RecordingStream;
 
+use super::convert::f32s;
 use super::layout::{self, Eye, Node};
-use super::recorder::{RerunRecorder, VELOCITY_STATES, f32s};
 use super::sink::TelemetryError;
 use crate::plant::BodyPose;
 use crate::sim::RunResult;
+
+/// The velocity loop's state names (entity paths under `plots/state`).
+pub(super) const VELOCITY_STATES: [&str; 3] = ["vx_mps", "vy_mps", "r_radps"];
 
 /// The camera column of every layout: the chase view `follow` (3 parts) above the
 /// top-down overview (2 parts), both of the whole world.
@@ -26,7 +29,7 @@ fn cameras(follow: String, chase: Eye, overview: Eye) -> Node {
 }
 
 /// Sends the layout of a comparison of the runs `labels` (recorded with
-/// [`RerunRecorder::in_comparison`]; the runs' bodies under `world/runs/<label>/`, their
+/// [`super::RerunRecorder::in_comparison`]; the runs' bodies under `world/runs/<label>/`, their
 /// plots under `runs/<label>/plots/`): a chase view of the first run and an overview of
 /// every run's path and vehicle, and per state and per input one plot that overlays the
 /// runs (the first run's reference once). `xy`: the reference path (world `X, Y`);
@@ -243,32 +246,32 @@ pub(super) fn eyes(first: Option<&BodyPose>, xy: &[[f64; 2]], length_m: f64) -> 
     (chase, overview)
 }
 
-impl RerunRecorder {
-    pub(super) fn blueprint(&self, result: &RunResult) -> Result<(), TelemetryError> {
-        let xy: Vec<[f64; 2]> = result
-            .rows
-            .iter()
-            .flat_map(|r| [[r.truth[0], r.truth[1]], [r.reference[0], r.reference[1]]])
-            .collect();
-        let attitude = result.diagnostic_names.iter().any(|n| n == "roll_rad");
-        let lane = result.diagnostic_names.iter().any(|n| n == "lane_offset_m");
-        let panels = path_panels(
-            &result.state_names,
-            attitude,
-            lane,
-            &self.readings.sensors(),
-        );
-        layout::send(&self.rec.rec, &self.layout(&xy, panels))
-    }
+/// The extent (world `X, Y` of the driven and the reference paths) and the panels of a
+/// finished path run whose sensors are `sensors` (entity names and outputs).
+pub(super) fn path_run_panels(
+    result: &RunResult,
+    sensors: &[(String, Vec<String>)],
+) -> (Vec<[f64; 2]>, Node) {
+    let xy: Vec<[f64; 2]> = result
+        .rows
+        .iter()
+        .flat_map(|r| [[r.truth[0], r.truth[1]], [r.reference[0], r.reference[1]]])
+        .collect();
+    let attitude = result.diagnostic_names.iter().any(|n| n == "roll_rad");
+    let lane = result.diagnostic_names.iter().any(|n| n == "lane_offset_m");
+    let panels = path_panels(&result.state_names, attitude, lane, sensors);
+    (xy, panels)
+}
 
-    /// The layout: a chase view that follows the chassis above a top-down overview of
-    /// the run's extent `xy` (world points), beside `panels`.
-    pub(super) fn layout(&self, xy: &[[f64; 2]], panels: Node) -> Node {
-        let first = self
-            .first_pose
-            .as_ref()
-            .or_else(|| self.frames.chassis.first().and_then(|c| c.first()));
-        let (chase, overview) = eyes(first, xy, self.length_m);
-        Node::Horizontal(vec![cameras("follow".to_owned(), chase, overview), panels])
-    }
+/// The layout of one run: a chase view that follows the chassis from its `first` pose
+/// (a vehicle `length_m` long) above a top-down overview of the run's extent `xy`
+/// (world points), beside `panels`.
+pub(super) fn run_layout(
+    first: Option<&BodyPose>,
+    length_m: f64,
+    xy: &[[f64; 2]],
+    panels: Node,
+) -> Node {
+    let (chase, overview) = eyes(first, xy, length_m);
+    Node::Horizontal(vec![cameras("follow".to_owned(), chase, overview), panels])
 }
