@@ -16,13 +16,14 @@ use nalgebra::DVector;
 
 use super::Plant;
 use super::rapier::RapierPlant;
+use super::rig::Rig;
 use crate::math::angle::wrap_pi;
 use crate::spec::vehicle::VehicleSpec;
 use crate::spec::world::Fidelity;
 
 /// The plant of `fidelity` on flat ground at `x0`, at [`DT`].
 fn plant(spec: &VehicleSpec, fidelity: Fidelity, x0: &DVector<f64>) -> RapierPlant {
-    super::validate::Rig { dt: DT, fidelity }.plant(spec, x0)
+    Rig { dt: DT, fidelity }.plant(spec, x0)
 }
 
 /// One sample of the circular test.

@@ -5,7 +5,7 @@
 //! chapter's own simulations) and the Rapier multibody plant ([`rapier::RapierPlant`],
 //! the default). Beside them: [`tire`] (the tire models both use), [`actuated`] (the
 //! plant steered by rates), [`validate`] and [`handling`] (the Rapier plant checked
-//! against vehicle-dynamics theory).
+//! against vehicle-dynamics theory, both on the plant a [`rig::Rig`] builds).
 
 use nalgebra::{DVector, UnitQuaternion, Vector3};
 
@@ -16,6 +16,7 @@ use crate::model::any::AnyModel;
 pub mod actuated;
 pub mod handling;
 pub mod rapier;
+pub mod rig;
 pub mod tire;
 pub mod validate;
 

@@ -15,52 +15,14 @@ use std::fmt::Write as _;
 use nalgebra::DVector;
 
 use super::Plant;
-use super::rapier::RapierPlant;
 use crate::math::integrate::rk4;
 use crate::model::car::CarModel;
 use crate::model::{GRAVITY_MPS2, ModelForm};
 use crate::spec::vehicle::VehicleSpec;
 use crate::spec::world::Fidelity;
 
-/// Physics step of the validation runs (`agvlab validate-plant`), s.
-pub const DT: f64 = 0.001;
-
-/// What the checks run on: the physics step and the Rapier plant's fidelity.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rig {
-    /// Physics step, s.
-    pub dt: f64,
-    /// Multibody or reduced.
-    pub fidelity: Fidelity,
-}
-
-impl Rig {
-    /// The multibody plant at [`DT`] (`agvlab validate-plant`'s default).
-    pub const DEFAULT: Self = Self {
-        dt: DT,
-        fidelity: Fidelity::Multibody,
-    };
-
-    /// The plant of the rig on flat ground, at `x0`.
-    pub(super) fn plant(&self, spec: &VehicleSpec, x0: &DVector<f64>) -> RapierPlant {
-        self.plant_in(spec, super::rapier::PlantWorld::default(), x0, 0.0)
-    }
-
-    /// The plant of the rig in `world` at `x0` (a truck rolling at `v`).
-    fn plant_in(
-        &self,
-        spec: &VehicleSpec,
-        world: super::rapier::PlantWorld,
-        x0: &DVector<f64>,
-        v: f64,
-    ) -> RapierPlant {
-        let world = super::rapier::PlantWorld {
-            fidelity: self.fidelity,
-            ..world
-        };
-        RapierPlant::with_world(spec, &world, x0, v, self.dt)
-    }
-}
+/// The checks take the [`Rig`] they run on (the multibody plant at [`DT`] by default).
+pub use super::rig::{DT, Rig};
 
 /// One validation check.
 #[derive(Debug, Clone, PartialEq)]
