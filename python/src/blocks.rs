@@ -241,10 +241,11 @@ impl PyEstimator {
                 })?;
                 let a = a.as_array();
                 if a.shape() != [n, n] {
+                    let shape: Vec<String> = a.shape().iter().map(usize::to_string).collect();
                     return Err(format!(
-                        "`{}.covariance` has shape {:?}, not ({n}, {n})",
+                        "`{}.covariance` returned a {} array, not {n}×{n}",
                         self.name,
-                        a.shape()
+                        shape.join("×")
                     ));
                 }
                 Some(DMatrix::from_fn(n, n, |i, j| a[[i, j]]))

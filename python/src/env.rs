@@ -422,8 +422,10 @@ impl EnvPool {
         let n = self.num_envs();
         let nu = self.shape.nu;
         if shape != [n, nu] || seeds.len() != n {
+            let given: Vec<String> = shape.iter().map(usize::to_string).collect();
             return Err(PyValueError::new_err(format!(
-                "actions must have shape ({n}, {nu}) and seeds {n} entries, got {shape:?} and {}",
+                "actions must have shape ({n}, {nu}) and seeds {n} entries, got shape ({}) and {} seeds",
+                given.join(", "),
                 seeds.len()
             )));
         }

@@ -89,18 +89,31 @@ pub(super) fn linearize(
     }
     let model = design_model(&spec);
     let (n, m) = (model.nx(), model.nu());
+    // The numbers as given, and what the model has: `1,2 is 2 numbers for the 6 design
+    // states x_m, …`.
+    let given = |values: &[f64], what: &str, names: &[&str]| {
+        let shown: Vec<String> = values.iter().map(f64::to_string).collect();
+        format!(
+            "{} is {} number{} for the {} {what} {}",
+            shown.join(","),
+            values.len(),
+            if values.len() == 1 { "" } else { "s" },
+            names.len(),
+            names.join(", ")
+        )
+    };
     if state.len() != n || state.iter().any(|v| !v.is_finite()) {
         return Err(CliError::Input {
             what: "--state",
-            value: format!("{state:?}"),
-            why: "needs one finite number per design state (see the vehicle's model)",
+            value: given(state, "design states", model.state_names()),
+            why: "needs one finite number per design state, in this order",
         });
     }
     if input.len() != m || input.iter().any(|v| !v.is_finite()) {
         return Err(CliError::Input {
             what: "--input",
-            value: format!("{input:?}"),
-            why: "needs one finite number per input",
+            value: given(input, "inputs", model.input_names()),
+            why: "needs one finite number per input, in this order",
         });
     }
     let mut tuning = spec.tuning();

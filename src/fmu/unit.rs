@@ -757,7 +757,8 @@ impl Definition {
         unique.dedup();
         if unique.len() != corners.len() {
             return Err(DefinitionError(format!(
-                "the plant's corners do not have distinct names: {corners:?}"
+                "the plant's corners do not have distinct names: {}",
+                corners.join(", ")
             )));
         }
         for c in &corners {
@@ -1019,13 +1020,21 @@ impl Instance {
     fn variable(&mut self, vr: u32, ty: Type) -> Result<Variable, Status> {
         match self.def.variables.get(vr as usize) {
             Some(v) if v.ty == ty => Ok(v.clone()),
-            Some(v) => Err(self.fail(
-                Status::Error,
-                format!(
-                    "value reference {vr} is {} ({:?}), not {ty:?}",
-                    v.name, v.ty
-                ),
-            )),
+            Some(v) => {
+                let name = |t: Type| match t {
+                    Type::Real => "Real",
+                    Type::Integer => "Integer",
+                };
+                Err(self.fail(
+                    Status::Error,
+                    format!(
+                        "value reference {vr} is {} of type {}, not {}",
+                        v.name,
+                        name(v.ty),
+                        name(ty)
+                    ),
+                ))
+            }
             None => Err(self.fail(
                 Status::Error,
                 format!(

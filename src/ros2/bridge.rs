@@ -324,9 +324,14 @@ impl Ros2Controller {
                 let mut u = DVector::zeros(nu);
                 for (i, name) in self.input_names.iter().enumerate() {
                     let j = js.name.iter().position(|n| n == name).ok_or_else(|| {
+                        let names = if js.name.is_empty() {
+                            "it has no names".to_owned()
+                        } else {
+                            format!("its names are {}", js.name.join(", "))
+                        };
                         format!(
-                            "/actuator_cmd: no {name:?} in name {:?} (the inputs are {:?})",
-                            js.name, self.input_names
+                            "/actuator_cmd: the JointState names no {name:?} ({names}; the inputs are {})",
+                            self.input_names.join(", ")
                         )
                     })?;
                     let v = *js.position.get(j).ok_or_else(|| {

@@ -239,11 +239,15 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepReport, SweepEr
             )));
         }
         if old.shard != manifest.shard {
+            // A shard as `--shard` names it; a directory without one holds all cases.
+            let shard = |s: Option<(usize, usize)>| {
+                s.map_or_else(|| "all cases".to_owned(), |(i, n)| format!("shard {i}/{n}"))
+            };
             return Err(SweepError::Mismatch(format!(
-                "{} holds shard {:?} of this sweep, not {:?}",
+                "{} holds {} of this sweep, not {}; use another --out",
                 out.display(),
-                old.shard,
-                manifest.shard
+                shard(old.shard),
+                shard(manifest.shard)
             )));
         }
     }

@@ -232,7 +232,7 @@ fn bad_calls_are_refused_with_their_reason() {
     assert_eq!(i.set_real(mu, 7.0), Status::Error);
     assert!(msg(&mut i).contains("friction_coefficient = 7 is outside [0.05, 2]"));
     assert_eq!(i.set_real(seed, 3.0), Status::Error);
-    assert!(msg(&mut i).contains("is seed (Integer), not Real"));
+    assert!(msg(&mut i).contains("is seed of type Integer, not Real"));
     assert_eq!(i.set_integer(seed, 11), Status::Ok);
     assert_eq!(i.set_real(9999, 1.0), Status::Error);
     assert!(msg(&mut i).contains("no variable has value reference 9999"));
