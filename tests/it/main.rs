@@ -31,6 +31,7 @@ mod hinf_controller;
 mod hinf_kf;
 mod jacobians_fd;
 mod margins;
+mod messages;
 mod overrides;
 mod panic_boundary;
 mod rapier_car_validation;
