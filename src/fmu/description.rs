@@ -69,10 +69,7 @@ fn variable(out: &mut String, vr: usize, v: &Variable) {
         let _ = write!(out, " initial=\"{initial}\"");
     }
     out.push_str(">\n      <");
-    out.push_str(match v.ty {
-        Type::Real => "Real",
-        Type::Integer => "Integer",
-    });
+    out.push_str(v.ty.as_str());
     if v.ty == Type::Real && !v.unit.is_empty() {
         let _ = write!(out, " unit=\"{}\"", esc(v.unit));
     }

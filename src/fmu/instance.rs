@@ -132,8 +132,10 @@ impl Instance {
             Some(v) => Err(self.fail(
                 Status::Error,
                 format!(
-                    "value reference {vr} is {} ({:?}), not {ty:?}",
-                    v.name, v.ty
+                    "value reference {vr} is {} of type {}, not {}",
+                    v.name,
+                    v.ty.as_str(),
+                    ty.as_str()
                 ),
             )),
             None => Err(self.fail(

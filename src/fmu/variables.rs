@@ -294,7 +294,8 @@ impl Definition {
         unique.dedup();
         if unique.len() != corners.len() {
             return Err(DefinitionError(format!(
-                "the plant's corners do not have distinct names: {corners:?}"
+                "the plant's corners do not have distinct names: {}",
+                corners.join(", ")
             )));
         }
         for c in &corners {

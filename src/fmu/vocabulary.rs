@@ -27,6 +27,17 @@ pub enum Type {
     Integer,
 }
 
+impl Type {
+    /// The standard's name (`Real`, `Integer`).
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Real => "Real",
+            Self::Integer => "Integer",
+        }
+    }
+}
+
 /// Causality of a variable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Causality {

@@ -527,7 +527,6 @@ fn is_true(v: &bool) -> bool {
     *v
 }
 
-
 fn default_servo_noise() -> f64 {
     1e-4
 }

@@ -99,7 +99,6 @@ pub struct InitialOffset {
     pub speed_mps: f64,
 }
 
-
 /// A whole world file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
