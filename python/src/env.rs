@@ -1,14 +1,12 @@
 //! The environments' native side: [`PyEnv`], one run stepped on the calling thread, and
 //! [`EnvPool`], N runs stepped together — a chunk on the calling thread, the others on
-//! worker threads that wait for a round by spinning briefly, then parking. Both release
-//! the GIL while they step. The engine
+//! the pool's rayon threads (a well-kept work-stealing pool whose workers spin briefly,
+//! then sleep, between rounds). Both release the GIL while they step. The engine
 //! (observation, reward, actions, termination penalty) is
 //! [`agvlab::sim::env::Env`]; the Python layer (`agvlab.gym`) gives them Gymnasium's
 //! interfaces.
 
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, Mutex};
-use std::thread::JoinHandle;
+use std::sync::Mutex;
 
 use agvlab::sim::env::{ActionMode, Env, EnvSpec, EnvStep, RewardWeights};
 use agvlab::sim::setup::Scenario;
@@ -301,79 +299,22 @@ impl PyEnv {
     }
 }
 
-/// A worker's inbox and outbox for one round.
-#[derive(Default)]
-struct Io {
-    actions: Vec<f64>,
-    seeds: Vec<Option<u64>>,
-    out: Vec<Report>,
-    error: Option<String>,
-}
-
-/// What the calling thread and one worker share.
-struct Slot {
-    io: Mutex<Io>,
-    /// The round asked for (`u64::MAX`: stop).
-    go: AtomicU64,
-    /// The round done.
-    done: AtomicU64,
-}
-
-struct Worker {
-    slot: Arc<Slot>,
-    handle: Option<JoinHandle<()>>,
-    /// How many environments this worker owns.
-    count: usize,
-}
-
-/// Spin iterations before a waiting thread parks.
-const SPINS: u32 = 20_000;
-
-fn work(slot: &Slot, mut envs: Vec<Env>, nu: usize) {
-    let mut seen = 0;
-    loop {
-        let mut spins = 0;
-        loop {
-            let g = slot.go.load(Ordering::Acquire);
-            if g == u64::MAX {
-                return;
-            }
-            if g > seen {
-                seen = g;
-                break;
-            }
-            if spins < SPINS {
-                spins += 1;
-                std::hint::spin_loop();
-            } else {
-                std::thread::park_timeout(std::time::Duration::from_millis(1));
-            }
-        }
-        if let Ok(mut io) = slot.io.lock() {
-            let io = &mut *io;
-            io.out.resize_with(envs.len(), Report::default);
-            io.error = None;
-            for (i, env) in envs.iter_mut().enumerate() {
-                let a = io.actions.get(i * nu..(i + 1) * nu).unwrap_or(&[]);
-                let seed = io.seeds.get(i).copied().flatten();
-                if let Err(e) = advance(env, seed, a, &mut io.out[i]) {
-                    io.error = Some(e);
-                }
-            }
-        }
-        slot.done.store(seen, Ordering::Release);
-    }
-}
-
-/// N environments: the first chunk on the calling thread, the others on worker threads.
+/// N environments stepped together: the first chunk on the calling thread, the others
+/// as tasks of the pool's own rayon thread pool (its workers spin briefly, then sleep,
+/// between rounds). Each environment is sequential and seeded, so the results do not
+/// depend on the threads.
 #[pyclass(module = "agvlab._agvlab", name = "EnvPool")]
 pub struct EnvPool {
     /// Behind a mutex only to be `Sync` as a pyclass must (reached without locking).
-    local: Mutex<Vec<Env>>,
-    n_local: usize,
-    local_out: Vec<Report>,
-    workers: Vec<Worker>,
-    round: u64,
+    envs: Mutex<Vec<Env>>,
+    /// Each environment's last report.
+    out: Vec<Report>,
+    /// Each environment's error of the last round.
+    errors: Vec<Option<String>>,
+    /// The chunks' sizes, the calling thread's first.
+    chunks: Vec<usize>,
+    /// The worker threads (`None`: one thread, the calling one).
+    pool: Option<rayon::ThreadPool>,
     shape: Shape,
 }
 
@@ -387,32 +328,28 @@ pub(crate) type VectorStep<'py> = (
     Vec<(usize, String, String, Option<String>)>,
 );
 
+/// Advances a chunk of environments: `actions` and `seeds` are the chunk's rows.
+fn advance_chunk(
+    envs: &mut [Env],
+    actions: &[f64],
+    seeds: &[Option<u64>],
+    out: &mut [Report],
+    errors: &mut [Option<String>],
+    nu: usize,
+) {
+    for (i, env) in envs.iter_mut().enumerate() {
+        errors[i] = advance(env, seeds[i], &actions[i * nu..(i + 1) * nu], &mut out[i]).err();
+    }
+}
+
 impl EnvPool {
     fn num_envs(&self) -> usize {
-        self.n_local + self.workers.iter().map(|w| w.count).sum::<usize>()
-    }
-
-    /// Calls `f` with every environment's last report, in order (the workers' read
-    /// under their locks, not copied).
-    fn for_each_report(&self, mut f: impl FnMut(usize, &Report)) {
-        let mut i = 0;
-        for r in &self.local_out {
-            f(i, r);
-            i += 1;
-        }
-        for w in &self.workers {
-            if let Ok(io) = w.slot.io.lock() {
-                for r in &io.out {
-                    f(i, r);
-                    i += 1;
-                }
-            }
-        }
+        self.out.len()
     }
 
     /// One round: resets where `seeds[i]` is given, steps the others with row `i` of
-    /// `actions` (row-major, `shape` = N × inputs); the workers in parallel with the
-    /// calling thread.
+    /// `actions` (row-major, `shape` = N × inputs); the chunks in parallel, the first on
+    /// the calling thread.
     fn advance_all(
         &mut self,
         actions: &[f64],
@@ -437,59 +374,44 @@ impl EnvPool {
                 actions[k]
             )));
         }
-        self.round += 1;
-        // Hand the workers their chunks, then step the local one.
-        let mut start = self.n_local;
-        for w in &self.workers {
-            if let Ok(mut io) = w.slot.io.lock() {
-                io.actions.clear();
-                io.actions
-                    .extend_from_slice(&actions[start * nu..(start + w.count) * nu]);
-                io.seeds.clear();
-                io.seeds.extend_from_slice(&seeds[start..start + w.count]);
-            }
-            w.slot.go.store(self.round, Ordering::Release);
-            if let Some(h) = &w.handle {
-                h.thread().unpark();
-            }
-            start += w.count;
-        }
-        let mut error = None;
-        let local = self
-            .local
+        let envs = self
+            .envs
             .get_mut()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
-        for (i, env) in local.iter_mut().enumerate() {
-            if let Err(e) = advance(
-                env,
-                seeds[i],
-                &actions[i * nu..(i + 1) * nu],
-                &mut self.local_out[i],
-            ) {
-                error = Some(e);
-            }
+        // The chunks, each with its rows of the actions, seeds, reports and errors.
+        let mut parts = Vec::with_capacity(self.chunks.len());
+        let (mut e, mut o, mut r) = (&mut envs[..], &mut self.out[..], &mut self.errors[..]);
+        let mut start = 0;
+        for &count in &self.chunks {
+            let (e0, e1) = std::mem::take(&mut e).split_at_mut(count);
+            let (o0, o1) = std::mem::take(&mut o).split_at_mut(count);
+            let (r0, r1) = std::mem::take(&mut r).split_at_mut(count);
+            let rows = (
+                &actions[start * nu..(start + count) * nu],
+                &seeds[start..start + count],
+            );
+            parts.push((e0, rows, o0, r0));
+            (e, o, r) = (e1, o1, r1);
+            start += count;
         }
-        for w in &self.workers {
-            let mut spins = 0;
-            while w.slot.done.load(Ordering::Acquire) < self.round {
-                if spins < SPINS {
-                    spins += 1;
-                    std::hint::spin_loop();
-                } else {
-                    std::thread::yield_now();
+        let mut parts = parts.into_iter();
+        let first = parts.next();
+        let run = |(envs, (a, s), out, errors): (_, (&[f64], &[Option<u64>]), _, _)| {
+            advance_chunk(envs, a, s, out, errors, nu);
+        };
+        match &self.pool {
+            Some(pool) => pool.in_place_scope(|scope| {
+                for part in parts {
+                    scope.spawn(move |_| run(part));
                 }
-                if w.handle.as_ref().is_some_and(JoinHandle::is_finished) {
-                    return Err(PyRuntimeError::new_err("an environment's thread has ended"));
+                if let Some(part) = first {
+                    run(part);
                 }
-            }
-            if let Ok(io) = w.slot.io.lock()
-                && let Some(e) = &io.error
-            {
-                error = Some(e.clone());
-            }
+            }),
+            None => first.into_iter().chain(parts).for_each(run),
         }
-        match error {
-            Some(e) => Err(PyRuntimeError::new_err(e)),
+        match self.errors.iter().flatten().next() {
+            Some(e) => Err(PyRuntimeError::new_err(e.clone())),
             None => Ok(()),
         }
     }
@@ -530,39 +452,27 @@ impl EnvPool {
         let sizes: Vec<usize> = (0..threads)
             .map(|t| num_envs / threads + usize::from(t < num_envs % threads))
             .collect();
-        // Made here (a bad scenario is this call's error), then moved to their threads.
-        let mut envs = (0..num_envs)
+        // Made here (a bad scenario is this call's error).
+        let envs = (0..num_envs)
             .map(|_| new_env(&scenario.loaded, spec.clone()))
             .collect::<PyResult<Vec<Env>>>()?;
         let shape = Shape::of(&envs[0]);
-        let rest = envs.split_off(sizes[0]);
-        let local = envs;
-        let mut workers = Vec::new();
-        let mut rest = rest.into_iter();
-        for (t, &count) in sizes.iter().enumerate().skip(1) {
-            let slot = Arc::new(Slot {
-                io: Mutex::new(Io::default()),
-                go: AtomicU64::new(0),
-                done: AtomicU64::new(0),
-            });
-            let chunk: Vec<Env> = rest.by_ref().take(count).collect();
-            let (shared, nu) = (slot.clone(), shape.nu);
-            let handle = std::thread::Builder::new()
-                .name(format!("agvlab-env-{t}"))
-                .spawn(move || work(&shared, chunk, nu))
+        let pool = if threads > 1 {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads - 1)
+                .thread_name(|t| format!("agvlab-env-{}", t + 1))
+                .build()
                 .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-            workers.push(Worker {
-                slot,
-                handle: Some(handle),
-                count,
-            });
-        }
+            Some(pool)
+        } else {
+            None
+        };
         Ok(Self {
-            local_out: vec![Report::default(); local.len()],
-            n_local: local.len(),
-            local: Mutex::new(local),
-            workers,
-            round: 0,
+            out: vec![Report::default(); num_envs],
+            errors: vec![None; num_envs],
+            envs: Mutex::new(envs),
+            chunks: sizes,
+            pool,
             shape,
         })
     }
@@ -589,7 +499,7 @@ impl EnvPool {
     /// The threads stepping the pool (the calling one included).
     #[getter]
     fn threads(&self) -> usize {
-        1 + self.workers.len()
+        self.chunks.len()
     }
 
     /// One step of every environment, the workers' chunks in parallel with the calling
@@ -632,7 +542,7 @@ impl EnvPool {
             Vec::with_capacity(n),
         );
         let mut ended = Vec::new();
-        self.for_each_report(|i, r| {
+        for (i, r) in self.out.iter().enumerate() {
             obs.extend_from_slice(&r.obs);
             let reset = seeds.get(i).is_some_and(Option::is_some);
             rew.push(if reset { 0.0 } else { r.reward });
@@ -642,7 +552,7 @@ impl EnvPool {
             if let (false, Some((kind, message, summary))) = (reset, &r.ended) {
                 ended.push((i, kind.clone(), message.clone(), summary.clone()));
             }
-        });
+        }
         let obs = Array2::from_shape_vec((n, obs_len), obs)
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?
             .into_pyarray(py);
@@ -656,20 +566,8 @@ impl EnvPool {
         ))
     }
 
-    /// Ends the threads.
+    /// Ends the threads (the pool's workers leave once their tasks are done).
     fn close(&mut self) {
-        for mut w in self.workers.drain(..) {
-            w.slot.go.store(u64::MAX, Ordering::Release);
-            if let Some(h) = w.handle.take() {
-                h.thread().unpark();
-                let _ = h.join();
-            }
-        }
-    }
-}
-
-impl Drop for EnvPool {
-    fn drop(&mut self) {
-        self.close();
+        self.pool = None;
     }
 }

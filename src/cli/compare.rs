@@ -186,11 +186,15 @@ fn compare_scenarios(
                     label,
                     [cr, cg, cb],
                 )?;
-                let mut recorder = match rerun.sink(None) {
-                    Some(Sink::Spawn | Sink::Connect(_)) => recorder.live(rerun.realtime),
-                    _ => recorder,
+                let (mut recorder, realtime) = match rerun.sink(None) {
+                    Some(Sink::Spawn | Sink::Connect(_)) => (recorder.live(), rerun.realtime),
+                    _ => (recorder, None),
                 };
-                let r = sim::Run::new(s).observer(&mut recorder).out(&dir).go()?;
+                let mut run = sim::Run::new(s).observer(&mut recorder).out(&dir);
+                if let Some(factor) = realtime {
+                    run = run.paced(factor);
+                }
+                let r = run.go()?;
                 recorder.finish(&r)?;
                 r
             }

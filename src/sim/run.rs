@@ -226,11 +226,10 @@ impl<'a> Run<'a> {
         let setup = Setup::of(scenario)?;
         let blocks = Self::built(self.controller, self.estimator, scenario, &setup)?;
         let mut recorder = match &self.rerun {
-            Some(r) => Some(recorder(r, scenario, self.out.as_deref(), self.realtime)?),
+            Some(r) => Some(recorder(r, scenario, self.out.as_deref())?),
             None => None,
         };
-        let live = recorder.as_ref().is_some_and(RerunRecorder::is_live);
-        let mut pace = self.realtime.filter(|_| !live).and_then(Pace::new);
+        let mut pace = self.realtime.and_then(Pace::new);
         let streams =
             self.stream && self.files.series && recorder.is_none() && setup.mode() == Mode::Path;
         let mut l = Loop::new(scenario, setup, blocks, self.plant);
@@ -314,13 +313,12 @@ impl<'a> Run<'a> {
     }
 }
 
-/// The rerun recorder of a run: streaming live to a viewer (paced to `realtime` if
-/// given), or batched into a file; named after the output directory, else the world.
+/// The rerun recorder of a run: streaming live to a viewer, or batched into a file;
+/// named after the output directory, else the world.
 fn recorder(
     r: &Rerun,
     scenario: &Scenario,
     out: Option<&Path>,
-    realtime: Option<f64>,
 ) -> Result<RerunRecorder, TelemetryError> {
     let name = r
         .name
@@ -330,7 +328,7 @@ fn recorder(
     let recorder = RerunRecorder::new(rec, scenario, r.poses_hz)?;
     Ok(match r.sink {
         Sink::Save(_) => recorder,
-        Sink::Spawn | Sink::Connect(_) => recorder.live(realtime),
+        Sink::Spawn | Sink::Connect(_) => recorder.live(),
     })
 }
 

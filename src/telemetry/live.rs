@@ -1,6 +1,7 @@
 //! Live streaming to a viewer: what the recorder holds between two sends (the rows not
 //! yet sent, the names of their columns, the reference path the layout frames at the
-//! first step), when a send is due, and pacing to the wall clock (`--realtime`).
+//! first step) and when a send is due. Pacing the run to the wall clock (`--realtime`)
+//! is the loop's ([`crate::sim::closed_loop::Pace`]).
 
 use nalgebra::DVector;
 
@@ -15,10 +16,6 @@ pub(super) struct Live {
     every_s: f64,
     /// The last send.
     last: std::time::Instant,
-    /// Simulated seconds per wall second to pace the loop to (`--realtime`).
-    realtime: Option<f64>,
-    /// Wall clock at the first step (pacing).
-    started: Option<std::time::Instant>,
     /// Rows not yet sent.
     rows: Vec<Row>,
     /// State names.
@@ -32,14 +29,11 @@ pub(super) struct Live {
 }
 
 impl Live {
-    /// Streaming that sends at most every `every_s` of wall time (0: every step), paced
-    /// to `realtime` simulated seconds per wall second (when finite and > 0).
-    pub(super) fn new(realtime: Option<f64>, every_s: f64) -> Self {
+    /// Streaming that sends at most every `every_s` of wall time (0: every step).
+    pub(super) fn new(every_s: f64) -> Self {
         Self {
             every_s,
             last: std::time::Instant::now(),
-            realtime: realtime.filter(|f| f.is_finite() && *f > 0.0),
-            started: None,
             rows: Vec::new(),
             states: Vec::new(),
             inputs: Vec::new(),
@@ -75,18 +69,6 @@ impl Live {
         let (states, inputs) = (self.states.clone(), self.inputs.clone());
         self.last = std::time::Instant::now();
         (rows, states, inputs)
-    }
-
-    /// Pacing (`--realtime`): waits until the wall clock since the first step reaches
-    /// the simulated time `t_s` over the factor.
-    pub(super) fn pace(&mut self, t_s: f64) {
-        if let Some(factor) = self.realtime {
-            let started = *self.started.get_or_insert_with(std::time::Instant::now);
-            let due = std::time::Duration::from_secs_f64(t_s / factor);
-            if let Some(wait) = due.checked_sub(started.elapsed()) {
-                std::thread::sleep(wait);
-            }
-        }
     }
 
     /// Whether the next send is due (`every_s` of wall time since the last).

@@ -7,7 +7,7 @@
 //! | `readings.rs` | the sensors' readings: at validity and arrival, the gate's rejections, GNSS fixes |
 //! | `sink.rs` | where a recording goes ([`Sink`]), opening it, the prefixed stream of a comparison's run |
 //! | `scene.rs` | the static scene: ground, patches, a road, the vehicle's shapes |
-//! | `live.rs` | live streaming to a viewer: what waits for the next send, and pacing (`--realtime`) |
+//! | `live.rs` | live streaming to a viewer: what waits for the next send |
 //! | `views.rs` | the concrete layouts: chase and overview cameras beside the plots |
 //! | `convert.rs` | the numeric conversions they share (`f64` to rerun's `f32`) |
 //! | [`layout`] | the generic writer of layouts as rerun blueprints |

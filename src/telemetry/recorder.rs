@@ -155,12 +155,6 @@ impl RerunRecorder {
         Ok(me)
     }
 
-    /// Whether the recording streams live to a viewer ([`Self::live`]).
-    #[must_use]
-    pub fn is_live(&self) -> bool {
-        self.live.is_some()
-    }
-
     /// Sends the whole run: series, sampled poses, trajectories, and the blueprint —
     /// the panels of the run's mode.
     ///
@@ -408,18 +402,18 @@ impl RerunRecorder {
 impl RerunRecorder {
     /// Streams the run while it goes (for a viewer): the layout at the first step, then
     /// the states, inputs, poses and tire forces every 0.1 s of wall time; the rest
-    /// (diagnostics, trajectories) when it ends. `realtime`: pace the loop to this many
-    /// simulated seconds per wall second. The run's numbers do not change: the
-    /// recorder only observes.
+    /// (diagnostics, trajectories) when it ends. The run's numbers do not change: the
+    /// recorder only observes. (Pacing the run to the wall clock for a viewer is the
+    /// loop's: [`crate::sim::Run::paced`], [`crate::sim::closed_loop::Pace`].)
     #[must_use]
-    pub fn live(self, realtime: Option<f64>) -> Self {
-        self.live_every(realtime, 0.1)
+    pub fn live(self) -> Self {
+        self.live_every(0.1)
     }
 
     /// [`Self::live`], sending at most every `every_s` of wall time (0: every step).
     #[must_use]
-    pub fn live_every(mut self, realtime: Option<f64>, every_s: f64) -> Self {
-        self.live = Some(Live::new(realtime, every_s));
+    pub fn live_every(mut self, every_s: f64) -> Self {
+        self.live = Some(Live::new(every_s));
         self
     }
 
@@ -468,9 +462,9 @@ impl RerunRecorder {
         Ok(())
     }
 
-    /// Live: the layout at the first step, pacing, and a send when one is due. Errors
-    /// of a live viewer (gone away) end the streaming, never the run.
-    fn live_step(&mut self, t_s: f64, plant: &dyn Plant, k: usize) {
+    /// Live: the layout at the first step, and a send when one is due. Errors of a
+    /// live viewer (gone away) end the streaming, never the run.
+    fn live_step(&mut self, plant: &dyn Plant, k: usize) {
         if k == 0 {
             self.first_pose = plant.visual().chassis.first().copied();
             let attitude = plant.diagnostic_names().iter().any(|n| n == "roll_rad");
@@ -482,7 +476,6 @@ impl RerunRecorder {
         let Some(live) = self.live.as_mut() else {
             return;
         };
-        live.pace(t_s);
         if live.due() && self.flush().is_err() {
             self.live = None;
         }
@@ -528,7 +521,7 @@ impl Observer for RerunRecorder {
         self.seen += 1;
         if !k.is_multiple_of(self.every) {
             if self.live.is_some() {
-                self.live_step(t_s, plant, k);
+                self.live_step(plant, k);
             }
             return;
         }
@@ -538,7 +531,7 @@ impl Observer for RerunRecorder {
         }
         self.frames.push(t_s, v);
         if self.live.is_some() {
-            self.live_step(t_s, plant, k);
+            self.live_step(plant, k);
         }
     }
 }

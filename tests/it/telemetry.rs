@@ -314,7 +314,7 @@ fn live_streaming_sends_the_run_in_chunks_and_changes_no_number() {
     // Every step: a chunk per control step (a viewer gets one every 0.1 s of wall time).
     let mut recorder = RerunRecorder::new(rec, &s, 20.0)
         .expect("recorder")
-        .live_every(None, 0.0);
+        .live_every(0.0);
     let observed = sim::Run::new(&s)
         .observer(&mut recorder)
         .go()
