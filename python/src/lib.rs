@@ -13,6 +13,7 @@
 mod blocks;
 mod env;
 mod errors;
+mod pool;
 mod running;
 mod scenario;
 
@@ -26,7 +27,7 @@ use scenario::{PyScenario, load};
 fn _agvlab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyScenario>()?;
     m.add_class::<env::PyEnv>()?;
-    m.add_class::<env::EnvPool>()?;
+    m.add_class::<pool::EnvPool>()?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(linearize, m)?)?;
