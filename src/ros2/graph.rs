@@ -273,3 +273,11 @@ fn subscription<T: MessageType + DeserializeOwned + 'static>(
     node.create_subscription(&t, None)
         .map_err(|e| err(topic)(e.to_string()))
 }
+
+/// The graph behind its lock (a panic while it was held leaves it usable: the graph
+/// holds no invariant a half-done publish breaks).
+pub(crate) fn lock(
+    g: &std::sync::Arc<std::sync::Mutex<Graph>>,
+) -> std::sync::MutexGuard<'_, Graph> {
+    g.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
