@@ -13,6 +13,8 @@ use std::hint::black_box;
 use agvlab::control::hinf::{HinfController, HinfTuning};
 use agvlab::estimate::hinf_kf::{FilterConfig, HinfKalmanFilter};
 use agvlab::estimate::measurement::LinearMeasurement;
+use agvlab::files::vehicle::VehicleSpec;
+use agvlab::files::world::Fidelity;
 use agvlab::math::linalg;
 use agvlab::math::riccati::{CareOptions, CareProblem, solve_care};
 use agvlab::model::car::{CarModel, CarParams, CarState};
@@ -25,8 +27,6 @@ use agvlab::plant::rapier::{PlantWorld, RapierPlant};
 use agvlab::presets;
 use agvlab::sim;
 use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
-use agvlab::spec::vehicle::VehicleSpec;
-use agvlab::spec::world::Fidelity;
 use agvlab::telemetry::{self, RerunRecorder};
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::DVector;
@@ -222,7 +222,7 @@ fn truth_plant(c: &mut Criterion) {
     });
     // The shipped speed schedule's cost: the same run on the fixed weights.
     let mut fixed = scenario.clone();
-    fixed.vehicle.controller.tuning = agvlab::spec::vehicle::TuningName::Fixed;
+    fixed.vehicle.controller.tuning = agvlab::files::vehicle::TuningName::Fixed;
     group.bench_function("car 20 s on rapier, fixed weights", |b| {
         b.iter(|| sim::run(black_box(&fixed)).expect("runs"))
     });

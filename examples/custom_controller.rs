@@ -299,7 +299,7 @@ pub fn run_on(world: &Path, out: &Path) -> Result<RunResult, Box<dyn std::error:
         PlantChoice::Rapier,
         None,
     )?;
-    if scenario.vehicle.vehicle.kind != agvlab::spec::vehicle::VehicleKind::Car {
+    if scenario.vehicle.vehicle.kind != agvlab::files::vehicle::VehicleKind::Car {
         return Err(format!("{}: not a car world", world.display()).into());
     }
     // What the controller and estimator know: the file's parameters times the world's

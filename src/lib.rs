@@ -32,7 +32,7 @@
 //! | [`ros2`] | agvlab as a ROS 2 node: the messages, the node (pure-Rust DDS), the graph in the controller's place and the sensors' readings on their topics |
 //! | [`exec`] | the JSON-lines wire of controllers and estimators in other processes |
 //! | [`fmu`] | the truth plant as an FMI 2.0 co-simulation unit: its variables, instance state machine, model description and `.fmu` archive (the C functions are the `agvlab-fmu` crate) |
-//! | [`spec`] | vehicle, world and sweep files: strict parsing, documented ranges, located errors |
+//! | [`files`] | the input files: the vehicle and world files (strict parsing, located errors, overrides by dotted key) and the documented keys and ranges of every file, the sweep file's too (which [`sweep`] reads) |
 //! | [`sweep`] | sweeps: grids and Monte-Carlo over stress parameters, in parallel, resumable |
 //! | [`telemetry`] | the rerun recorder and layout, static SVG figures |
 //! | [`math`] | design mathematics as pure functions: Riccati (CARE) and Lyapunov solvers, discretization, RK4, angles, loop margins |
@@ -50,6 +50,7 @@ pub mod cli;
 pub mod control;
 pub mod estimate;
 pub mod exec;
+pub mod files;
 pub mod fmu;
 pub mod math;
 pub mod model;
@@ -60,6 +61,5 @@ pub mod road;
 pub mod ros2;
 pub mod sensors;
 pub mod sim;
-pub mod spec;
 pub mod sweep;
 pub mod telemetry;

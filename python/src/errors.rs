@@ -1,7 +1,7 @@
 //! Errors as Python exceptions: located file errors as `SpecFailure`, bugs as
 //! `InternalError`, the CLI's errors by kind.
 
-use agvlab::spec::SpecError;
+use agvlab::files::SpecError;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 

@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 
 use crate::errors::scenario_error;
+use agvlab::files::overrides::Override;
 use agvlab::model::DynamicModel;
 use agvlab::sim::setup::{ControllerChoice, Overrides, PlantChoice, Scenario, Setup};
-use agvlab::spec::overrides::Override;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -146,15 +146,15 @@ impl PyScenario {
         let mut loaded = self.with_choices(controller, estimator, plant, seed)?;
         if let Some(f) = fidelity {
             let f = match f {
-                "multibody" => agvlab::spec::world::Fidelity::Multibody,
-                "reduced" => agvlab::spec::world::Fidelity::Reduced,
+                "multibody" => agvlab::files::world::Fidelity::Multibody,
+                "reduced" => agvlab::files::world::Fidelity::Reduced,
                 other => {
                     return Err(PyValueError::new_err(format!(
                         "unknown fidelity {other:?} (multibody, reduced)"
                     )));
                 }
             };
-            if plant != PlantChoice::Rapier && f == agvlab::spec::world::Fidelity::Reduced {
+            if plant != PlantChoice::Rapier && f == agvlab::files::world::Fidelity::Reduced {
                 return Err(PyValueError::new_err(
                     "fidelity = \"reduced\" is the Rapier plant's; plant = \"model\" has none",
                 ));

@@ -76,7 +76,8 @@ pub(super) fn command(a: &CompareArgs) -> Result<String, CliError> {
             .unwrap_or_else(|| PathBuf::from("out/compare/runs"));
         return compare_runs(&a.runs, &out, &a.rerun);
     };
-    let world = spec::resolve(spec::params::FileKind::World, world).map_err(ScenarioError::from)?;
+    let world =
+        files::resolve(files::params::FileKind::World, world).map_err(ScenarioError::from)?;
     let out = a.out.clone().unwrap_or_else(|| {
         PathBuf::from("out/compare").join(world.file_stem().unwrap_or_default())
     });

@@ -6,8 +6,8 @@
 use rayon::prelude::*;
 
 use super::*;
+use crate::files::vehicle::VehicleKind;
 use crate::plant::validate::{self, CheckResult};
-use crate::spec::vehicle::VehicleKind;
 
 /// The arguments of `agvlab convergence`.
 #[derive(Debug, clap::Args)]
@@ -92,7 +92,7 @@ pub(super) fn convergence(
         CliError::Scenario(ScenarioError::Unavailable("--rates is empty".to_owned()))
     })?;
     let mut scenarios = Vec::new();
-    for stem in spec::names_in(worlds) {
+    for stem in files::names_in(worlds) {
         if !only.is_empty() && !only.contains(&stem) {
             continue;
         }

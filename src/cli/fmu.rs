@@ -59,8 +59,8 @@ pub(super) fn command(a: &FmuArgs) -> Result<String, CliError> {
             why: "agvlab writes FMI 2.0 co-simulation units (what Simulink, OpenModelica, Dymola, FMPy and libcosim all import); FMI 3.0 is not built",
         });
     }
-    let vehicle_path =
-        spec::resolve(spec::params::FileKind::Vehicle, &a.vehicle).map_err(ScenarioError::from)?;
+    let vehicle_path = files::resolve(files::params::FileKind::Vehicle, &a.vehicle)
+        .map_err(ScenarioError::from)?;
     let (vehicle, scenario) = match &a.world {
         Some(w) => {
             let s = Scenario::load(

@@ -55,13 +55,13 @@ pub(super) fn design_model(spec: &VehicleSpec) -> crate::model::any::AnyModel {
 /// The vehicle's design model with the steering as an input.
 fn base_design_model(spec: &VehicleSpec) -> crate::model::any::AnyModel {
     match spec.vehicle.kind {
-        crate::spec::vehicle::VehicleKind::Car => {
+        crate::files::vehicle::VehicleKind::Car => {
             crate::model::any::AnyModel::Car(CarModel::new(spec.car_params(), spec.form()))
         }
-        crate::spec::vehicle::VehicleKind::Ws4 => {
+        crate::files::vehicle::VehicleKind::Ws4 => {
             crate::model::any::AnyModel::Ws4(Ws4Model::new(spec.ws4_params(), spec.form()))
         }
-        crate::spec::vehicle::VehicleKind::TruckTrailer => {
+        crate::files::vehicle::VehicleKind::TruckTrailer => {
             crate::model::any::AnyModel::TrailerAxle(TrailerAxleModel {
                 params: spec.truck_params(),
             })
@@ -78,13 +78,13 @@ pub(super) fn linearize(
     form: Option<FormChoice>,
 ) -> Result<String, CliError> {
     let vehicle =
-        &spec::resolve(spec::params::FileKind::Vehicle, vehicle).map_err(ScenarioError::from)?;
+        &files::resolve(files::params::FileKind::Vehicle, vehicle).map_err(ScenarioError::from)?;
     let spec = VehicleSpec::load(vehicle).map_err(ScenarioError::from)?;
     let mut spec = spec;
     if let Some(f) = form {
         spec.model.form = match f {
-            FormChoice::Full => crate::spec::vehicle::FormName::Full,
-            FormChoice::Affine => crate::spec::vehicle::FormName::Affine,
+            FormChoice::Full => crate::files::vehicle::FormName::Full,
+            FormChoice::Affine => crate::files::vehicle::FormName::Affine,
         };
     }
     let model = design_model(&spec);

@@ -193,12 +193,12 @@ pub(super) fn margins(
     tuning_name: Option<TuningName>,
 ) -> Result<String, CliError> {
     let path =
-        &spec::resolve(spec::params::FileKind::Vehicle, vehicle).map_err(ScenarioError::from)?;
+        &files::resolve(files::params::FileKind::Vehicle, vehicle).map_err(ScenarioError::from)?;
     let mut spec = VehicleSpec::load(path).map_err(ScenarioError::from)?;
     if let Some(t) = tuning_name {
         set_tuning(&mut spec, t)?;
     }
-    if spec.vehicle.kind == crate::spec::vehicle::VehicleKind::TruckTrailer {
+    if spec.vehicle.kind == crate::files::vehicle::VehicleKind::TruckTrailer {
         return Err(CliError::Input {
             what: "VEHICLE",
             value: path.display().to_string(),

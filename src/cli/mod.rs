@@ -7,6 +7,9 @@ use clap::{Parser, Subcommand, ValueEnum};
 use nalgebra::{DMatrix, DVector};
 
 use crate::control::hinf::HinfTuning;
+use crate::files::vehicle::TuningName;
+use crate::files::world::Fidelity;
+use crate::files::{self, vehicle::VehicleSpec, world::WorldSpec};
 use crate::math::linalg;
 use crate::math::riccati::{CareOptions, CareProblem, feasibility_limit};
 use crate::model::car::{CarModel, CarParams};
@@ -17,9 +20,6 @@ use crate::presets;
 use crate::sim::report::output::{self, OutputError};
 use crate::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario, ScenarioError};
 use crate::sim::{self, Outcome};
-use crate::spec::vehicle::TuningName;
-use crate::spec::world::Fidelity;
-use crate::spec::{self, vehicle::VehicleSpec, world::WorldSpec};
 use crate::telemetry::{self, RerunRecorder, Sink, TelemetryError};
 use std::path::{Path, PathBuf};
 
@@ -417,7 +417,7 @@ fn set_fidelity(scenario: &mut Scenario, f: Option<Fidelity>) -> Result<(), CliE
 
 /// Puts the tuning `t` in force in `vehicle` (`--tuning`).
 fn set_tuning(
-    vehicle: &mut crate::spec::vehicle::VehicleSpec,
+    vehicle: &mut crate::files::vehicle::VehicleSpec,
     t: TuningName,
 ) -> Result<(), CliError> {
     if t == TuningName::Scheduled && vehicle.controller.schedule.is_empty() {

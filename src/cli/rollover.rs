@@ -49,9 +49,9 @@ pub(super) fn rollover(
     out: &Path,
 ) -> Result<String, CliError> {
     let path =
-        &spec::resolve(spec::params::FileKind::Vehicle, vehicle).map_err(ScenarioError::from)?;
+        &files::resolve(files::params::FileKind::Vehicle, vehicle).map_err(ScenarioError::from)?;
     let spec = VehicleSpec::load(path).map_err(ScenarioError::from)?;
-    if spec.vehicle.kind == crate::spec::vehicle::VehicleKind::TruckTrailer {
+    if spec.vehicle.kind == crate::files::vehicle::VehicleKind::TruckTrailer {
         return Err(CliError::Input {
             what: "VEHICLE",
             value: path.display().to_string(),

@@ -324,8 +324,8 @@ pub(super) fn guarded(
 
 /// Loads a `scenario.resolved.toml`, revalidating its vehicle and world.
 pub(super) fn load_resolved(path: &Path, seed: Option<u64>) -> Result<Scenario, CliError> {
-    let text = spec::read(path).map_err(ScenarioError::from)?;
-    let mut scenario: Scenario = spec::parse(path, &text).map_err(ScenarioError::from)?;
+    let text = files::read(path).map_err(ScenarioError::from)?;
+    let mut scenario: Scenario = files::parse(path, &text).map_err(ScenarioError::from)?;
     let vtext = toml::to_string(&scenario.vehicle).unwrap_or_default();
     VehicleSpec::from_text(path, &vtext).map_err(ScenarioError::from)?;
     let wtext = toml::to_string(&scenario.world).unwrap_or_default();

@@ -55,7 +55,7 @@ pub fn run_sweep(args: &SweepArgs) -> Result<String, CliError> {
             (crate::sweep::merge(dirs, out)?, out.clone())
         }
         (None, Some(file)) => {
-            let file = &spec::resolve(spec::params::FileKind::Sweep, file)
+            let file = &files::resolve(files::params::FileKind::Sweep, file)
                 .map_err(|e| crate::sweep::SweepError::Spec(Box::new(e)))?;
             let sweep = crate::sweep::Sweep::load(file)?;
             let out = args.out.clone().unwrap_or_else(|| {

@@ -27,7 +27,7 @@ fn write(out: &Path, name: &str, body: &str) -> Result<(), CliError> {
 
 pub(super) fn tire_curves(vehicle: &Path, out: &Path) -> Result<String, CliError> {
     let path =
-        &spec::resolve(spec::params::FileKind::Vehicle, vehicle).map_err(ScenarioError::from)?;
+        &files::resolve(files::params::FileKind::Vehicle, vehicle).map_err(ScenarioError::from)?;
     let spec = VehicleSpec::load(path).map_err(ScenarioError::from)?;
     std::fs::create_dir_all(out).map_err(|source| OutputError::Io {
         path: out.to_owned(),
@@ -94,15 +94,15 @@ pub(super) fn tire_curves(vehicle: &Path, out: &Path) -> Result<String, CliError
     })?;
     write(out, "tire_curves.svg", &svg)?;
     let mut written = vec!["tire_curves.csv", "tire_curves.svg"];
-    if spec.vehicle.kind == crate::spec::vehicle::VehicleKind::Car {
+    if spec.vehicle.kind == crate::files::vehicle::VehicleKind::Car {
         let mut linear = spec.clone();
-        linear.tires.model = crate::spec::vehicle::TireModelName::Linear;
+        linear.tires.model = crate::files::vehicle::TireModelName::Linear;
         linear.tires.magic_formula = None;
         let mut runs = vec![(
             "linear",
             handling::circular_test(&linear, Fidelity::Multibody, 50.0, 0.15),
         )];
-        if spec.tires.model == crate::spec::vehicle::TireModelName::MagicFormula {
+        if spec.tires.model == crate::files::vehicle::TireModelName::MagicFormula {
             runs.push((
                 "magic_formula",
                 handling::circular_test(&spec, Fidelity::Multibody, 50.0, 0.15),

@@ -14,7 +14,7 @@ pub struct ValidatePlantArgs {
 
 pub(super) fn validate_plant(vehicle: &Path, fidelity: Fidelity) -> Result<String, CliError> {
     let vehicle =
-        &spec::resolve(spec::params::FileKind::Vehicle, vehicle).map_err(ScenarioError::from)?;
+        &files::resolve(files::params::FileKind::Vehicle, vehicle).map_err(ScenarioError::from)?;
     let spec = VehicleSpec::load(vehicle).map_err(ScenarioError::from)?;
     use crate::plant::validate::{self, Rig};
     let rig = Rig {
@@ -22,9 +22,9 @@ pub(super) fn validate_plant(vehicle: &Path, fidelity: Fidelity) -> Result<Strin
         ..Rig::DEFAULT
     };
     let checks = match spec.vehicle.kind {
-        crate::spec::vehicle::VehicleKind::Car => validate::validate_car_at(&spec, rig),
-        crate::spec::vehicle::VehicleKind::Ws4 => validate::validate_ws4_at(&spec, rig),
-        crate::spec::vehicle::VehicleKind::TruckTrailer => validate::validate_truck_at(&spec, rig),
+        crate::files::vehicle::VehicleKind::Car => validate::validate_car_at(&spec, rig),
+        crate::files::vehicle::VehicleKind::Ws4 => validate::validate_ws4_at(&spec, rig),
+        crate::files::vehicle::VehicleKind::TruckTrailer => validate::validate_truck_at(&spec, rig),
     };
     let table = crate::plant::validate::table(&checks);
     if checks.iter().all(|c| c.pass) {

@@ -8,12 +8,12 @@ use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
 use super::vocabulary::{Causality, Params, Type, Variable};
+use crate::files::vehicle::{VehicleKind, VehicleSpec};
+use crate::files::world::WorldSpec;
 use crate::plant::rapier::{PlantWorld, RapierPlant};
 use crate::sim::setup::{
     Choices, ControllerChoice, EstimatorChoice, PlantChoice, Scenario, Setup, plant_world,
 };
-use crate::spec::vehicle::{VehicleKind, VehicleSpec};
-use crate::spec::world::WorldSpec;
 
 /// What `resources/agvlab-unit.toml` holds: the vehicle and world as loaded (the files
 /// the FMU was made of, self-contained; a road world's map beside it under
@@ -281,9 +281,9 @@ impl Definition {
     /// The file's or the map's error, as text.
     pub fn load(resources: &Path) -> Result<Self, DefinitionError> {
         let path = resources.join(super::UNIT_FILE);
-        let text = crate::spec::read(&path).map_err(|e| DefinitionError(e.to_string()))?;
+        let text = crate::files::read(&path).map_err(|e| DefinitionError(e.to_string()))?;
         let file: UnitFile =
-            crate::spec::parse(&path, &text).map_err(|e| DefinitionError(e.to_string()))?;
+            crate::files::parse(&path, &text).map_err(|e| DefinitionError(e.to_string()))?;
         // Revalidated as the files are (a hand-edited resource is reported, not run).
         let vtext = toml::to_string(&file.vehicle).unwrap_or_default();
         let vehicle =

@@ -100,7 +100,7 @@ pub fn model_description(def: &Definition, guid: &str) -> String {
         f.vehicle.vehicle.name,
         f.vehicle.vehicle.kind.as_str(),
         world.map_or(String::new(), |w| format!(", world {}", w.world.name)),
-        if def.kind() == crate::spec::vehicle::VehicleKind::TruckTrailer {
+        if def.kind() == crate::files::vehicle::VehicleKind::TruckTrailer {
             ", trailer on its hitch"
         } else {
             ""

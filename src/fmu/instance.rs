@@ -11,10 +11,10 @@ use nalgebra::DVector;
 
 use super::definition::Definition;
 use super::vocabulary::{Causality, Param, Params, Slot, Status, Type, Variable};
+use crate::files::vehicle::VehicleKind;
 use crate::model::truck_trailer::TrailerAxleModel;
 use crate::plant::rapier::RapierPlant;
 use crate::plant::{Plant, PlantFault};
-use crate::spec::vehicle::VehicleKind;
 
 /// Where an instance is in FMI 2.0's co-simulation state machine.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

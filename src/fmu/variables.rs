@@ -8,11 +8,11 @@ use super::definition::{
     Definition, DefinitionError, FRICTION_RANGE, PHYSICS_HZ_RANGE, SPEED_RANGE,
 };
 use super::vocabulary::{Causality, Param, Slot, Type, Variable};
+use crate::files::vehicle::{VehicleKind, VehicleSpec};
 use crate::model::car::CarModel;
 use crate::model::truck_trailer::TrailerAxleModel;
 use crate::model::ws4::Ws4Model;
 use crate::model::{DynamicModel, ModelForm};
-use crate::spec::vehicle::{VehicleKind, VehicleSpec};
 
 /// The model's state and input names for a vehicle kind (the base design model's:
 /// `series.csv`'s `truth_*` and `u_*` columns without the prefix).

@@ -17,9 +17,9 @@ use nalgebra::DVector;
 use super::Plant;
 use super::rapier::RapierPlant;
 use super::rig::Rig;
+use crate::files::vehicle::VehicleSpec;
+use crate::files::world::Fidelity;
 use crate::math::angle::wrap_pi;
-use crate::spec::vehicle::VehicleSpec;
-use crate::spec::world::Fidelity;
 
 /// The plant of `fidelity` on flat ground at `x0`, at [`DT`].
 fn plant(spec: &VehicleSpec, fidelity: Fidelity, x0: &DVector<f64>) -> RapierPlant {

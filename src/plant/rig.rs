@@ -4,8 +4,8 @@
 use nalgebra::DVector;
 
 use super::rapier::{PlantWorld, RapierPlant};
-use crate::spec::vehicle::VehicleSpec;
-use crate::spec::world::Fidelity;
+use crate::files::vehicle::VehicleSpec;
+use crate::files::world::Fidelity;
 
 /// Physics step of the validation runs (`agvlab validate-plant`), s.
 pub const DT: f64 = 0.001;

@@ -15,11 +15,11 @@ use std::fmt::Write as _;
 use nalgebra::DVector;
 
 use super::Plant;
+use crate::files::vehicle::VehicleSpec;
+use crate::files::world::Fidelity;
 use crate::math::integrate::rk4;
 use crate::model::car::CarModel;
 use crate::model::{GRAVITY_MPS2, ModelForm};
-use crate::spec::vehicle::VehicleSpec;
-use crate::spec::world::Fidelity;
 
 /// The checks take the [`Rig`] they run on (the multibody plant at [`DT`] by default).
 pub use super::rig::{DT, Rig};
@@ -110,7 +110,8 @@ pub fn steady_state_cornering(spec: &VehicleSpec) -> Vec<CheckResult> {
 fn steady_state_cornering_at(spec: &VehicleSpec, rig: Rig) -> Vec<CheckResult> {
     // On Magic Formula tires the linear theory holds at small slip only: 2° and 3° at
     // 20 m/s (a_y of 3 and 4.5 m/s²) are where the tire's nonlinearity shows.
-    let degrees: &[f64] = if spec.tires.model == crate::spec::vehicle::TireModelName::MagicFormula {
+    let degrees: &[f64] = if spec.tires.model == crate::files::vehicle::TireModelName::MagicFormula
+    {
         &[0.5, 1.0]
     } else {
         &[0.5, 1.0, 2.0, 3.0]
@@ -485,7 +486,7 @@ pub fn validate_tires(spec: &VehicleSpec, fidelity: Fidelity) -> Vec<CheckResult
     use super::handling;
     use super::tire::{Road, TireModel};
     let mut linear = spec.clone();
-    linear.tires.model = crate::spec::vehicle::TireModelName::Linear;
+    linear.tires.model = crate::files::vehicle::TireModelName::Linear;
     linear.tires.magic_formula = None;
     let mut out = Vec::new();
     for v0 in [10.0, 20.0] {
@@ -670,7 +671,7 @@ pub fn validate_car_at(spec: &VehicleSpec, rig: Rig) -> Vec<CheckResult> {
     out.push(friction_limit_at(spec, rig));
     out.extend(straight_line_at(spec, rig));
     out.push(road_grade_at(spec, rig));
-    if spec.tires.model == crate::spec::vehicle::TireModelName::MagicFormula {
+    if spec.tires.model == crate::files::vehicle::TireModelName::MagicFormula {
         out.extend(validate_tires(spec, rig.fidelity));
     }
     out

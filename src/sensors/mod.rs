@@ -26,9 +26,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
 use crate::estimate::MeasurementModel;
+use crate::files::world::SensorSpec;
 use crate::model::any::AnyModel;
 use crate::plant::{BodyMotion, Plant};
-use crate::spec::world::SensorSpec;
 use errors::{Delay, GaussMarkov, Outages, Outliers};
 pub use kind::SensorKind;
 pub use model::{Coordinates, Geometry, SensorModel, Tilt};

@@ -76,7 +76,7 @@ impl Tilt {
     /// ([`Self::of_suspension`] of its corners' frequency, track, axle distances and CoG
     /// height).
     #[must_use]
-    pub fn of_vehicle(v: &crate::spec::vehicle::VehicleSpec) -> Self {
+    pub fn of_vehicle(v: &crate::files::vehicle::VehicleSpec) -> Self {
         Self::of_suspension(
             v.suspension.natural_frequency_hz,
             v.chassis.track_m,

@@ -55,7 +55,7 @@ pub struct Sweep {
 fn applies(controller: &spec::SweepController, world: &Scenario) -> bool {
     if controller == &spec::SweepController::Builtin(ControllerChoice::Flatness) {
         world.world.reference.path == PathKind::Velocity
-            && world.vehicle.vehicle.kind == crate::spec::vehicle::VehicleKind::Car
+            && world.vehicle.vehicle.kind == crate::files::vehicle::VehicleKind::Car
     } else {
         true
     }
@@ -73,8 +73,8 @@ impl Sweep {
             if let Some(name) = c.library()
                 && crate::sim::setup::registry::lookup(name).is_none()
             {
-                let text = crate::spec::read(path).map_err(Box::new)?;
-                let mut check = crate::spec::Check::new(path, &text);
+                let text = crate::files::read(path).map_err(Box::new)?;
+                let mut check = crate::files::Check::new(path, &text);
                 let registered = crate::sim::setup::registry::names();
                 check.fail(
                     "sweep",
@@ -97,9 +97,9 @@ impl Sweep {
         if let (Some(v), Some(name)) = (&vehicle, &spec.sweep.vehicle)
             && !v.is_file()
         {
-            let text = crate::spec::read(path).map_err(Box::new)?;
+            let text = crate::files::read(path).map_err(Box::new)?;
             let dir = v.parent().unwrap_or_else(|| Path::new("vehicles"));
-            let mut c = crate::spec::Check::new(path, &text);
+            let mut c = crate::files::Check::new(path, &text);
             c.fail(
                 "sweep",
                 "vehicle",
@@ -108,7 +108,7 @@ impl Sweep {
                     "no vehicle file {} (available in {}/: {})",
                     v.display(),
                     dir.display(),
-                    crate::spec::names_in(dir).join(", ")
+                    crate::files::names_in(dir).join(", ")
                 ),
             );
             c.finish().map_err(Box::new)?;
@@ -122,9 +122,9 @@ impl Sweep {
         for (f, name) in world_files.iter().zip(&spec.sweep.worlds) {
             if !f.is_file() {
                 // A name the sweep file gives: its error, at its line.
-                let text = crate::spec::read(path).map_err(Box::new)?;
+                let text = crate::files::read(path).map_err(Box::new)?;
                 let dir = f.parent().unwrap_or_else(|| Path::new("worlds"));
-                let mut c = crate::spec::Check::new(path, &text);
+                let mut c = crate::files::Check::new(path, &text);
                 c.fail(
                     "sweep",
                     "worlds",
@@ -133,7 +133,7 @@ impl Sweep {
                         "no world file {} (available in {}/: {})",
                         f.display(),
                         dir.display(),
-                        crate::spec::names_in(dir).join(", ")
+                        crate::files::names_in(dir).join(", ")
                     ),
                 );
                 c.finish().map_err(Box::new)?;
@@ -168,7 +168,7 @@ impl Sweep {
                     }
                     spec::Parameter::SteeringModel
                         if s.vehicle.vehicle.kind
-                            == crate::spec::vehicle::VehicleKind::TruckTrailer =>
+                            == crate::files::vehicle::VehicleKind::TruckTrailer =>
                     {
                         Some("steering_model = 1 is for the car and the 4WS vehicle")
                     }
@@ -180,8 +180,8 @@ impl Sweep {
                     _ => None,
                 };
                 if let Some(why) = problem {
-                    let text = crate::spec::read(path).map_err(Box::new)?;
-                    let mut c = crate::spec::Check::new(path, &text);
+                    let text = crate::files::read(path).map_err(Box::new)?;
+                    let mut c = crate::files::Check::new(path, &text);
                     c.fail(
                         &format!("axis[{i}]"),
                         "values",

@@ -45,9 +45,9 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::files::SpecError;
 use crate::sim::report::output::{OutputError, write_atomic, write_atomic_with};
 use crate::sim::setup::ScenarioError;
-use crate::spec::SpecError;
 use spec::Parameter;
 
 pub use case::{outcome_kind, recording_name, run_case};

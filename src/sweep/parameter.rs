@@ -7,10 +7,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::files::vehicle::{SteeringName, TireModelName, TuningName};
+use crate::files::world::{DisturbanceChannel, DisturbanceKind, DisturbanceSpec, PlantEvent};
 use crate::sensors::SensorKind;
 use crate::sim::setup::Scenario;
-use crate::spec::vehicle::{SteeringName, TireModelName, TuningName};
-use crate::spec::world::{DisturbanceChannel, DisturbanceKind, DisturbanceSpec, PlantEvent};
 
 /// A parameter a sweep varies (its [`Row`] says what it does). Parameters a design
 /// model lacks (the truck has no `I_z`) leave its design unchanged; `plant only` ones
@@ -124,12 +124,12 @@ fn event_at_start(s: &mut Scenario, payload_kg: Option<f64>, cornering_scale: Op
 fn sensors_of(
     s: &mut Scenario,
     kind: SensorKind,
-) -> impl Iterator<Item = &mut crate::spec::world::SensorSpec> {
+) -> impl Iterator<Item = &mut crate::files::world::SensorSpec> {
     s.world.sensors.iter_mut().filter(move |s| s.kind == kind)
 }
 
 /// Every GNSS sensor of the world.
-fn gnss(s: &mut Scenario) -> impl Iterator<Item = &mut crate::spec::world::SensorSpec> {
+fn gnss(s: &mut Scenario) -> impl Iterator<Item = &mut crate::files::world::SensorSpec> {
     s.world
         .sensors
         .iter_mut()
@@ -532,9 +532,9 @@ pub const TABLE: [Row; 28] = [
         sets: Sets::Key("plant", "fidelity"),
         apply: |s, v| {
             s.world.plant.fidelity = if v == 0.0 {
-                crate::spec::world::Fidelity::Multibody
+                crate::files::world::Fidelity::Multibody
             } else {
-                crate::spec::world::Fidelity::Reduced
+                crate::files::world::Fidelity::Reduced
             };
         },
     },
@@ -618,7 +618,7 @@ impl Parameter {
 #[must_use]
 pub fn parameters_markdown() -> String {
     use std::fmt::Write as _;
-    let show = crate::spec::params::show;
+    let show = crate::files::params::show;
     let mut out = String::from("| parameter | what | range | sets |\n|---|---|---|---|\n");
     for row in &TABLE {
         let (lo, hi) = row.range;
@@ -718,10 +718,10 @@ mod tests {
             let Some((table, key)) = p.file_key() else {
                 continue;
             };
-            let rule = crate::spec::params::lookup(table, key)
+            let rule = crate::files::params::lookup(table, key)
                 .map(|r| r.rule)
                 .unwrap_or_else(|| panic!("{table}.{key} is not registered"));
-            let crate::spec::params::Rule::Range(flo, fhi) = rule else {
+            let crate::files::params::Rule::Range(flo, fhi) = rule else {
                 // A choice coded as a number (0 linear, 1 Magic Formula tires).
                 assert!(p.choices().is_some(), "{table}.{key} is not a range");
                 continue;

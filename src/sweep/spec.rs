@@ -34,8 +34,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::files::{Check, SpecError};
 use crate::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice};
-use crate::spec::{Check, SpecError};
 
 pub use super::parameter::{Parameter, parameters_markdown};
 
@@ -154,7 +154,7 @@ pub struct SweepHeader {
     /// The Rapier plant's fidelity in every case (default: each world's; an axis on
     /// `fidelity` overrides it per case).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub fidelity: Option<crate::spec::world::Fidelity>,
+    pub fidelity: Option<crate::files::world::Fidelity>,
     /// How the axes combine.
     #[serde(default)]
     pub mode: Mode,
@@ -269,8 +269,8 @@ impl SweepSpec {
     /// # Errors
     /// [`SpecError`] naming the file, key and value.
     pub fn load(path: &Path) -> Result<Self, SpecError> {
-        let text = crate::spec::read(path)?;
-        let spec: Self = crate::spec::parse(path, &text)?;
+        let text = crate::files::read(path)?;
+        let spec: Self = crate::files::parse(path, &text)?;
         spec.check(path, &text)?;
         Ok(spec)
     }
@@ -292,7 +292,7 @@ impl SweepSpec {
         if let Some(d) = h.duration_s {
             c.range("sweep", "duration_s", d);
         }
-        if h.fidelity == Some(crate::spec::world::Fidelity::Reduced)
+        if h.fidelity == Some(crate::files::world::Fidelity::Reduced)
             && h.plant != PlantChoice::Rapier
         {
             c.fail(
@@ -550,7 +550,7 @@ max = 10.0
 "#
         );
         let path = Path::new("t.toml");
-        let s: SweepSpec = crate::spec::parse(path, &text).expect("parses");
+        let s: SweepSpec = crate::files::parse(path, &text).expect("parses");
         s.check(path, &text).expect("valid");
         s
     }

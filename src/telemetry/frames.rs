@@ -7,8 +7,8 @@ use rerun::TimeColumn;
 use super::convert::f32s;
 use super::scene::wheel_names;
 use super::sink::{Out, TelemetryError, rr};
+use crate::files::vehicle::VehicleKind;
 use crate::plant::{BodyPose, PlantVisual};
-use crate::spec::vehicle::VehicleKind;
 
 /// Newtons to metres for the force arrows.
 const FORCE_SCALE_M_PER_N: f64 = 1e-4;

@@ -14,11 +14,11 @@ use super::readings::ReadingTraces;
 use super::scene;
 use super::sink::{Out, TelemetryError, rr};
 use super::views::{self, VELOCITY_STATES, velocity_panels};
+use crate::files::vehicle::VehicleKind;
 use crate::math::angle::wrap_pi;
 use crate::plant::{BodyPose, Plant};
 use crate::sim::setup::Scenario;
 use crate::sim::{Arrived, Observer, Row, RunResult, Summary};
-use crate::spec::vehicle::VehicleKind;
 
 /// Records a run to rerun: an [`Observer`] during the run, [`Self::finish`] after it.
 pub struct RerunRecorder {

@@ -5,9 +5,9 @@ use rerun::RecordingStream;
 
 use super::convert::{f32s, to_f64};
 use super::sink::{Out, TelemetryError, rr};
+use crate::files::vehicle::VehicleKind;
 use crate::plant::rapier::ground::Roughness;
 use crate::sim::setup::Scenario;
-use crate::spec::vehicle::VehicleKind;
 
 /// Names of the wheels in corner order.
 pub(super) fn wheel_names(kind: VehicleKind) -> &'static [&'static str] {

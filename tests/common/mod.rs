@@ -105,8 +105,8 @@ pub fn root() -> &'static std::path::Path {
 }
 
 /// A shipped vehicle file, `vehicles/<stem>.toml`.
-pub fn vehicle(stem: &str) -> agvlab::spec::vehicle::VehicleSpec {
-    agvlab::spec::vehicle::VehicleSpec::load(&root().join("vehicles").join(format!("{stem}.toml")))
+pub fn vehicle(stem: &str) -> agvlab::files::vehicle::VehicleSpec {
+    agvlab::files::vehicle::VehicleSpec::load(&root().join("vehicles").join(format!("{stem}.toml")))
         .unwrap_or_else(|e| panic!("{e}"))
 }
 

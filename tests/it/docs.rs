@@ -1,7 +1,7 @@
 //! Contract: the documentation is true to the code and self-contained.
 //!
 //! - The key tables of the book (`docs/src/`) are generated from the registry of
-//!   documented keys and ranges (`agvlab::spec::params`) and the sweep parameters,
+//!   documented keys and ranges (`agvlab::files::params`) and the sweep parameters,
 //!   not retyped: `AGVLAB_BLESS=1 cargo test --release --test it docs::` rewrites them
 //!   in place.
 //! - Every count README.md, the book or a shipped file's description quotes that the
@@ -24,7 +24,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use agvlab::spec::params::{FileKind, markdown};
+use agvlab::files::params::{FileKind, markdown};
 
 use crate::common::root;
 

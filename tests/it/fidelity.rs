@@ -5,6 +5,8 @@
 //! the multibody's; the rollover manoeuvres' peak roll within 1° with the same verdicts;
 //! closed loops track as on the multibody; the trailer's hitch holds.
 
+use agvlab::files::vehicle::VehicleKind;
+use agvlab::files::world::Fidelity;
 use agvlab::model::GRAVITY_MPS2;
 use agvlab::plant::Plant;
 use agvlab::plant::handling::{ROLLOVER_TEST_SPEED_MPS, fishhook, steer_at_lateral_accel};
@@ -12,8 +14,6 @@ use agvlab::plant::rapier::assembly::HitchJoint;
 use agvlab::plant::rapier::{PlantWorld, RapierPlant};
 use agvlab::plant::validate::{self, CheckResult, Rig};
 use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice};
-use agvlab::spec::vehicle::VehicleKind;
-use agvlab::spec::world::Fidelity;
 use nalgebra::DVector;
 
 use crate::common::{self, SummaryOf};

@@ -8,11 +8,11 @@
 
 use std::sync::Arc;
 
+use agvlab::files::world::Fidelity;
 use agvlab::fmu::package::write_fmu;
 use agvlab::fmu::{Causality, Definition};
 use agvlab::fmu::{Instance, Status};
 use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
-use agvlab::spec::world::Fidelity;
 
 use crate::common;
 

@@ -18,9 +18,9 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use crate::common::root;
+use agvlab::files::SpecError;
 use agvlab::reference::PathKind;
 use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
-use agvlab::spec::SpecError;
 use toml::Value;
 
 /// Simulated seconds of each run (the design-model plant).
@@ -246,7 +246,7 @@ fn mutations_of(v: &Value) -> Vec<(String, Option<Value>)> {
 
 /// Values at the two ends of the key's documented range: legal, extreme, and run.
 fn bounds_of(path: &[Seg], v: &Value) -> Vec<(String, Option<Value>)> {
-    use agvlab::spec::params::{Rule, lookup};
+    use agvlab::files::params::{Rule, lookup};
     let keys: Vec<&str> = path
         .iter()
         .filter_map(|s| match s {
@@ -612,7 +612,7 @@ fn located(e: &SpecError, file: &Path) -> Result<(), String> {
 }
 
 fn scenario_for_world(world: &Path, vehicle: Option<&Path>) -> Result<Scenario, SpecError> {
-    let w = agvlab::spec::world::WorldSpec::load(world)?;
+    let w = agvlab::files::world::WorldSpec::load(world)?;
     let velocity = w.reference.path == PathKind::Velocity;
     let (c, e) = if velocity {
         (ControllerChoice::Flatness, EstimatorChoice::Dfkf)

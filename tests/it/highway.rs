@@ -7,9 +7,9 @@
 //! servo angle the plant's servo really holds.
 
 use crate::common::SummaryOf as _;
+use agvlab::files::vehicle::{SteeringName, TuningName};
 use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::sim::{self, Outcome};
-use agvlab::spec::vehicle::{SteeringName, TuningName};
 
 use crate::common;
 

@@ -4,11 +4,11 @@
 
 use std::path::Path;
 
+use agvlab::files::SpecError;
+use agvlab::files::overrides::Override;
 use agvlab::sim::setup::{
     ControllerChoice, EstimatorChoice, Overrides, PlantChoice, Scenario, ScenarioError,
 };
-use agvlab::spec::SpecError;
-use agvlab::spec::overrides::Override;
 
 use crate::common;
 

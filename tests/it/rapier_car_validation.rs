@@ -10,9 +10,9 @@
 //! (d) straight line at constant torque: lateral drift < 0.01 m over 100 m, initial
 //!     acceleration within 5 % of `T / (R (m + ΣI_w / R²))`.
 
+use agvlab::files::vehicle::VehicleSpec;
 use agvlab::model::GRAVITY_MPS2;
 use agvlab::plant::validate::{self, CheckResult};
-use agvlab::spec::vehicle::VehicleSpec;
 
 use crate::common;
 

@@ -9,13 +9,13 @@ use crate::common::SummaryOf as _;
 use std::path::Path;
 
 use crate::common::root;
+use agvlab::files::vehicle::VehicleSpec;
+use agvlab::files::world::{ActuatorSpec, GroundSpec, SurfacePatch};
 use agvlab::model::GRAVITY_MPS2;
 use agvlab::plant::rapier::{PlantWorld, RapierPlant};
 use agvlab::plant::{Plant, PlantFault};
 use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::sim::{self, Outcome};
-use agvlab::spec::vehicle::VehicleSpec;
-use agvlab::spec::world::{ActuatorSpec, GroundSpec, SurfacePatch};
 use nalgebra::DVector;
 
 fn car() -> VehicleSpec {
@@ -243,7 +243,7 @@ fn a_top_heavy_car_rolls_over_and_the_run_says_so() {
 
 #[test]
 fn a_disturbance_force_pushes_the_chassis_as_newton_says() {
-    use agvlab::spec::world::{DisturbanceChannel, DisturbanceKind, DisturbanceSpec};
+    use agvlab::files::world::{DisturbanceChannel, DisturbanceKind, DisturbanceSpec};
     let spec = car();
     let push = |fx: f64| PlantWorld {
         disturbances: vec![DisturbanceSpec {
@@ -278,7 +278,7 @@ fn a_disturbance_force_pushes_the_chassis_as_newton_says() {
 
 #[test]
 fn band_limited_noise_has_its_standard_deviation_and_window() {
-    use agvlab::spec::world::{DisturbanceChannel, DisturbanceKind, DisturbanceSpec};
+    use agvlab::files::world::{DisturbanceChannel, DisturbanceKind, DisturbanceSpec};
     let d = DisturbanceSpec {
         kind: DisturbanceKind::Noise,
         channel: DisturbanceChannel::Mz,
@@ -307,7 +307,7 @@ fn band_limited_noise_has_its_standard_deviation_and_window() {
 
 #[test]
 fn payload_and_stiffness_events_change_the_plant_as_the_physics_says() {
-    use agvlab::spec::world::PlantEvent;
+    use agvlab::files::world::PlantEvent;
     let spec = car();
     let event = |payload: Option<f64>, scale: Option<f64>| PlantWorld {
         events: vec![PlantEvent {

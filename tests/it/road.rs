@@ -9,13 +9,13 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use crate::common::root;
+use agvlab::files::vehicle::VehicleSpec;
 use agvlab::model::GRAVITY_MPS2;
 use agvlab::plant::Plant;
 use agvlab::plant::rapier::{PlantWorld, RapierPlant};
 use agvlab::road::{Leg, RoadTrack};
 use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
 use agvlab::sim::{self, Outcome, Summary};
-use agvlab::spec::vehicle::VehicleSpec;
 use nalgebra::DVector;
 
 fn scratch(name: &str) -> PathBuf {

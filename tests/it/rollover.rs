@@ -5,12 +5,12 @@
 //! them; one of SSF below μ (0.97: the CoG raised to 0.8 m) does. The roll angle is a
 //! `series.csv` column.
 
+use agvlab::files::vehicle::VehicleSpec;
+use agvlab::files::world::Fidelity;
 use agvlab::model::GRAVITY_MPS2;
 use agvlab::plant::handling::{
     ROLLOVER_TEST_SPEED_MPS, fishhook, sine_with_dwell, steer_at_lateral_accel,
 };
-use agvlab::spec::vehicle::VehicleSpec;
-use agvlab::spec::world::Fidelity;
 
 use crate::common;
 

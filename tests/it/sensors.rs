@@ -43,7 +43,7 @@ fn max_estimation_error(r: &RunResult, from: f64, to: f64) -> f64 {
         .fold(0.0, f64::max)
 }
 
-fn gnss(s: &mut Scenario) -> &mut agvlab::spec::world::SensorSpec {
+fn gnss(s: &mut Scenario) -> &mut agvlab::files::world::SensorSpec {
     s.world
         .sensors
         .iter_mut()
@@ -171,12 +171,12 @@ fn the_imu_model_is_the_design_model_s_acceleration_and_its_jacobian_its_derivat
 
 #[test]
 fn the_rapier_imu_reads_what_the_design_model_predicts_in_a_steady_turn() {
+    use agvlab::files::vehicle::VehicleSpec;
     use agvlab::plant::Plant;
     use agvlab::plant::rapier::RapierPlant;
     use agvlab::sensors::SensorKind;
     use agvlab::sensors::truth;
     use agvlab::sensors::{Coordinates, SensorModel};
-    use agvlab::spec::vehicle::VehicleSpec;
     let spec = VehicleSpec::load(&common::root().join("vehicles/car.toml")).expect("car");
     let x0 = DVector::from_column_slice(&[0.0, 0.0, 12.0, 0.0, 0.0, 0.0]);
     let mut plant = RapierPlant::new(&spec, &x0, 0.001);
@@ -227,8 +227,8 @@ fn the_rapier_imu_reads_what_the_design_model_predicts_in_a_steady_turn() {
 /// accelerometers (`accel_std`: the accelerations' `filter_std`), encoders without
 /// quantization. The design form is the truth's (full), no parameter error.
 fn consistent_world(base: &str, seed: u64, accel_std: f64) -> Scenario {
+    use agvlab::files::overrides::Override;
     use agvlab::sim::setup::Overrides;
-    use agvlab::spec::overrides::Override;
     let set = |key: &str, value: &str| Override {
         key: key.to_owned(),
         value: value.to_owned(),

@@ -8,9 +8,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use agvlab::files::vehicle::VehicleSpec;
+use agvlab::files::world::WorldSpec;
 use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario, ScenarioError};
-use agvlab::spec::vehicle::VehicleSpec;
-use agvlab::spec::world::WorldSpec;
 use agvlab::sweep::spec::SweepSpec;
 
 fn corpus() -> Vec<PathBuf> {
@@ -91,7 +91,7 @@ fn errors_carry_line_numbers() {
             WorldSpec::load(&path).err()
         };
         match err {
-            Some(agvlab::spec::SpecError::Invalid { line, .. }) => {
+            Some(agvlab::files::SpecError::Invalid { line, .. }) => {
                 assert!(line.is_some(), "{name}: no line number");
             }
             other => panic!("{name}: {other:?}"),
@@ -162,7 +162,7 @@ fn world_and_vehicle_must_fit_together() {
     assert!(
         matches!(
             err,
-            ScenarioError::Spec(agvlab::spec::SpecError::NotFound { .. })
+            ScenarioError::Spec(agvlab::files::SpecError::NotFound { .. })
         ),
         "{err:?}"
     );

@@ -111,7 +111,7 @@ fn a_zero_correction_over_the_scenarios_controller_is_sim_run() {
             PlantChoice::Rapier,
         );
         s.world.world.duration_s = 4.0;
-        s.world.plant.fidelity = agvlab::spec::world::Fidelity::Reduced;
+        s.world.plant.fidelity = agvlab::files::world::Fidelity::Reduced;
         let reference = agvlab::sim::run(&s).expect("runs");
         let mut stepper = Run::new(&s)
             .stepper(ActionMode::ResidualController)
@@ -146,7 +146,7 @@ fn the_environment_charges_an_early_end_more_than_any_finished_episode_costs() {
         EstimatorChoice::HinfKf,
         PlantChoice::Rapier,
     );
-    s.world.plant.fidelity = agvlab::spec::world::Fidelity::Reduced;
+    s.world.plant.fidelity = agvlab::files::world::Fidelity::Reduced;
     let spec = EnvSpec {
         preview: vec![50],
         ..EnvSpec::default()

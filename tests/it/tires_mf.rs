@@ -10,10 +10,10 @@ use crate::common::SummaryOf as _;
 use std::path::PathBuf;
 
 use crate::common::root;
+use agvlab::files::vehicle::{TireModelName, VehicleSpec};
 use agvlab::plant::tire::tir;
 use agvlab::plant::validate;
 use agvlab::sim::setup::{ControllerChoice, EstimatorChoice, PlantChoice, Scenario};
-use agvlab::spec::vehicle::{TireModelName, VehicleSpec};
 
 #[test]
 fn the_shipped_tir_file_reads_strictly_and_fills_every_axle() {
@@ -55,9 +55,9 @@ fn the_mf_vehicles_pass_their_validation() {
     ] {
         let spec = VehicleSpec::load(&root().join(file)).expect("vehicle");
         let checks = match spec.vehicle.kind {
-            agvlab::spec::vehicle::VehicleKind::Car => validate::validate_car(&spec),
-            agvlab::spec::vehicle::VehicleKind::Ws4 => validate::validate_ws4(&spec),
-            agvlab::spec::vehicle::VehicleKind::TruckTrailer => validate::validate_truck(&spec),
+            agvlab::files::vehicle::VehicleKind::Car => validate::validate_car(&spec),
+            agvlab::files::vehicle::VehicleKind::Ws4 => validate::validate_ws4(&spec),
+            agvlab::files::vehicle::VehicleKind::TruckTrailer => validate::validate_truck(&spec),
         };
         assert!(checks.len() >= at_least, "{file}: {} checks", checks.len());
         let failing: Vec<_> = checks.iter().filter(|c| !c.pass).collect();

@@ -4,9 +4,9 @@
 
 use std::collections::VecDeque;
 
+use crate::files::vehicle::{VehicleKind, VehicleSpec};
+use crate::files::world::ActuatorSpec;
 use crate::model::GRAVITY_MPS2;
-use crate::spec::vehicle::{VehicleKind, VehicleSpec};
-use crate::spec::world::ActuatorSpec;
 
 /// Default total drive-torque limit of the truck adapter: this fraction of `m g R`.
 const TRUCK_TORQUE_FRACTION: f64 = 0.3;

@@ -25,8 +25,8 @@ use super::super::tire::{
     Coefficients, MagicFormulaTire, Road, SlipLag, Tire, TireForces, TireModel, TireParams,
     WheelSpin,
 };
+use crate::files::vehicle::Suspension;
 use crate::model::GRAVITY_MPS2;
-use crate::spec::vehicle::Suspension;
 
 /// Strut and knuckle masses, kg (unsprung, with the file's wheel mass).
 pub const STRUT_MASS_KG: f64 = 4.0;

@@ -7,9 +7,9 @@ use rapier3d::prelude::*;
 
 use super::RapierPlant;
 use super::assembly::{self, Corner, RayStrut, Steer, Strut, d, r};
+use crate::files::world::DisturbanceChannel;
 use crate::model::GRAVITY_MPS2;
 use crate::plant::tire::{ContactState, Road};
-use crate::spec::world::DisturbanceChannel;
 
 impl RapierPlant {
     /// Resets the user forces of every body of the vehicle.

@@ -11,7 +11,7 @@ use rapier3d::parry::utils::Array2;
 use rapier3d::prelude::*;
 
 use super::assembly::{d, r};
-use crate::spec::world::{GroundSpec, SurfacePatch};
+use crate::files::world::{GroundSpec, SurfacePatch};
 
 /// Number of sinusoids in the bump profile.
 const COMPONENTS: usize = 12;

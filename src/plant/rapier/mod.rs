@@ -57,10 +57,10 @@ use rapier3d::prelude::*;
 
 use super::tire::WheelSpin;
 use super::{Plant, PlantFault, PlantVisual};
+use crate::files::vehicle::{VehicleKind, VehicleSpec};
+use crate::files::world::{ActuatorSpec, DisturbanceSpec, Fidelity, GroundSpec, PlantEvent};
 use crate::math::angle::wrap_pi;
 use crate::model::GRAVITY_MPS2;
-use crate::spec::vehicle::{VehicleKind, VehicleSpec};
-use crate::spec::world::{ActuatorSpec, DisturbanceSpec, Fidelity, GroundSpec, PlantEvent};
 use actuation::Actuators;
 use assembly::{Builder, Corner, HitchJoint, Unit, WheelDef, d, r};
 use ground::Ground;

@@ -6,8 +6,8 @@ use rapier3d::prelude::*;
 
 use super::assembly::{self, Axle, CornerDef, Steer, TireSetup, UnitDef, r};
 use super::readout::Readout;
+use crate::files::vehicle::{TireModelName, VehicleKind, VehicleSpec};
 use crate::model::GRAVITY_MPS2;
-use crate::spec::vehicle::{TireModelName, VehicleKind, VehicleSpec};
 
 /// The vehicle file as units: for car and 4WS one, for the truck two (truck, trailer),
 /// with the hitch point in each unit's frame; and the state readout.

@@ -7,8 +7,8 @@
 //! (no relaxation: steady state) at 20 m/s on the file's road μ, on the left-hand tire.
 
 use super::{ContactState, Road, SlipLag, Tire, TireForces};
+use crate::files::vehicle::{TireModelName, VehicleSpec};
 use crate::plant::rapier::{assembly::Axle, axle_tires};
-use crate::spec::vehicle::{TireModelName, VehicleSpec};
 
 /// The speed of the evaluation, m/s.
 const SPEED_MPS: f64 = 20.0;

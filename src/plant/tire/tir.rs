@@ -29,7 +29,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::magic_formula::COEFFICIENTS;
-use crate::spec::SpecError;
+use crate::files::SpecError;
 
 /// Which side of the vehicle a file's data describe.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -79,7 +79,7 @@ const READ_SECTIONS: &[&str] = &[
 /// # Errors
 /// [`SpecError`] naming the file, line, `SECTION.KEY` and value.
 pub fn load(path: &Path) -> Result<TirFile, SpecError> {
-    let text = crate::spec::read(path)?;
+    let text = crate::files::read(path)?;
     parse(path, &text)
 }
 

@@ -12,11 +12,11 @@ use nalgebra::DVector;
 use super::frames::{Frames, odometry, stamped};
 use crate::control::geometric::SpeedLoop;
 use crate::control::{Command, ControlContext, Controller, InputLimits};
+use crate::files::vehicle::{VehicleKind, VehicleSpec};
 use crate::ros2::graph::{Graph, Received, lock};
 use crate::ros2::msg::{
     Clock, Header, Path, Point, Pose, PoseStamped, Quaternion, TfMessage, Time,
 };
-use crate::spec::vehicle::{VehicleKind, VehicleSpec};
 
 /// How simulated time advances.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -3,11 +3,11 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::files::vehicle::{VehicleKind, VehicleSpec};
 use crate::ros2::msg::{
     Header, Odometry, Point, Pose, PoseWithCovariance, Quaternion, Transform, TransformStamped,
     Twist, TwistWithCovariance, Vector3,
 };
-use crate::spec::vehicle::{VehicleKind, VehicleSpec};
 
 /// The vehicle's frames (REP 105): `base_link` is the car's and 4WS vehicle's CoG, the
 /// truck's tractor rear-axle centre; the truck's `trailer` frame sits on its axle.

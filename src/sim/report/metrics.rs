@@ -9,10 +9,10 @@ use serde::Serialize;
 use super::outcome::Outcome;
 use super::record::StepRecord;
 use crate::control::hinf::RiccatiStats;
+use crate::files::vehicle::VehicleKind;
 use crate::model::DynamicModel;
 use crate::model::any::AnyModel;
 use crate::sim::setup::Scenario;
-use crate::spec::vehicle::VehicleKind;
 
 /// Errors of the table metrics: position, heading (and the truck's hitch angle).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -8,6 +8,7 @@ use nalgebra::DVector;
 
 use super::choices::ControllerChoice;
 use super::scenario::{Scenario, ScenarioError};
+use crate::files::vehicle::VehicleKind;
 use crate::model::ModelForm;
 use crate::model::any::AnyModel;
 use crate::model::car::CarModel;
@@ -17,7 +18,6 @@ use crate::model::ws4::Ws4Model;
 use crate::reference::flat::{self, FlatSetpoints};
 use crate::reference::{self, Reference};
 use crate::sensors::Coordinates;
-use crate::spec::vehicle::VehicleKind;
 
 /// The path reference of a `velocity` world for the car: the design model under the
 /// flatness law (no disturbance) along the flat reference of the setpoints.

@@ -11,15 +11,15 @@ use crate::control::InputLimits;
 use crate::control::hinf::{ControlLaw, HinfTuning};
 use crate::estimate::fusion::FusionConfig;
 use crate::estimate::hinf_kf::FilterConfig;
+use crate::files::SpecError;
+use crate::files::overrides::Override;
+use crate::files::params::FileKind;
+use crate::files::vehicle::VehicleSpec;
+use crate::files::world::WorldSpec;
 use crate::model::car::CarParams;
 use crate::model::ws4::Ws4Params;
 use crate::reference;
 use crate::road::{FrictionOverride, Leg, RoadTrack, TrackError};
-use crate::spec::SpecError;
-use crate::spec::overrides::Override;
-use crate::spec::params::FileKind;
-use crate::spec::vehicle::VehicleSpec;
-use crate::spec::world::WorldSpec;
 
 /// Everything a run needs, fully resolved (this is what `scenario.resolved.toml` holds).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -59,7 +59,7 @@ pub enum ScenarioError {
 impl Scenario {
     /// Loads a world and its vehicle (`vehicle` overrides the world's default, which is
     /// looked up as `vehicles/<stem>.toml` next to the world's `worlds/` directory, or in
-    /// `./vehicles/`). Both arguments are paths or names ([`crate::spec::resolve`]).
+    /// `./vehicles/`). Both arguments are paths or names ([`crate::files::resolve`]).
     ///
     /// # Errors
     /// [`ScenarioError`].
@@ -98,20 +98,20 @@ impl Scenario {
         overrides: &Overrides,
     ) -> Result<Self, ScenarioError> {
         let edited = |path: &Path, list: &[Override]| -> Result<String, ScenarioError> {
-            let text = crate::spec::read(path)?;
-            Ok(crate::spec::overrides::apply(path, &text, list)?)
+            let text = crate::files::read(path)?;
+            Ok(crate::files::overrides::apply(path, &text, list)?)
         };
-        let world_path = &crate::spec::resolve(FileKind::World, world_path)?;
+        let world_path = &crate::files::resolve(FileKind::World, world_path)?;
         let world = WorldSpec::from_text(world_path, &edited(world_path, &overrides.world)?)?;
         let vehicle_path = match vehicle {
-            Some(p) => crate::spec::resolve(FileKind::Vehicle, p)?,
+            Some(p) => crate::files::resolve(FileKind::Vehicle, p)?,
             None => {
                 let p = default_vehicle_path(world_path, &world.world.vehicle);
                 if !p.is_file() {
                     // A name the world gives: the error is the world file's, at its line.
-                    let text = crate::spec::read(world_path)?;
+                    let text = crate::files::read(world_path)?;
                     let dir = p.parent().unwrap_or_else(|| Path::new("vehicles"));
-                    let mut c = crate::spec::Check::new(world_path, &text);
+                    let mut c = crate::files::Check::new(world_path, &text);
                     c.fail(
                         "world",
                         "vehicle",
@@ -120,7 +120,7 @@ impl Scenario {
                             "no vehicle file {} (available in {}/: {})",
                             p.display(),
                             dir.display(),
-                            crate::spec::names_in(dir).join(", ")
+                            crate::files::names_in(dir).join(", ")
                         ),
                     );
                     c.finish()?;
@@ -141,7 +141,8 @@ impl Scenario {
                 Some(
                     "drives the design-model plant (--plant model); the Rapier plant's errors are its physics",
                 )
-            } else if vehicle_spec.vehicle.kind == crate::spec::vehicle::VehicleKind::TruckTrailer {
+            } else if vehicle_spec.vehicle.kind == crate::files::vehicle::VehicleKind::TruckTrailer
+            {
                 Some(
                     "is for the car and the 4WS vehicle, whose plant and design states are the same",
                 )
@@ -149,8 +150,8 @@ impl Scenario {
                 None
             };
             if let Some(why) = why {
-                let text = crate::spec::read(world_path)?;
-                let mut c = crate::spec::Check::new(world_path, &text);
+                let text = crate::files::read(world_path)?;
+                let mut c = crate::files::Check::new(world_path, &text);
                 c.fail(
                     "plant",
                     "process_noise_scale",
@@ -371,7 +372,7 @@ impl Scenario {
                      theta = 0 (the EKF; counted in theta_bound_violations)",
                     self.vehicle_file,
                     est.theta,
-                    crate::spec::params::show(bound)
+                    crate::files::params::show(bound)
                 ));
             }
         }
@@ -423,8 +424,8 @@ fn load_road(
         return Ok(None);
     };
     let fail = |key: &str, value: String, message: String| -> ScenarioError {
-        let text = crate::spec::read(world_path).unwrap_or_default();
-        let mut c = crate::spec::Check::new(world_path, &text);
+        let text = crate::files::read(world_path).unwrap_or_default();
+        let mut c = crate::files::Check::new(world_path, &text);
         c.fail("road", key, value, message);
         match c.finish() {
             Err(e) => ScenarioError::Spec(e),
@@ -501,7 +502,7 @@ fn default_vehicle_path(world_path: &Path, stem: &str) -> PathBuf {
     PathBuf::from("vehicles").join(file)
 }
 
-/// Edits of the world and vehicle files ([`crate::spec::overrides`]).
+/// Edits of the world and vehicle files ([`crate::files::overrides`]).
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Overrides {
     /// Edits of the world file.

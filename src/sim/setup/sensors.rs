@@ -3,8 +3,8 @@
 
 use super::design::Setup;
 use super::scenario::Scenario;
+use crate::files::vehicle::VehicleKind;
 use crate::sensors::{Geometry, SensorSuite, Tilt};
-use crate::spec::vehicle::VehicleKind;
 
 /// The world's sensors of `scenario` as a run mounts them (seeded with the run's seed,
 /// on its control grid); `body`: the plant has a body that rolls and pitches (the

@@ -9,7 +9,7 @@
 //! `[[disturbances]]`), so the errors of a file come in that order.
 
 use super::*;
-use crate::spec::params::{MAX_CONTROL_STEPS, MAX_PHYSICS_STEPS};
+use crate::files::params::{MAX_CONTROL_STEPS, MAX_PHYSICS_STEPS};
 
 impl WorldSpec {
     pub(super) fn validate(&self, c: &mut Check<'_>) {

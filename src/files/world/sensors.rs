@@ -4,8 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::files::is_zero;
 use crate::sensors::SensorKind;
-use crate::spec::is_zero;
 
 #[allow(clippy::float_cmp)]
 fn is_zero3(v: &[f64; 3]) -> bool {

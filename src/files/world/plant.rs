@@ -7,9 +7,9 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::spec::is_zero;
-use crate::spec::vehicle::EstimatorTable;
-use crate::spec::{Check, SpecError, read};
+use crate::files::is_zero;
+use crate::files::vehicle::EstimatorTable;
+use crate::files::{Check, SpecError, read};
 
 /// `[plant]`: how the truth plant is driven beyond the world's disturbances.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
