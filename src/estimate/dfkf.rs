@@ -22,7 +22,7 @@ use nalgebra::{DMatrix, DVector, Vector2};
 
 use crate::math::discretize::discretize_with_noise;
 use crate::model::velocity3::Velocity3Model;
-use crate::sensors::SensorKind;
+use crate::sensors::kind::SensorKind;
 
 /// State dimension.
 pub const NZ: usize = 7;

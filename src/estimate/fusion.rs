@@ -386,7 +386,7 @@ mod tests {
     use crate::estimate::hinf_kf::FilterConfig;
     use crate::model::ModelForm;
     use crate::model::car::{CarModel, CarParams};
-    use crate::sensors::SensorKind;
+    use crate::sensors::kind::SensorKind;
     use crate::sensors::{Coordinates, SensorModel};
 
     fn filter() -> HinfKalmanFilter<CarModel> {

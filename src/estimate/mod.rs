@@ -29,7 +29,7 @@ use nalgebra::{DMatrix, DVector};
 
 pub use measurement::MeasurementModel;
 
-use crate::sensors::SensorKind;
+use crate::sensors::kind::SensorKind;
 
 /// Where a measurement comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

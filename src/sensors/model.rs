@@ -9,7 +9,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::estimate::MeasurementModel;
 use crate::model::DynamicModel;
 use crate::model::any::AnyModel;
-use crate::sensors::SensorKind;
+use crate::sensors::kind::SensorKind;
 
 /// Which coordinates the vehicle's truth and design states use.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::files::vehicle::{SteeringName, TireModelName, TuningName};
 use crate::files::world::{DisturbanceChannel, DisturbanceKind, DisturbanceSpec, PlantEvent};
-use crate::sensors::SensorKind;
+use crate::sensors::kind::SensorKind;
 use crate::sim::setup::Scenario;
 
 /// A parameter a sweep varies (its [`Row`] says what it does). Parameters a design

@@ -19,7 +19,7 @@ use super::convert::f32s;
 use super::sink::{Out, TelemetryError, rr};
 use crate::estimate::MeasurementModel as _;
 use crate::estimate::fusion::Verdict;
-use crate::sensors::SensorKind;
+use crate::sensors::kind::SensorKind;
 use crate::sim::Arrived;
 
 /// One sensor's readings over the run.

@@ -45,8 +45,8 @@ use serde::{Deserialize, Serialize};
 
 use super::vehicle::VehicleKind;
 use super::{Check, SpecError, parse, read};
-use crate::reference::{PathKind, ReferenceSpec};
-use crate::sensors::SensorKind;
+use crate::reference::manoeuvre::{PathKind, ReferenceSpec};
+use crate::sensors::kind::SensorKind;
 
 pub use plant::{
     ActuatorSpec, DisturbanceChannel, DisturbanceKind, DisturbanceSpec, EstimatorRetune, Fidelity,

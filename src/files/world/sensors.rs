@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::files::is_zero;
-use crate::sensors::SensorKind;
+use crate::sensors::kind::SensorKind;
 
 #[allow(clippy::float_cmp)]
 fn is_zero3(v: &[f64; 3]) -> bool {

@@ -13,7 +13,7 @@ use crate::ros2::msg::{
     Header, Imu, JointState, NavSatFix, NavSatStatus, Point, Pose, PoseWithCovariance,
     PoseWithCovarianceStamped, Quaternion, Vector3,
 };
-use crate::sensors::SensorKind;
+use crate::sensors::kind::SensorKind;
 
 /// The topic each of the world's sensors publishes on, by kind: the first IMU
 /// `/imu/data`, GNSS `/gnss` (`/gnss/fix`, `/gnss/pose`), wheel encoders

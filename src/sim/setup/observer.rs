@@ -6,7 +6,7 @@ use super::choices::PlantChoice;
 use super::scenario::Scenario;
 use crate::estimate::dfkf::{DfkfConfig, ImuMount};
 use crate::model::velocity3::Velocity3Model;
-use crate::sensors::SensorKind;
+use crate::sensors::kind::SensorKind;
 
 /// The observer's noise settings from the world's sensors and the design model.
 pub(super) fn observer_config(scenario: &Scenario, model: &Velocity3Model) -> DfkfConfig {
