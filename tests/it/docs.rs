@@ -904,7 +904,7 @@ const MEASUREMENT_MARKS: [&str; 7] = [
     "steps a second",
     "steps/s",
     "peak RSS",
-    "farm-bench",
+    "whole-process runs",
     "2-core",
     "GNU `time`",
 ];
