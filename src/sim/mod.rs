@@ -39,7 +39,7 @@ pub use report::{
     Arrived, Caught, Columns, Files, NoObserver, Observer, Observers, Outcome, OutputError,
     PathSummary, Row, RunResult, Summary, Timing, VelocitySummary,
 };
-pub use run::{Rerun, Run, RunError, recording_name, run};
+pub use run::{Rerun, Run, RunError, run};
 pub use setup::{
     Blocks, Choices, ControllerChoice, EstimatorChoice, Mode, Overrides, PlantChoice, Scenario,
     ScenarioError, Setup,

@@ -333,8 +333,7 @@ fn recorder(
 }
 
 /// A recording's name: the output directory's, else the world's.
-#[must_use]
-pub fn recording_name(scenario: &Scenario, out: Option<&Path>) -> String {
+fn recording_name(scenario: &Scenario, out: Option<&Path>) -> String {
     out.and_then(Path::file_name).map_or_else(
         || scenario.world.world.name.clone(),
         |n| n.to_string_lossy().into_owned(),

@@ -30,7 +30,6 @@ fn velocity_reference(
     sub: usize,
 ) -> Reference {
     use crate::control::flatness::{FlatnessController, FlatnessGains};
-    use crate::model::velocity3::Velocity3Model;
     let v3 = Velocity3Model::new(design.params, ModelForm::Affine);
     let flat = crate::reference::flat::build(&s.world.reference, &v3, dt, steps).ok();
     let poles = s.vehicle.flatness.poles;
